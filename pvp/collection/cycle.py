@@ -3,7 +3,9 @@
 A cycle that leaves every object at a valid target yields an episode and the next cycle starts
 from the scene as it is, as the real system does. One that does not is a failure a person
 would have had to fix: it counts an intervention, the scene is reset, the episode discarded.
-A grasp that lifts nothing and disturbs nothing is a miss: discarded, no intervention.
+A grasp that lifts nothing and disturbs nothing is a miss: discarded, no intervention. So is
+a grasp tactile regrasping gave up on (the hand lets go before retrieving), if the scene is
+still in order.
 """
 
 from __future__ import annotations
@@ -16,7 +18,7 @@ from typing import Literal
 
 import numpy as np
 
-from pvp.grasping.antipodal import NoGraspError, pregrasp_of
+from pvp.grasping.antipodal import GraspPlan, NoGraspError, pregrasp_of
 from pvp.grasping.planner import plan_grasp
 from pvp.grasping.query import select_objects
 from pvp.placement import check_placement, placement_status, touches_fingers
@@ -26,7 +28,7 @@ from pvp.sim.scene import Scene, build_scene
 from pvp.sim.sensors import SceneCamera, TactileSensor, WristCamera
 
 from .config import CollectionConfig
-from .grasp import GraspOutcome, execute_grasp
+from .grasp import GraspOutcome, execute_grasp, let_go
 from .place import PLACE_STIFFNESS, Rollout, execute_actions, place_actions
 from .retrieve import retrieve, sample_clearance
 
@@ -117,6 +119,27 @@ class Collector:
             robot.move_to(pregrasp_of(tcp, 0.08), speed=self.cfg.approach_speed, settle=0.0)
             robot.move_to(self.home, speed=self.cfg.approach_speed, settle=0.2)
 
+    def _grasp_attrs(self, plan: GraspPlan, grasp: GraspOutcome) -> dict:
+        return {
+            "object": plan.object_name,
+            "num_candidates": plan.num_candidates,
+            "num_pruned": plan.num_pruned,
+            "regrasps": grasp.regrasps,
+            "tactile_status": grasp.status,
+            "taxels_left": grasp.active_taxels[0],
+            "taxels_right": grasp.active_taxels[1],
+            "cycle": self.cycles,
+        }
+
+    def _unretrieved(self, name: str, reason: str, attrs: dict, t0: float) -> CycleResult:
+        """The object was not carried off: a miss if the scene is in order, else an intervention."""
+        ok, why = self._all_placed()
+        outcome: Outcome = "miss" if ok else "intervention"
+        if not ok:
+            reason = f"{reason}; {why}"
+            self.reset_scene()
+        return CycleResult(outcome, reason, name, attrs=attrs, seconds=time.perf_counter() - t0)
+
     def run_cycle(self) -> CycleResult:
         """One full cycle from the scan pose; leaves the scene ready for the next."""
         t0 = time.perf_counter()
@@ -134,31 +157,25 @@ class Collector:
             )
         name = plan.object_name
         grasp: GraspOutcome = execute_grasp(robot, plan, cfg, self.tactile)
+        if not grasp.trusted:
+            let_go(robot, plan, cfg)
+            return self._unretrieved(
+                name,
+                f"TR gave up after {grasp.regrasps} regrasps ({grasp.status} contact)",
+                self._grasp_attrs(plan, grasp),
+                t0,
+            )
         clearance = sample_clearance(grasp.grasp_pose, self.anchors[name], self.rng, cfg)
         start_height = scene.object_pose(name)[2, 3]
         times, poses = retrieve(robot, clearance, cfg)
-        attrs = {
-            "object": name,
-            "num_candidates": plan.num_candidates,
-            "num_pruned": plan.num_pruned,
-            "regrasps": grasp.regrasps,
-            "tactile_status": grasp.status,
-            "taxels_left": grasp.active_taxels[0],
-            "taxels_right": grasp.active_taxels[1],
-            "retrieval_seconds": float(times[-1] - times[0]),
-            "retrieval_samples": len(times),
-            "cycle": self.cycles,
-        }
+        attrs = self._grasp_attrs(plan, grasp)
+        attrs["retrieval_seconds"] = float(times[-1] - times[0])
+        attrs["retrieval_samples"] = len(times)
         lifted = scene.object_pose(name)[2, 3] - start_height
         if lifted < MIN_LIFT or not touches_fingers(scene, name):
             robot.gripper_target = 0.04
             robot.wait(0.5)
-            ok, why = self._all_placed()
-            outcome: Outcome = "miss" if ok else "intervention"
-            reason = f"{name} not lifted ({lifted * 100:.1f} cm)" + ("" if ok else f"; {why}")
-            if not ok:
-                self.reset_scene()
-            return CycleResult(outcome, reason, name, attrs=attrs, seconds=time.perf_counter() - t0)
+            return self._unretrieved(name, f"{name} not lifted ({lifted * 100:.1f} cm)", attrs, t0)
         actions = place_actions(times, poses, cfg, self.rng)
         robot.set_stiffness(PLACE_STIFFNESS)
         robot.set_target(clearance)

@@ -7,7 +7,8 @@ grasp, and the plate is squeezed against the rack (a preload released during ret
 
 TR reads both pads after closing; on partial contact it opens to the pre-grasp width, moves by
 the correction the tactile analysis computes (``T_tcp @ correction``) and closes again, at most
-``max_regrasps`` times.
+``max_regrasps`` times. A grasp TR still does not trust after that (partial contact, or the
+fingers closed on nothing) is not carried away: the hand lets go and the cycle plans anew.
 """
 
 from __future__ import annotations
@@ -39,6 +40,9 @@ class GraspOutcome:
         status: The last tactile assessment's status ("full", "partial", ...).
         active_taxels: (left, right) active taxels at the end.
         opening: Finger opening at the end (m).
+        trusted: False when TR is on and still reads something other than full contact: the
+            object must not be retrieved with this grasp. Always True without TR, which has
+            no way to tell.
     """
 
     grasp_pose: np.ndarray
@@ -46,6 +50,7 @@ class GraspOutcome:
     status: str
     active_taxels: tuple[int, int]
     opening: float
+    trusted: bool = True
 
 
 def pre_open_width(plan: GraspPlan, cfg: CollectionConfig) -> float:
@@ -107,4 +112,15 @@ def execute_grasp(
         assessment.status,
         assessment.active_taxels,
         robot.scene.finger_opening(),
+        trusted=not cfg.tr or assessment.full_contact,
     )
+
+
+def let_go(robot: SimRobot, plan: GraspPlan, cfg: CollectionConfig) -> None:
+    """Open to the pre-grasp width and back out stiffly along the approach to the pregrasp."""
+    robot.gripper_target = pre_open_width(plan, cfg)
+    robot.wait(0.3)
+    robot.set_stiffness(STIFF)
+    robot.hold_current_pose()
+    back = pregrasp_of(robot.scene.tcp_pose(), cfg.planner.sampler.pregrasp_offset)
+    robot.move_to(back, speed=cfg.grasp_speed, settle=0.1)

@@ -82,6 +82,11 @@ class CartesianImpedanceController:
         self.model = model
         self.site_id = site_id
         self.dof_adr = np.asarray(dof_adr)
+        # Arm dofs stored contiguously (they are, first in the model): plain slices are views,
+        # fancy indexing would copy at every step.
+        first = int(self.dof_adr[0])
+        contiguous = np.array_equal(self.dof_adr, np.arange(first, first + len(self.dof_adr)))
+        self._dofs = slice(first, first + len(self.dof_adr)) if contiguous else self.dof_adr
         self.config = config or ControllerConfig()
         self._jacp = np.zeros((3, model.nv))
         self._jacr = np.zeros((3, model.nv))
@@ -94,8 +99,11 @@ class CartesianImpedanceController:
         self._quat = np.zeros(4)
         self._rot_err = np.zeros(3)
         self._err = np.zeros(6)
-        self._eye7 = np.eye(7)
-        self._reg6 = 1e-4 * np.eye(6)
+        self._wrench = np.zeros(6)
+        self._jjt = np.zeros((6, 6))
+        self._ns_rhs = np.zeros(6)
+        self._ns_sol = np.zeros(6)
+        self._reg = 1e-4
         self._k = np.zeros(6)
         self._d = np.zeros(6)
         self.set_stiffness(STIFF)
@@ -116,37 +124,49 @@ class CartesianImpedanceController:
         self.target_rot[:] = pose[:3, :3]
         mujoco.mju_mat2Quat(self._target_quat, self.target_rot.ravel())
 
+    def set_target_pos_quat(self, pos: np.ndarray, quat: np.ndarray) -> None:
+        """Set the TCP target from a position and a unit quaternion (w, x, y, z): the cheap
+        path for motions stepped at every physics step."""
+        self.target_pos[:] = pos
+        self._target_quat[:] = quat
+        mujoco.mju_quat2Mat(self.target_rot.reshape(9), self._target_quat)
+
     def compute(self, data: mujoco.MjData) -> np.ndarray:
         """Arm torques (7,) for the current state, clipped to the Panda's limits."""
-        m, cfg = self.model, self.config
+        m, cfg, dofs = self.model, self.config, self._dofs
         mujoco.mj_jacSite(m, data, self._jacp, self._jacr, self.site_id)
         jac = self._jac
-        jac[:3] = self._jacp[:, self.dof_adr]
-        jac[3:] = self._jacr[:, self.dof_adr]
+        jac[:3] = self._jacp[:, dofs]
+        jac[3:] = self._jacr[:, dofs]
         r = data.site_xmat[self.site_id].reshape(3, 3)
-        qvel = data.qvel[self.dof_adr]
-        qpos = data.qpos[self.dof_adr]  # arm joints are hinges: qpos and dof addresses agree
+        qvel = data.qvel[dofs]
+        qpos = data.qpos[dofs]  # arm joints are hinges: qpos and dof addresses agree
 
         # Errors and twist in the TCP frame, where the per-axis gains act. mju_subQuat gives
         # the rotation vector e with target = current * exp(e), i.e. e in the current frame.
         err = self._err
-        err[:3] = r.T @ (self.target_pos - data.site_xpos[self.site_id])
+        err[:3] = (self.target_pos - data.site_xpos[self.site_id]) @ r
         mujoco.mju_mat2Quat(self._quat, data.site_xmat[self.site_id])
         mujoco.mju_subQuat(self._rot_err, self._target_quat, self._quat)
         err[3:] = self._rot_err
-        twist = jac @ qvel
-        wrench_tcp = self._k * err
-        wrench_tcp[:3] -= self._d[:3] * (r.T @ twist[:3])
-        wrench_tcp[3:] -= self._d[3:] * (r.T @ twist[3:])
-        wrench = np.concatenate([r @ wrench_tcp[:3], r @ wrench_tcp[3:]])
+        twist = (jac @ qvel).reshape(2, 3) @ r  # both halves in the TCP frame
+        wrench_tcp = self._k * err - self._d * twist.reshape(6)
+        w = self._wrench
+        w[:3] = r @ wrench_tcp[:3]
+        w[3:] = r @ wrench_tcp[3:]
+        tau = jac.T @ w
 
-        tau = jac.T @ wrench
         # Null space of J^T (damped pseudo-inverse): the posture pull cannot move the TCP.
-        proj = self._eye7 - jac.T @ np.linalg.solve(jac @ jac.T + self._reg6, jac)
-        tau += proj @ (
-            cfg.nullspace_stiffness * (self.posture - qpos) - cfg.nullspace_damping * qvel
-        )
-        tau += data.qfrc_bias[self.dof_adr]
+        # N v = v - J^T (J J^T + reg I)^-1 J v, solved by a Cholesky factorisation in place.
+        pull = cfg.nullspace_stiffness * (self.posture - qpos) - cfg.nullspace_damping * qvel
+        jjt = self._jjt
+        np.matmul(jac, jac.T, out=jjt)
+        jjt.flat[::7] += self._reg
+        mujoco.mju_cholFactor(jjt, 0.0)
+        np.matmul(jac, pull, out=self._ns_rhs)
+        mujoco.mju_cholSolve(self._ns_sol, jjt, self._ns_rhs)
+        tau += pull - jac.T @ self._ns_sol
+        tau += data.qfrc_bias[dofs]
         np.clip(tau, -self._limits, self._limits, out=tau)
         self.last_torque = tau
         return tau

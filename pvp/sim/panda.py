@@ -95,7 +95,10 @@ class HandGeometry:
         pad_length: Extent along the approach axis (TCP z), metres.
         pad_width: Extent along TCP x, metres.
         pad_thickness: Half-thickness of the (non-colliding) sensing pad, metres.
-        taxel_offset: How far the taxel plane sits in front of the fingertip's face, metres.
+        taxel_offset: How far the taxel plane sits in front of the fingertip's face, metres:
+            the depth of the soft membrane a vision-based tactile sensor reads. The rigid tip
+            barely sinks into an object (stiff finger contacts), so surfaces within this
+            distance of the face count as touching, as the deformed membrane would.
         taxel_rows: Taxels along the pad length (row 0 at the fingertip).
         taxel_cols: Taxels along the pad width.
         finger_force: Saturation force of each finger, newtons.
@@ -104,7 +107,7 @@ class HandGeometry:
     pad_length: float = 0.020
     pad_width: float = 0.018
     pad_thickness: float = 0.0005
-    taxel_offset: float = 0.0003
+    taxel_offset: float = 0.001
     taxel_rows: int = 10
     taxel_cols: int = 9
     finger_force: float = 20.0
@@ -142,6 +145,21 @@ def _arm_geom(body: mujoco.MjsBody, **kwargs) -> mujoco.MjsGeom:
     geom.conaffinity = 0
     geom.group = 1
     return geom
+
+
+# Finger contacts use their own solver parameters (priority over the object's): a 5 ms time
+# constant and an impedance rising to 0.99 within 1 mm. With MuJoCo's defaults mixed with the
+# objects', the light fingers pressed by 20 N sank up to 1.5 mm into a plate and, while the
+# hand carried it, could slip through it within a few steps (the fingers closed on nothing
+# and the plate fell, or wedged so that it stayed on the open fingers).
+FINGER_CONTACT_SOLREF = (0.005, 1.0)
+FINGER_CONTACT_SOLIMP = (0.95, 0.99, 0.001, 0.5, 2.0)
+
+
+def _stiff_finger_contact(geom: mujoco.MjsGeom) -> None:
+    geom.priority = 1
+    geom.solref = list(FINGER_CONTACT_SOLREF)
+    geom.solimp = list(FINGER_CONTACT_SOLIMP)
 
 
 def add_panda(
@@ -275,7 +293,7 @@ def _add_hand(spec: mujoco.MjSpec, link7: mujoco.MjsBody, hand: HandGeometry) ->
             armature=0.02,
         )
         slide.solref_limit = [0.004, 1.0]  # the default limit lets 40 N push 7 mm past it
-        _arm_geom(
+        body_geom = _arm_geom(
             finger,
             name=f"{side}_finger_geom",
             type=mujoco.mjtGeom.mjGEOM_BOX,
@@ -283,8 +301,9 @@ def _add_hand(spec: mujoco.MjSpec, link7: mujoco.MjsBody, hand: HandGeometry) ->
             pos=[0, sign * 0.009, 0.018],  # recessed 3 mm: only the pads touch the object
             rgba=list(DARK_RGBA),
         )
+        _stiff_finger_contact(body_geom)
         # The fingertip carries the contact: a box whose inner face is the finger's origin
-        # plane, high friction and a stiffer contact so the grip does not creep.
+        # plane, high friction and a stiff contact so the grip neither creeps nor sinks in.
         tip = _arm_geom(
             finger,
             name=f"{side}_tip_geom",
@@ -294,11 +313,11 @@ def _add_hand(spec: mujoco.MjSpec, link7: mujoco.MjsBody, hand: HandGeometry) ->
             rgba=list(PAD_RGBA),
         )
         tip.friction = [1.5, 0.01, 0.001]
-        tip.solref = [0.01, 1.0]
         tip.condim = 4
+        _stiff_finger_contact(tip)
         # The sensing pad: a thin, non-colliding box whose mid-plane (where the taxels sit)
         # is ``taxel_offset`` in front of the tip's face, so a taxel reads once the object's
-        # surface reaches the tip, and the reading grows as the contact presses in. Its local
+        # surface comes within the membrane's depth, and the reading grows as it nears. Its local
         # x is the pad normal (see the taxel comment above): rotate 90 degrees about z.
         pad = finger.add_geom(
             name=f"pad_{side}",
