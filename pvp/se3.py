@@ -6,6 +6,8 @@ Everything here is plain numpy so the reversal algebra can be tested to 1e-12.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 _EPS = 1e-12
@@ -159,18 +161,36 @@ def slerp(q0: np.ndarray, q1: np.ndarray, s: float) -> np.ndarray:
 class PoseInterpolator:
     """Poses between ``a`` (s=0) and ``b`` (s=1): linear in translation, slerp in rotation.
 
-    The end quaternions are converted once, so that a motion stepped at 500 Hz pays only
-    for the slerp itself at each step.
+    The end quaternions and the arc between them are computed once, so that a motion stepped
+    at 500 Hz pays only for two sines and a weighted sum at each step (:meth:`pos_quat`).
     """
 
     def __init__(self, a: np.ndarray, b: np.ndarray) -> None:
         self._p0, self._p1 = a[:3, 3].copy(), b[:3, 3].copy()
+        self._dp = self._p1 - self._p0
         self._q0 = matrix_to_quat(a[:3, :3])
-        self._q1 = matrix_to_quat(b[:3, :3])
+        q1 = matrix_to_quat(b[:3, :3])
+        dot = float(np.dot(self._q0, q1))
+        if dot < 0.0:  # take the shorter arc
+            q1, dot = -q1, -dot
+        self._q1 = q1
+        self._omega = math.acos(min(dot, 1.0))
+        self._linear = dot > 1.0 - 1e-9  # nearly equal: normalised lerp avoids 0 / 0
+        self._sin_omega = math.sin(self._omega)
+
+    def pos_quat(self, s: float) -> tuple[np.ndarray, np.ndarray]:
+        """Position (3,) and unit quaternion (w, x, y, z) at ``s``."""
+        pos = self._p0 + s * self._dp
+        if self._linear:
+            q = self._q0 + s * (self._q1 - self._q0)
+            return pos, q / np.linalg.norm(q)
+        w0 = math.sin((1.0 - s) * self._omega) / self._sin_omega
+        w1 = math.sin(s * self._omega) / self._sin_omega
+        return pos, w0 * self._q0 + w1 * self._q1
 
     def __call__(self, s: float) -> np.ndarray:
-        q = slerp(self._q0, self._q1, s)
-        return make_pose((1.0 - s) * self._p0 + s * self._p1, quat_to_matrix(q))
+        pos, q = self.pos_quat(s)
+        return make_pose(pos, quat_to_matrix(q))
 
 
 def interpolate(a: np.ndarray, b: np.ndarray, s: float) -> np.ndarray:

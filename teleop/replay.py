@@ -48,7 +48,7 @@ def replay_episode(robot: SimRobot, episode: Episode, plate: str, dt: float = 0.
         robot.set_gripper(bool(action[6] == GRIPPER_CLOSED))
         between = PoseInterpolator(poses[k], poses[k + 1])
         for i in range(1, steps + 1):
-            robot.set_target(between(i / steps))
+            robot.set_target_pos_quat(*between.pos_quat(i / steps))
             robot.step()
         worst = max(
             worst, float(np.linalg.norm(robot.scene.tcp_pose()[:3, 3] - poses[k + 1][:3, 3]))

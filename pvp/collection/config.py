@@ -33,7 +33,8 @@ class CollectionConfig:
         clearance_offset: The fixed clearance position relative to the grasped object's start
             position (m, world frame): "a set fixed pose above the scene".
         clearance_sigma: Std of the random translation per axis added to it (m); 2.5 cm.
-        approach_speed: TCP speed to the pregrasp (m/s).
+        approach_speed: TCP speed in free space: back to the scan pose and on to the pregrasp
+            (m/s; well below the Panda's 1.7 m/s, and the stiff controller settles in 0.2 s).
         grasp_speed: TCP speed from pregrasp to grasp (m/s).
         retrieve_speed: TCP speed while retrieving (m/s); with the clearance distance it sets
             the demonstration length.
@@ -54,7 +55,7 @@ class CollectionConfig:
     seed: int = 0
     clearance_offset: tuple[float, float, float] = (-0.08, 0.0, 0.44)
     clearance_sigma: float = 0.025
-    approach_speed: float = 0.25
+    approach_speed: float = 0.4
     grasp_speed: float = 0.08
     retrieve_speed: float = 0.08
     pose_log_hz: float = 120.0

@@ -98,7 +98,7 @@ def execute_actions(
         robot.gripper_target = FINGERS_OPEN if row[6] == GRIPPER_OPEN else GRIPPER_CLOSED
         between = se3.PoseInterpolator(start, goal)
         for k in range(1, steps + 1):
-            robot.set_target(between(k / steps))
+            robot.set_target_pos_quat(*between.pos_quat(k / steps))
             robot.step()
     empty = np.zeros((0, 1, 1, 3), dtype=np.uint8)
     return Rollout(

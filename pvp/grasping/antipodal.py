@@ -261,6 +261,10 @@ class _Sampler:
         self.pref = _unit(np.asarray(cfg.approach_direction))
         self.pref_x = _unit(np.asarray(cfg.preferred_x))
         self.cos_max_approach = float(np.cos(np.deg2rad(cfg.max_approach_angle_deg)))
+        # Every exit point lies within this distance of its seed (at most max_width -
+        # width_clearance along -n and contact_radius off the ray): the first checks of a
+        # candidate need only these points, the full neighbourhood only the survivors.
+        self.exit_reach = float(np.hypot(cfg.max_width - cfg.width_clearance, cfg.contact_radius))
 
     def exit_point(self, i: int) -> tuple[np.ndarray, float] | None:
         """The antipodal exit point along -n from seed i and its normal's cosine, or None."""
@@ -293,19 +297,24 @@ class _Sampler:
         ok = (gx >= 0) & (gx < 4) & (gz >= 0) & (gz < 4)
         return len(np.unique(gx[ok] * 4 + gz[ok])) / 16.0
 
+    def _focus(self, seed: int, radius: float) -> None:
+        """Restrict the working cloud to the points within ``radius`` of the seed (which
+        becomes index 0)."""
+        near = np.asarray(self.tree.query_ball_point(self.all_points[seed], radius), dtype=np.int64)
+        near = np.concatenate([[seed], near[near != seed]])
+        self.points = self.all_points[near]
+        self.normals = self.all_normals[near]
+        self.ids = self.all_ids[near]
+
     def candidate(self, i: int, rng: np.random.Generator) -> tuple | None:
         """One candidate from seed i, or None when it fails a check."""
         cfg = self.cfg
         if not np.isfinite(self.all_normals[i]).all():
             return None
-        # Only the seed's neighbourhood matters: switch to it (index 0 is the seed itself).
-        near = np.asarray(
-            self.tree.query_ball_point(self.all_points[i], cfg.neighbourhood_radius), dtype=np.int64
-        )
-        near = np.concatenate([[i], near[near != i]])
-        self.points = self.all_points[near]
-        self.normals = self.all_normals[near]
-        self.ids = self.all_ids[near]
+        seed = i
+        # First only the points an exit can be among (the exit point is then exactly the one
+        # the full neighbourhood gives); most seeds fail before the full neighbourhood matters.
+        self._focus(seed, self.exit_reach + 1e-6)
         i = 0
         p, n = self.points[i], self.normals[i]
         found = self.exit_point(i)
@@ -326,17 +335,33 @@ class _Sampler:
         if cos_app < self.cos_max_approach:
             return None
         x = np.cross(y, z)
-        # Hand-frame coordinates of the cloud around the centre.
-        rel = (self.points - centre) @ np.stack([x, y, z], axis=1)  # (N, 3)
+        basis = np.stack([x, y, z], axis=1)
         opening = cfg.max_width if cfg.opening == "max" else width + cfg.width_clearance
         half = min(opening, cfg.max_width) / 2 + cfg.finger_thickness
+        # The outline among these points can only lie lower than the true one (a subset of
+        # the object): if the TCP would already sit too far past it, the seed is out. (The
+        # depth is drawn exactly when the full check would draw it: when the object is seen
+        # in the slab.)
+        rel = (self.points - centre) @ basis
+        slab = (np.abs(rel[:, 0]) <= cfg.pad_width / 2) & (np.abs(rel[:, 1]) <= half)
+        own = slab & (self.ids == self.ids[i])
+        depth = None
+        if own.any():
+            depth = rng.uniform(*cfg.grasp_depth)
+            if float(rel[own, 2].min()) + depth < -cfg.pad_length / 2:
+                return None
+        # Only the seed's neighbourhood matters for the rest (index 0 is the seed itself).
+        self._focus(seed, cfg.neighbourhood_radius)
+        # Hand-frame coordinates of the cloud around the centre.
+        rel = (self.points - centre) @ basis  # (N, 3)
         slab = (np.abs(rel[:, 0]) <= cfg.pad_width / 2) & (np.abs(rel[:, 1]) <= half)
         same = self.ids == self.ids[i]
         own = slab & same
         if not own.any():
             return None
         outline = float(rel[own, 2].min())  # first point of the object met along +z
-        depth = rng.uniform(*cfg.grasp_depth)
+        if depth is None:
+            depth = rng.uniform(*cfg.grasp_depth)
         tcp_z = outline + depth
         if abs(tcp_z) > cfg.pad_length / 2:  # contacts (at z = 0) must touch the pads
             return None

@@ -162,6 +162,11 @@ class SimRobot:
         """Set the TCP target directly (teleoperation; no interpolation)."""
         self.controller.set_target(pose)
 
+    def set_target_pos_quat(self, pos: np.ndarray, quat: np.ndarray) -> None:
+        """Set the TCP target from a position and a quaternion (w, x, y, z): cheaper than a
+        4x4 pose for targets that change at every step."""
+        self.controller.set_target_pos_quat(pos, quat)
+
     def move_to(
         self,
         pose: np.ndarray,
@@ -190,7 +195,7 @@ class SimRobot:
             # Smooth (minimum-jerk-like) timing keeps the start and stop free of jolts.
             s = k / steps
             s = s * s * (3.0 - 2.0 * s)
-            c.set_target(between(s))
+            c.set_target_pos_quat(*between.pos_quat(s))
             self.step()
         self.wait(settle)
         tcp = self.scene.tcp_pose()
