@@ -110,6 +110,19 @@ def format_table(rows: list[AblationRow]) -> str:
     return "\n".join(lines)
 
 
+def format_failures(failures: list[tuple[str, CycleResult]]) -> str:
+    """A Markdown list of every intervention: ablation, cycle, object and why."""
+    if not failures:
+        return "No intervention was needed."
+    lines = ["| ablation | cycle | object | why |", "|---|---|---|---|"]
+    for ablation, result in failures:
+        why = result.reason.replace("|", "/")
+        lines.append(
+            f"| {ablation} | {result.attrs.get('cycle', '')} | {result.object_name} | {why} |"
+        )
+    return "\n".join(lines)
+
+
 def bar_chart(rows: list[AblationRow], width: int = 640, height: int = 420) -> np.ndarray:
     """The failures per ablation as a bar chart, (H, W, 3) uint8 RGB (drawn with OpenCV)."""
     import cv2

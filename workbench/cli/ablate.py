@@ -32,7 +32,12 @@ def run(args: argparse.Namespace) -> int:
     import cv2
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn
 
-    from pvp.collection.ablation import bar_chart, format_table, run_robustness
+    from pvp.collection.ablation import (
+        bar_chart,
+        format_failures,
+        format_table,
+        run_robustness,
+    )
     from pvp.collection.config import CollectionConfig
     from pvp.collection.run import check_episodes
 
@@ -46,8 +51,11 @@ def run(args: argparse.Namespace) -> int:
         TextColumn("{task.fields[info]}"),
     ) as progress:
         bars: dict[str, int] = {}
+        failures = []
 
         def on_cycle(name, result, stats) -> None:
+            if result.outcome == "intervention":
+                failures.append((name, result))
             if name not in bars:
                 bars[name] = progress.add_task(name, total=args.episodes, info="")
             progress.update(
@@ -62,12 +70,16 @@ def run(args: argparse.Namespace) -> int:
         f"# Robustness ablation: task {args.task}, seed {args.seed}, "
         f"{args.episodes} episodes per variant\n\n"
     )
+    details = "\n\n## Interventions\n\n" + format_failures(failures)
     ok, png = cv2.imencode(".png", bar_chart(rows)[..., ::-1])
     if not ok:
         raise RuntimeError("could not encode the bar chart")
     write_files(
         args.out,
-        {"robustness.md": (header + table + "\n").encode(), "robustness.png": png.tobytes()},
+        {
+            "robustness.md": (header + table + details + "\n").encode(),
+            "robustness.png": png.tobytes(),
+        },
     )
     print(table)
     print(f"wrote robustness.md and robustness.png to {args.out}")
