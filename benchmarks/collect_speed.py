@@ -60,6 +60,7 @@ def main() -> None:
 
     cfg = CollectionConfig(ablation=args.ablation, seed=args.seed)
     t0 = time.perf_counter()
+    cpu0 = time.process_time()
     episodes = cycles = 0
     with Collector(cfg, np.random.default_rng([args.seed, 0, 0])) as c:
         while episodes < args.episodes:
@@ -67,6 +68,7 @@ def main() -> None:
             cycles += 1
             episodes += r.outcome == "success"
     wall = time.perf_counter() - t0
+    cpu = time.process_time() - cpu0
     planning = plan.seconds
     rendering = render.seconds + capture.seconds
     ours = wall - step.seconds - rendering - planning
@@ -75,6 +77,13 @@ def main() -> None:
     print(
         f"  target {TARGET_PER_MINUTE:.1f}/min (128 in 5 min): "
         f"ratio {per_min / TARGET_PER_MINUTE:.2f}"
+    )
+    # CPU time of this process: what the run costs when nothing else competes for the cores
+    # (wall time above includes waiting for them; load average shows how busy they were).
+    per_min_cpu = episodes / (cpu / 60.0)
+    print(
+        f"  CPU time {cpu:.1f} s: {per_min_cpu:.1f} episodes per CPU-minute "
+        f"(ratio {per_min_cpu / TARGET_PER_MINUTE:.2f}); load average {os.getloadavg()[0]:.2f}"
     )
     for label, sec in (
         ("mj_step", step.seconds),
