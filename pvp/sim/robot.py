@@ -143,8 +143,14 @@ class SimRobot:
         self.step(max(1, round(seconds / self.dt)))
 
     def reset(self, state: np.ndarray | None = None) -> None:
-        """Restore a state (the scene's initial one by default) and hold the pose there."""
+        """Restore a state (the scene's initial one by default) and hold the pose there.
+
+        The clock jumps with the state, so periodic hooks restart from the restored time
+        (else a hook due later than that would stay silent until sim time caught up).
+        """
         self.scene.set_state(self.scene.initial_state if state is None else state)
+        for hook in self._hooks:
+            hook.next_time = self.time
         self.gripper_target = float(self.data.ctrl[self._gripper_actuator])
         self._gripper_cmd = self.gripper_target
         self.hold_current_pose()

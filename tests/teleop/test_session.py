@@ -71,6 +71,24 @@ def test_out_of_reach_target_keeps_last_good_pose(robot) -> None:
         session.close()
 
 
+def test_session_keeps_steering_after_the_clock_is_reset(robot) -> None:
+    # A reset puts sim time back; the IK tick must not wait for the old clock to come round.
+    robot.reset()
+    session = TeachingSession(robot)
+    try:
+        session.advance(2.0)
+        session.release_arm()
+        robot.reset()
+        session.sync_to_arm()
+        target = robot.scene.tcp_pose()
+        target[:3, 3] += [0.0, 0.05, 0.0]
+        session.set_target(target)
+        session.advance(1.0)
+        assert np.linalg.norm(robot.scene.tcp_pose()[:3, 3] - target[:3, 3]) < 0.005
+    finally:
+        session.close()
+
+
 def test_stop_without_record_is_an_error(robot) -> None:
     robot.reset()
     session = TeachingSession(robot)
