@@ -194,7 +194,6 @@ class SimulatedTeacher:
         scene = session.scene
         place = start.place_pose_now(scene.tcp_pose(), scene.object_pose(start.plate))
         here = scene.tcp_pose()
-        here[:3, :3] = place[:3, :3]  # the clearance pose keeps the grasp orientation
         session.start_recording()
         self._wait(session, self._u(p.start_pause))
 
