@@ -11,9 +11,11 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import mujoco
 import numpy as np
 
 from pvp.errors import ConfigError
+from pvp.placement import placement_status
 from pvp.se3 import make_pose
 from pvp.sim.controller import MINIMAL, ROTATION_COMPLIANT, STIFF
 from pvp.sim.reference_grasps import plate_rim_grasp, pregrasp_of
@@ -64,6 +66,47 @@ def slot_of(robot: SimRobot, plate: str) -> str:
     y = robot.scene.object_pose(plate)[1, 3]
     slots = robot.scene.slots
     return min(slots, key=lambda s: abs(s.center[1] - y)).name
+
+
+def stand_in_slot(robot: SimRobot, plate: str, slot: str) -> None:
+    """Stand ``plate`` in ``slot`` instead of its own (on a freshly reset scene).
+
+    The slots are identical along the rack, so the plate's settled pose shifted by the slots'
+    distance is a resting pose in the new slot; a short settle then lets the contacts take
+    over, and the placement test confirms it stands there. A plate already standing in
+    ``slot`` swaps places with it.
+
+    Raises:
+        ConfigError: No such slot, or the object is not a plate.
+        TeachingError: The plate did not settle in the slot.
+    """
+    from teleop.errors import TeachingError
+
+    scene = robot.scene
+    slots = {s.name: s for s in scene.slots}
+    if slot not in slots:
+        raise ConfigError(f"unknown slot {slot!r}: this rack has {', '.join(slots)}")
+    if scene.object(plate).category != "plate":
+        raise ConfigError(f"{plate} is not a plate; choose one of the plates")
+    here = slot_of(robot, plate)
+    if here == slot:
+        return
+    shift = slots[slot].center[1] - slots[here].center[1]
+    moves = {plate: shift}
+    for other, obj in scene.objects.items():
+        if other != plate and obj.category == "plate" and slot_of(robot, other) == slot:
+            moves[other] = -shift
+    m, d = scene.model, scene.data
+    for name, dy in moves.items():
+        joint = int(m.body(name).jntadr[0])
+        qadr, vadr = int(m.jnt_qposadr[joint]), int(m.jnt_dofadr[joint])
+        d.qpos[qadr + 1] += dy
+        d.qvel[vadr : vadr + 6] = 0.0
+    mujoco.mj_forward(m, d)
+    robot.wait(0.5)
+    placed = placement_status(scene, plate)
+    if placed.target != slot:
+        raise TeachingError(f"{plate} did not settle in {slot} ({placed.reason or placed.target})")
 
 
 def grasp_to_clearance(

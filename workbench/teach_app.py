@@ -23,7 +23,7 @@ from pvp.se3 import matrix_to_quat, pose_from_pos_quat
 from pvp.sim.robot import SimRobot
 from pvp.sim.scene import Scene
 from teleop.session import TeachingSession
-from teleop.start import HeldStart, grasp_to_clearance
+from teleop.start import HeldStart, grasp_to_clearance, stand_in_slot
 from workbench.commands import (
     DiscardCmd,
     GripperCmd,
@@ -82,15 +82,16 @@ class TeachApp:
         self.error: BaseException | None = None
 
     # ----- commands ------------------------------------------------------------------------------
-    def _reset(self, plate: str) -> None:
+    def _reset(self, plate: str, slot: str) -> None:
         session = self.session
         assert session is not None
         session.discard()
         session.release_arm()
         self.robot.reset()
         try:
+            stand_in_slot(self.robot, plate, slot)
             self.start = grasp_to_clearance(self.robot, plate, self.rng)
-            self.message = f"holding {plate}; place it in a slot"
+            self.message = f"holding {plate} from {slot}; place it in a slot"
         except PvpError as exc:
             self.start = None
             self.message = f"reset: {exc}"
@@ -139,7 +140,7 @@ class TeachApp:
                 session.discard()
                 self.message = "discarded"
             elif isinstance(cmd, ResetCmd):
-                self._reset(cmd.plate)
+                self._reset(cmd.plate, cmd.slot)
         except PvpError as exc:  # a click that does not fit the state: say so, keep running
             self.message = str(exc)
 
@@ -168,7 +169,7 @@ class TeachApp:
         wrist = WristCamera(self.scene)  # EGL: made and used on this thread only
         self.session = TeachingSession(self.robot, wrist=wrist)
         try:
-            self._reset(str(self.view.plate_dropdown.value))
+            self._reset(str(self.view.plate_dropdown.value), str(self.view.slot_dropdown.value))
             self.ready.set()
             d = self.scene.data
             wall0, sim0 = time.perf_counter(), self.robot.time

@@ -51,8 +51,9 @@ class TeachView:
         mirror: The mirrored MuJoCo scene.
         handle: The TCP transform-control gizmo.
         buttons: Button handles by role: "record", "stop_save", "discard", "gripper", "reset".
-        plate_dropdown: Which plate to use on reset.
-        slot_dropdown: Which rack slot to use on reset.
+        plate_dropdown: Which plate Reset scene hands to the arm.
+        slot_dropdown: The slot that plate stands in when Reset scene grasps it (a plate
+            already there swaps places with it): the demo's place target.
     """
 
     def __init__(
