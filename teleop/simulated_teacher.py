@@ -9,9 +9,11 @@ human-like, each parameter in :class:`TeacherParams` with its reasoning:
 - it moves at an *uneven* speed: each segment gets its own speed, and the hand's progress
   wobbles within a segment;
 - it *detours*: the transport bows sideways and up through a via point rather than taking the
-  straight line;
+  straight line, and it carries the plate over the plates standing in the rack before
+  lowering it toward its slot (dragging it through their rims knocks it in the pinch);
 - it *overshoots*: it arrives above the slot past the target along the direction it came from,
-  and only corrects the error when the plate is near the tines (where it can see the gap);
+  and corrects the error when the plate is just above the tine tops (where it can see the gap,
+  before the rim can catch on a tine);
 - it opens the gripper *early* (plate still above the rails, so it drops in) or *late* (after
   pushing the plate onto the rails and waiting), then pulls the hand away and presses Stop;
 - all of that varies from demo to demo.
@@ -52,14 +54,16 @@ class TeacherParams:
         handle_rate_hz: How often the handle pose updates while dragging. A browser sends a
             drag event per mouse move, 30-60 per second; 50 Hz sits in that range.
         start_pause: Time between Record and the first motion: the person presses Record,
-            takes hold of the arm and finds the slot (0.8-2.0 s: reaction time plus getting a
-            grip; raised from 0.3-1.3 s when 32 demos came out 37.2 +- 5.5 steps against the
-            paper's 41.66 +- 5.69; that alone gave 38.0 +- 4.2).
-        transport_speed: Mean hand speed carrying the plate from clearance to above the
-            slot. People guiding a 7-DOF arm by a handle move 5-15 cm/s when carrying a
-            fragile object; the range spans a careful and a confident teacher (lowered from
-            7-13 cm/s in the same calibration; with both changes 32 demos measured
-            39.6 +- 4.8 steps).
+            takes hold of the arm and finds the slot (0.3-1.3 s: reaction time plus getting a
+            grip). An earlier calibration raised it to 0.8-2.0 s, but those lengths were
+            measured while every attempt after the first ran with the IK tick paused (the
+            hook bug fixed in ``SimRobot.reset``), so it is back at its reasoned range.
+        transport_speed: Mean hand speed carrying the plate from clearance over the rack and
+            down above the slot. People guiding a 7-DOF arm by a handle move 5-15 cm/s when
+            carrying a fragile object; 10-16 cm/s is the confident end, chosen because the
+            transport now also carries the plate over the standing plates and down (about
+            12 cm more path): with 8-14 cm/s, 8 demos measured 46.8 +- 4.9 steps, with
+            10-16 cm/s 44.3 +- 4.0 (paper: 41.66 +- 5.69).
         speed_jitter: Relative per-segment speed change (lognormal sigma): no two strokes of
             a hand run at the same pace.
         wobble: Relative amplitude of the within-segment speed wobble (hand tremor and
@@ -68,17 +72,21 @@ class TeacherParams:
         detour_sigma: Sideways offset of the transport's via point: people do not drag
             along straight lines, they bow around (and over) the rack.
         detour_lift: Range of the extra height of the via point (a person lifts the plate a
-            little more than needed over the tines).
-        approach_height: Height above the place pose where the person lines the plate up
-            with the slot before descending.
+            little more than needed over the plates standing in the rack).
+        approach_height: Height above the tine tops where the person lines the plate up
+            with the slot before descending (the plate must enter between the tines, so
+            that is where a person aims, not at the rails).
         overshoot: Fraction of the transport distance by which the hand arrives past the
             target (along the motion): a hand moving fast stops late.
         aim_sigma: Random aiming error above the slot, on top of the overshoot.
         descent_speed: Speed of the descent into the rack, slower than the transport
-            (fine positioning near contact).
-        contact_height: Height above the place pose at which the person stops, checks the
-            gap between the tines and corrects the remaining error.
+            (fine positioning near contact; 4-7 cm/s).
+        contact_height: Height above the tine tops at which the person stops, checks the
+            gap between the tines and corrects the remaining error (before the rim can
+            catch on a tine).
         contact_pause: How long that check takes.
+        slow_height: Height above the place pose from which the person slows down for the
+            last centimetres onto the rails.
         press_depth: Range of how far past the place pose the hand pushes down (the plate
             meets the rails; a person feels the contact and pushes a little).
         early_release_prob: Probability of opening the gripper before the plate touches the
@@ -94,19 +102,20 @@ class TeacherParams:
     """
 
     handle_rate_hz: float = 50.0
-    start_pause: tuple[float, float] = (0.8, 2.0)
-    transport_speed: tuple[float, float] = (0.06, 0.11)
+    start_pause: tuple[float, float] = (0.3, 1.3)
+    transport_speed: tuple[float, float] = (0.1, 0.16)
     speed_jitter: float = 0.2
     wobble: float = 0.3
     wobble_hz: float = 1.5
     detour_sigma: float = 0.03
     detour_lift: tuple[float, float] = (0.0, 0.04)
-    approach_height: float = 0.09
+    approach_height: float = 0.03
     overshoot: tuple[float, float] = (0.03, 0.12)
     aim_sigma: float = 0.006
-    descent_speed: tuple[float, float] = (0.035, 0.06)
-    contact_height: tuple[float, float] = (0.02, 0.035)
+    descent_speed: tuple[float, float] = (0.04, 0.07)
+    contact_height: tuple[float, float] = (0.005, 0.02)
     contact_pause: tuple[float, float] = (0.2, 0.8)
+    slow_height: tuple[float, float] = (0.02, 0.035)
     press_depth: tuple[float, float] = (0.0, 0.006)
     early_release_prob: float = 0.35
     early_release_height: tuple[float, float] = (0.005, 0.015)
@@ -125,6 +134,7 @@ class TeacherParams:
             "descent_speed",
             "contact_height",
             "contact_pause",
+            "slow_height",
             "press_depth",
             "early_release_height",
             "late_release_wait",
@@ -197,32 +207,44 @@ class SimulatedTeacher:
         session.start_recording()
         self._wait(session, self._u(p.start_pause))
 
-        # Transport: bow through a via point, arrive above the slot past the target.
-        above = _up(place, p.approach_height)
-        travel = above[:3, 3] - here[:3, 3]
+        # Transport: carry the plate across at the height it is held (over the plates
+        # standing in the rack), bowing through a via point, and arrive over the slot past
+        # the target; then lower it toward the slot, the aiming error still there.
+        assert scene.rack is not None
+        tines = scene.rack.tine_top - scene.rack.rail_height  # tine tops above the place pose
+        above = _up(place, tines + p.approach_height)
+        over = above.copy()
+        over[2, 3] = max(above[2, 3], here[2, 3])
+        travel = over[:3, 3] - here[:3, 3]
         direction = travel / max(float(np.linalg.norm(travel)), 1e-9)
-        aim = above.copy()
-        aim[:3, 3] += direction * self._u(p.overshoot) * float(np.linalg.norm(travel))
-        aim[:3, 3] += rng.normal(0.0, p.aim_sigma, 3) * np.array([1.0, 1.0, 0.3])
-        via = interpolate(here, aim, 0.5)
+        error = direction * self._u(p.overshoot) * float(np.linalg.norm(travel))
+        error += rng.normal(0.0, p.aim_sigma, 3) * np.array([1.0, 1.0, 0.3])
+        aim_over = over.copy()
+        aim_over[:3, 3] += error
+        via = interpolate(here, aim_over, 0.5)
         side = np.cross(direction, [0.0, 0.0, 1.0])
         side /= max(float(np.linalg.norm(side)), 1e-9)
         via[:3, 3] += side * rng.normal(0.0, p.detour_sigma)
         via[2, 3] += self._u(p.detour_lift)
-        speed = self._speed(p.transport_speed)
-        self._drag(session, here, via, speed)
-        self._drag(session, via, aim, self._speed(p.transport_speed))
+        self._drag(session, here, via, self._speed(p.transport_speed))
+        self._drag(session, via, aim_over, self._speed(p.transport_speed))
+        aim = above.copy()
+        aim[:3, 3] += error
+        self._drag(session, aim_over, aim, self._speed(p.transport_speed))
 
-        # Descend to near contact; the aiming error is still there, then corrected.
-        near = _up(place, self._u(p.contact_height))
-        near_off = near.copy()
-        near_off[:3, 3] += (aim[:3, 3] - above[:3, 3]) * rng.uniform(0.3, 0.7)
-        self._drag(session, aim, near_off, self._speed(p.descent_speed))
+        # Descend to just above the tine tops; the aiming error is still there, then corrected.
+        gap = _up(place, tines + self._u(p.contact_height))
+        gap_off = gap.copy()
+        gap_off[:3, 3] += (aim[:3, 3] - above[:3, 3]) * rng.uniform(0.3, 0.7)
+        self._drag(session, aim, gap_off, self._speed(p.descent_speed))
         self._wait(session, self._u(p.contact_pause))
         # Looking at the gap: re-aim at where the plate must go, as it sits in the hand now.
         place = start.place_pose_now(scene.tcp_pose(), scene.object_pose(start.plate))
-        near = _up(place, float(np.dot(near[:3, 3] - place[:3, 3], -place[:3, 2])))
-        self._drag(session, near_off, near, self._speed(p.descent_speed))
+        gap = _up(place, float(np.dot(gap[:3, 3] - place[:3, 3], -place[:3, 2])))
+        self._drag(session, gap_off, gap, self._speed(p.descent_speed))
+        # Lower it between the tines toward the rails.
+        near = _up(place, self._u(p.slow_height))
+        self._drag(session, gap, near, self._speed(p.descent_speed))
 
         # Final descent and release, early or late.
         final = _up(place, -self._u(p.press_depth))

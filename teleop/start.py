@@ -5,6 +5,11 @@ rim grasp), move compliant in rotation to the pregrasp, then to a clearance pose
 above the rack + N(0, 2.5 cm) per axis. None of this is recorded; the demonstration places the
 plate from there. The grasp pose doubles as the place pose: putting the hand back where it
 grasped puts the plate back in its slot.
+
+"Clear" means clear of the other plates, not only of the tines: a plate hangs about its own
+diameter below the hand, and the plates standing in the rack reach higher than the tines. The
+fixed pose is therefore as high as the tallest thing in the rack plus the held plate's hang
+plus a margin, and the carry goes straight up out of the slot before it goes across.
 """
 
 from __future__ import annotations
@@ -15,14 +20,16 @@ import mujoco
 import numpy as np
 
 from pvp.errors import ConfigError
-from pvp.placement import placement_status
+from pvp.placement import placement_status, plate_bottom
 from pvp.se3 import make_pose
 from pvp.sim.controller import MINIMAL, ROTATION_COMPLIANT, STIFF
 from pvp.sim.reference_grasps import plate_rim_grasp, pregrasp_of
 from pvp.sim.robot import SimRobot
 
-CLEARANCE_HEIGHT = 0.42  # metres: TCP height of the fixed clearance pose, well above the tines
 CLEARANCE_SIGMA = 0.025  # metres per axis (the paper's N(0, 2.5 cm))
+# Height by which the held plate's lowest point clears the tallest thing in the rack at the
+# noise-free clearance pose: two noise sigmas, so a draw 2 sigma low still clears it.
+CLEARANCE_MARGIN = 2 * CLEARANCE_SIGMA
 MIN_LIFT = 0.05  # metres the plate must rise with the hand for the start to count as held
 MIN_OPENING = 0.004  # metres between the pads: less means the fingers closed on nothing
 
@@ -55,10 +62,37 @@ class HeldStart:
         return self.plate_goal @ np.linalg.inv(in_hand)
 
 
-def fixed_clearance_pose(robot: SimRobot, orientation: np.ndarray) -> np.ndarray:
-    """The noise-free clearance pose: above the rack's centre, hand as when grasping."""
+def rack_top(robot: SimRobot, plate: str) -> float:
+    """Height of the highest point in the rack other than ``plate``: tines and plates' rims."""
+    scene = robot.scene
+    assert scene.rack is not None
+    top = scene.rack.tine_top
+    for spec in scene.config.rack.plates:
+        if spec.name != plate:
+            top = max(top, plate_top(scene, spec.name))
+    return top
+
+
+def plate_top(scene, name: str) -> float:
+    """Height of a plate's highest rim point (the mirror of :func:`plate_bottom`)."""
+    bottom = plate_bottom(scene, name)
+    return float(2 * scene.object_pose(name)[2, 3] - bottom[2])
+
+
+def fixed_clearance_pose(
+    robot: SimRobot, orientation: np.ndarray, plate: str, hang: float
+) -> np.ndarray:
+    """The noise-free clearance pose: above the rack's centre, hand as when grasping.
+
+    Args:
+        robot: The simulation (the other plates standing where they are now).
+        orientation: Hand orientation (3, 3).
+        plate: The held plate (left out of the obstacles).
+        hang: How far the held plate's lowest point is below the TCP, metres.
+    """
     cx, cy = robot.scene.config.rack.center
-    return make_pose(np.array([cx, cy, CLEARANCE_HEIGHT]), orientation)
+    height = rack_top(robot, plate) + hang + CLEARANCE_MARGIN
+    return make_pose(np.array([cx, cy, height]), orientation)
 
 
 def slot_of(robot: SimRobot, plate: str) -> str:
@@ -139,6 +173,7 @@ def grasp_to_clearance(
     goal = scene.object_pose(plate)
     z0 = goal[2, 3]
     grasp = plate_rim_grasp(scene, plate)
+    hang = float(grasp[2, 3] - plate_bottom(scene, plate)[2])
     robot.set_stiffness(STIFF)
     robot.gripper_target = 0.015
     robot.wait(0.2)
@@ -152,8 +187,12 @@ def grasp_to_clearance(
     # Clear of the tines now: stiff again, so the carry does not swing the plate in the hand.
     robot.set_stiffness(STIFF)
     robot.hold_current_pose()
-    clearance = fixed_clearance_pose(robot, grasp[:3, :3])
+    clearance = fixed_clearance_pose(robot, grasp[:3, :3], plate, hang)
     clearance[:3, 3] += rng.normal(0.0, sigma, 3)
+    # Straight up out of the rack first, then across at the clearance height.
+    up = pregrasp_of(grasp)
+    up[2, 3] = max(up[2, 3], clearance[2, 3])
+    robot.move_to(up, speed=0.06, settle=0.0)
     robot.move_to(clearance, speed=0.06, settle=0.2)
     robot.wait(0.2)
     lifted = scene.object_pose(plate)[2, 3] - z0
