@@ -32,10 +32,13 @@ def replay_episode(robot: SimRobot, episode: Episode, plate: str, dt: float = 0.
 
     The actions are composed from the first recorded pose (``T_{k+1} = T_k dT_k``); during
     each step the controller target moves linearly from ``T_k`` to ``T_{k+1}`` and the
-    gripper takes the action's command.
+    gripper takes the action's command. The controller runs as while teaching: stiff, its
+    null-space posture the arm's joints at the start (a teaching session starts from the arm
+    where it is), not whatever posture the controller last had.
     """
     robot.reset(np.asarray(episode.states[0]))
     robot.set_stiffness(STIFF)
+    robot.controller.posture[:] = robot.data.qpos[robot.scene.arm_qpos_adr]
     ee = np.asarray(episode.obs["ee_pose"][0])
     from pvp.se3 import pose_from_pos_quat
 

@@ -100,7 +100,7 @@ def test_stop_without_record_is_an_error(robot) -> None:
 
 
 def _successful_demo(robot, session):
-    """A simulated demo that placed the plate (about 2 in 3 do; try a few seeds)."""
+    """A simulated demo that placed the plate (most do; try a few seeds)."""
     for seed in range(8):
         session.release_arm()
         robot.reset()
@@ -150,20 +150,13 @@ def test_recorded_demo_composes_back_to_its_poses_and_round_trips(saved_demo) ->
     assert episode.attrs["plate"] == "green_plate"
 
 
-@pytest.mark.xfail(
-    reason=(
-        "open-loop replay of the measured 5 Hz poses does not yet reproduce the demo's "
-        "placement: the plate turns in the pinch differently during the first strokes "
-        "(see the issue 4 note)"
-    ),
-    strict=False,
-)
 def test_recorded_demo_replays_to_the_same_placement(robot, saved_demo) -> None:
     _, placed, final_bottom, path = saved_demo
     result = replay_episode(robot, open_dataset(path).episode(0), "green_plate")
     assert result.placement.success, result.placement.reason
     assert result.placement.target == placed.target
     # Replay tolerance: the plate's lowest rim point (what the slot holds; the plate may lean
-    # the other way against the tines) ends within 1.5 cm of where the demo left it.
+    # the other way against the tines) ends within 1.5 cm of where the demo left it, in the
+    # same slot. Measured on simulated demos of every plate: under 1 mm (docs/teleop.md).
     replayed = plate_bottom(robot.scene, "green_plate")
     assert np.linalg.norm(replayed - final_bottom) < 0.015
