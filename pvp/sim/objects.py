@@ -20,6 +20,7 @@ OBJECT_CONAFFINITY = 1
 RACK_RGBA = (0.62, 0.64, 0.68, 1.0)
 TABLE_RGBA = (0.55, 0.42, 0.3, 1.0)
 RIM_SEGMENTS = 24
+VESSEL_SEGMENTS = 32  # sides of a bowl's or cup's polygonal wall (see add_vessel)
 
 
 def _object_geom(body: mujoco.MjsBody, friction: float, **kwargs) -> mujoco.MjsGeom:
@@ -221,52 +222,69 @@ def add_vessel(
     wall: float,
     mass: float,
     flare: float,
-    segments: int = 16,
+    segments: int = VESSEL_SEGMENTS,
 ) -> mujoco.MjsBody:
-    """An open vessel (bowl or cup): a ring of wall boxes, a rounded lip and a bottom.
+    """An open vessel (bowl or cup): a polygonal wall of boxes, a rounded lip and a bottom.
 
     ``flare`` tilts the walls outward (radians): a bowl flares, a cup does not. The body's
-    origin is the bottom centre; the lip is at ``height``.
+    origin is the bottom centre; the lip is at ``height``, ``diameter`` is the lip's outer
+    diameter and ``wall`` the wall's thickness normal to its faces.
+
+    The wall is ``segments`` boxes, the sides of a regular polygonal frustum, each as wide as
+    its side is at the lip, so the outer faces meet there without gaps. (A flared side narrows
+    downwards; there neighbouring boxes overlap and stand proud of each other by up to
+    ``(r_top - r) * tan(pi / n) * sin(2 pi / n)``, 0.2 mm on the bowl 1 cm below the lip with
+    32 sides.) A finger pad (18 mm wide) bridging two sides sits at most
+    ``9 mm * tan(pi / n)`` off the surface, 0.9 mm with 32 sides: inside the tactile
+    membrane's depth, as on a round vessel; with 16 it read one or two columns. Boxes rather
+    than convex meshes, because MuJoCo's tactile sensor ignores mesh geoms. The wall stands
+    on the bottom disc, which alone touches the support (walls reaching down to z = 0 rested
+    on 16 edges at once: 60 contacts, and a physics step four times as costly).
     """
     body = spec.worldbody.add_body(name=name, pos=list(pos))
     body.add_freejoint(name=f"{name}_free")
     r_top = diameter / 2
-    r_bottom = r_top - height * np.tan(flare)
+    bottom_half = 0.004  # the bottom disc's half thickness
+    foot = bottom_half  # the wall starts inside the bottom disc
+    half_t = wall / (2 * np.cos(flare))  # half the wall's horizontal thickness
+    ring = r_top - half_t  # mid-surface at the lip (tangent distance of the polygon's sides)
+
+    def mid(z: float) -> float:
+        return ring - (height - z) * np.tan(flare)
+
+    tan_half = np.tan(np.pi / segments)
     step = 2 * np.pi / segments
+    z_c = (foot + height) / 2
     for k in range(segments):
         phi = k * step
-        r_mid = (r_top + r_bottom) / 2 - wall / 2
-        wall_len = height / np.cos(flare)
-        # rotate about z by phi, then tilt the wall outward about the tangent axis
-        qz = np.array(_quat_z(phi))
-        qtilt = np.array([np.cos(-flare / 2), 0.0, np.sin(-flare / 2), 0.0])
-        quat = _quat_mul(qz, qtilt)
+        # Rotate about z by phi, then tilt the wall outward about the tangent (local y) axis:
+        # a positive turn about y takes the box's long axis from +z towards +x (radially out).
+        quat = _quat_mul(
+            np.array(_quat_z(phi)), np.array([np.cos(flare / 2), 0.0, np.sin(flare / 2), 0.0])
+        )
         _object_geom(
             body,
             0.6,
             name=f"{name}_wall{k}",
             type=mujoco.mjtGeom.mjGEOM_BOX,
-            size=[wall / 2, r_mid * np.tan(step / 2) + 0.001, wall_len / 2],
-            pos=[r_mid * np.cos(phi), r_mid * np.sin(phi), height / 2],
+            size=[wall / 2, r_top * tan_half + 0.0002, (height - foot) / (2 * np.cos(flare))],
+            pos=[mid(z_c) * np.cos(phi), mid(z_c) * np.sin(phi), z_c],
             quat=quat.tolist(),
             rgba=list(rgba),
         )
-        ring = r_top - wall / 2
-        a, b = phi - step / 2, phi + step / 2
+        # The lip runs along the box's top edge (a side of the polygon at distance ``ring``
+        # from the axis), flush with both faces of the wall. A chord between the polygon's
+        # corners instead would stand proud of the inner face by ring * (1 - cos(step / 2))
+        # mid-facet (1.4 mm on a 16-sided bowl): a pad lying on that face touched only the lip.
+        centre = ring * np.array([np.cos(phi), np.sin(phi)])
+        along = ring * tan_half * np.array([-np.sin(phi), np.cos(phi)])
         _object_geom(
             body,
             0.6,
             name=f"{name}_lip{k}",
             type=mujoco.mjtGeom.mjGEOM_CAPSULE,
             size=[wall / 2, 0, 0],
-            fromto=[
-                ring * np.cos(a),
-                ring * np.sin(a),
-                height,
-                ring * np.cos(b),
-                ring * np.sin(b),
-                height,
-            ],
+            fromto=[*(centre - along), height, *(centre + along), height],
             rgba=list(rgba),
         )
     _object_geom(
@@ -274,8 +292,8 @@ def add_vessel(
         0.6,
         name=f"{name}_bottom",
         type=mujoco.mjtGeom.mjGEOM_CYLINDER,
-        size=[r_bottom, 0.004, 0],
-        pos=[0, 0, 0.004],
+        size=[mid(0.0) + half_t, bottom_half, 0],
+        pos=[0, 0, bottom_half],
         rgba=list(rgba),
     )
     body.mass = mass
