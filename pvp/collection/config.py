@@ -8,7 +8,7 @@ from dataclasses import dataclass, field
 from typing import Any, Literal
 
 from pvp.errors import ConfigError
-from pvp.grasping.planner import PlannerConfig
+from pvp.grasping.planner import PlannerConfig, table_planner
 from pvp.grasping.tactile import TactileConfig
 from pvp.noise import NoiseConfig
 from pvp.reversal import ReversalConfig
@@ -17,6 +17,7 @@ from pvp.sim.config import TASKS, SceneConfig
 Ablation = Literal["naive", "ccg", "ccg+tr"]
 ABLATIONS: tuple[str, ...] = ("naive", "ccg", "ccg+tr")
 DEFAULT_QUERIES = {"dishrack": "plates", "table": "objects"}
+DEFAULT_PLANNERS = {"dishrack": PlannerConfig, "table": table_planner}
 
 
 @dataclass(frozen=True)
@@ -40,7 +41,9 @@ class CollectionConfig:
         pose_log_hz: Rate of the retrieval pose log (120 Hz, the paper's encoder rate).
         max_regrasps: TR tries at most this many regrasps per grasp.
         open_margin: Per-finger opening beyond half the planned contact width (m).
-        planner: Grasp planner settings.
+        planner: Grasp planner settings. None: the task's default (``DEFAULT_PLANNERS``: the
+            table's bowl and cup are grasped on a flared or upright rim, see
+            :func:`~pvp.grasping.planner.table_planner`).
         tactile: TR thresholds.
         reversal: dt = 0.2 s and N = 5 release steps.
         noise_config: The augmentation sigmas (used when ``noise`` is on).
@@ -60,7 +63,7 @@ class CollectionConfig:
     pose_log_hz: float = 120.0
     max_regrasps: int = 3
     open_margin: float = 0.008
-    planner: PlannerConfig = field(default_factory=PlannerConfig)
+    planner: PlannerConfig | None = None
     tactile: TactileConfig = field(default_factory=TactileConfig)
     reversal: ReversalConfig = field(default_factory=ReversalConfig)
     noise_config: NoiseConfig = field(default_factory=NoiseConfig)
@@ -75,6 +78,8 @@ class CollectionConfig:
             )
         if not self.query:
             object.__setattr__(self, "query", DEFAULT_QUERIES[self.task])
+        if self.planner is None:
+            object.__setattr__(self, "planner", DEFAULT_PLANNERS[self.task]())
         if self.scene is None:
             object.__setattr__(self, "scene", SceneConfig(task=self.task))
         elif self.scene.task != self.task:

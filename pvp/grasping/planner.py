@@ -11,6 +11,7 @@ returns carries the sensing errors into the physics, which is what CCG and TR ar
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -79,6 +80,33 @@ class PlannerConfig:
             raise ConfigError(f"normal_neighbours must be in [3, 64], got {self.normal_neighbours}")
         if not 1 <= self.min_hits <= 3:
             raise ConfigError(f"min_hits must be 1, 2 or 3, got {self.min_hits}")
+
+
+def table_planner() -> PlannerConfig:
+    """Planner settings for the table task: rim grasps on a flared bowl and an upright cup.
+
+    A pad pair only lies flat on a vessel's wall when the closing axis follows the wall's
+    normal, and the approach is then perpendicular to it: tilted from vertical by the wall's
+    flare (the bowl's is about 26 degrees). The rack's 20-degree limit leaves only grasps whose
+    closing axis crosses the bowl's wall 10 degrees or more off its normal, which the pads
+    touch at one edge each (TR reads partial contact and rarely recovers). 35 degrees lets the
+    approach follow the wall.
+
+    The closing axis follows the estimated normal at the seed, so normal errors become a tilt
+    of the pads against the wall, and a tilt of more than about 3 degrees leaves one pad's
+    far end off the wall (beyond the 1 mm membrane). Two things bias those normals on a
+    vessel: noise (a smooth 6 cm wall affords 32 neighbours, which halves the median error
+    on the bowl's wall from 7.5 to 4 degrees) and the rounded lip, which pulls the normals of
+    seeds near it upward (on the cup, 14 degrees median within 8 mm of the lip, 3 below
+    14 mm). The rack's grasp depth (8-12 mm past the outline, for a plate's 28 mm band)
+    puts half the cup's contacts in that band; a vessel's wall is tall, so its pads go
+    14-18 mm past the lip, where the wall is flat and the pads lie on it.
+    """
+    base = PlannerConfig()
+    sampler = dataclasses.replace(
+        base.sampler, max_approach_angle_deg=35.0, grasp_depth=(0.014, 0.018)
+    )
+    return dataclasses.replace(base, sampler=sampler, normal_neighbours=32)
 
 
 def _balanced(candidates, points: np.ndarray, ids: np.ndarray, max_offset: float):
