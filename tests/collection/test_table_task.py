@@ -1,0 +1,88 @@
+"""The PvP cycle on the table task: the bowl onto the plate, the cup onto the coaster."""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+import pytest
+
+from pvp.collection.config import CollectionConfig
+from pvp.collection.cycle import Collector
+from pvp.grasping.planner import PlannerConfig, plan_grasp
+from pvp.placement import TABLE_TARGETS, placement_status
+from pvp.sim.config import SceneConfig
+from pvp.sim.scene import build_scene
+
+MAX_CYCLES = 5  # per object; a miss (TR let go) is retried, as in a collection run
+
+
+def test_table_task_has_its_own_planner_and_dishrack_keeps_the_default() -> None:
+    assert CollectionConfig().planner == PlannerConfig()
+    table = CollectionConfig(task="table").planner
+    assert table != PlannerConfig()
+    assert table.sampler.max_approach_angle_deg >= 30.0  # the bowl's wall flares 26 degrees
+
+
+def test_vessels_rest_on_their_bottoms_with_walls_flaring_outward() -> None:
+    scene = build_scene(SceneConfig(task="table"))
+    m, d = scene.model, scene.data
+    bowl = d.xpos[m.body("bowl").id].copy()
+    geom = np.zeros(1, np.int32)
+    out = np.array([1.0, 0.0, 0.0])
+    # A horizontal ray from the bowl's axis meets the wall farther out the higher it starts.
+    radii = [
+        mujoco.mj_ray(m, d, bowl + np.array([0.0, 0.0, h]), out, None, 1, -1, geom)
+        for h in (0.015, 0.035, 0.055)
+    ]
+    assert radii[0] < radii[1] < radii[2]
+    mujoco.mj_step(m, d, 200)
+    for name in ("bowl", "cup"):
+        body = m.body(name).id
+        touching = {
+            m.geom(g).name
+            for i in range(d.ncon)
+            for g in (d.contact.geom1[i], d.contact.geom2[i])
+            if m.geom_bodyid[g] == body
+        }
+        assert touching == {f"{name}_bottom"}
+
+
+def test_objects_query_plans_grasps_on_both_vessels() -> None:
+    cfg = CollectionConfig(task="table")
+    with Collector(cfg) as collector:
+        frame = collector.camera.capture()
+        objects = list(collector.scene.objects.values())
+        names = set()
+        for seed in range(8):
+            plan = plan_grasp(frame, objects, "objects", np.random.default_rng(seed), cfg.planner)
+            assert plan.num_pruned <= plan.num_candidates
+            names.add(plan.object_name)
+        assert names == {"bowl", "cup"}
+        for query, name in (("bowl", "bowl"), ("mug", "cup"), ("cup", "cup")):
+            plan = plan_grasp(frame, objects, query, np.random.default_rng(0), cfg.planner)
+            assert plan.object_name == name and plan.num_pruned >= 5
+
+
+@pytest.mark.parametrize("query", ["bowl", "cup"])
+def test_table_cycle_collects_and_places_back(query: str) -> None:
+    cfg = CollectionConfig(task="table", query=query, seed=0)
+    with Collector(cfg) as collector:
+        scene = collector.scene
+        name = query
+        start = scene.object_pose(name)
+        outcomes = []
+        for _ in range(MAX_CYCLES):
+            result = collector.run_cycle()
+            outcomes.append((result.outcome, result.reason))
+            if result.outcome != "miss":
+                break
+        assert result.outcome == "success", outcomes
+        assert result.object_name == name
+        assert result.attrs["placed_target"] == TABLE_TARGETS[name]
+        assert result.actions is not None and len(result.actions) > 20
+        # It truly rests on its support: upright, at its resting height, near where it was.
+        final = scene.object_pose(name)
+        assert np.degrees(np.arccos(np.clip(final[2, 2], -1, 1))) < 5.0
+        assert abs(final[2, 3] - start[2, 3]) < 0.003
+        assert np.linalg.norm(final[:2, 3] - start[:2, 3]) < 0.02
+        assert placement_status(scene, name).success
