@@ -84,17 +84,29 @@ def _plate_in_slot(scene: Scene, name: str) -> PlacementResult:
     return PlacementResult(False, None, "plate is outside every slot")
 
 
+def _touching(scene: Scene, a: str, b: str) -> bool:
+    """Whether any geom of body ``a`` is in contact with any geom of body ``b``."""
+    m, d = scene.model, scene.data
+    ia, ib = m.body(a).id, m.body(b).id
+    b1 = m.geom_bodyid[d.contact.geom1[: d.ncon]]
+    b2 = m.geom_bodyid[d.contact.geom2[: d.ncon]]
+    return bool(np.any(((b1 == ia) & (b2 == ib)) | ((b1 == ib) & (b2 == ia))))
+
+
 def _on_top(scene: Scene, name: str, support: str) -> PlacementResult:
     pose = scene.object_pose(name)
     tilt = np.degrees(np.arccos(np.clip(pose[2, 2], -1.0, 1.0)))
     if tilt > UPRIGHT_MAX_TILT_DEG:
         return PlacementResult(False, None, f"{name} tilted {tilt:.0f} deg")
-    base = scene.model.body(support).id
-    sup_xy = scene.data.xpos[base][:2]
-    # Horizontal tolerance: the support's radius (largest geom extent) less a margin.
-    geoms = [g for g in range(scene.model.ngeom) if scene.model.geom_bodyid[g] == base]
-    sup_radius = max(float(scene.model.geom_size[g][0]) for g in geoms)
-    if np.linalg.norm(pose[:2, 3] - sup_xy) > 0.6 * sup_radius:
+    m, d = scene.model, scene.data
+    base = m.body(support).id
+    sup_xy = d.xpos[base][:2]
+    # Over the support: the object's centre of mass lies above the support's top face (its
+    # radius, the largest geom extent), so the support carries it, and the two touch.
+    geoms = [g for g in range(m.ngeom) if m.geom_bodyid[g] == base]
+    sup_radius = max(float(m.geom_size[g][0]) for g in geoms)
+    com_xy = d.xipos[m.body(name).id][:2]
+    if np.linalg.norm(com_xy - sup_xy) > sup_radius or not _touching(scene, name, support):
         return PlacementResult(False, None, f"{name} is not over the {support}")
     sup_top = max(float(scene.data.geom_xpos[g][2] + scene.model.geom_size[g][1]) for g in geoms)
     if pose[2, 3] - sup_top > ON_TOP_MAX_GAP:

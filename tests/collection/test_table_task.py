@@ -86,3 +86,15 @@ def test_table_cycle_collects_and_places_back(query: str) -> None:
         assert abs(final[2, 3] - start[2, 3]) < 0.003
         assert np.linalg.norm(final[:2, 3] - start[:2, 3]) < 0.02
         assert placement_status(scene, name).success
+
+
+@pytest.mark.parametrize(("offset", "placed"), [(0.035, True), (0.07, False)])
+def test_cup_is_on_the_coaster_while_the_coaster_carries_it(offset: float, placed: bool) -> None:
+    scene = build_scene(SceneConfig(task="table"))
+    m, d = scene.model, scene.data
+    adr = m.jnt_qposadr[m.joint("cup_free").id]
+    d.qpos[adr + 1] -= offset  # along -y, away from the bowl
+    d.qpos[adr + 2] += 0.004
+    mujoco.mj_step(m, d, 500)
+    status = placement_status(scene, "cup")
+    assert status.success == placed, status.reason
