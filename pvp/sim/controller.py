@@ -91,7 +91,8 @@ class CartesianImpedanceController:
         self._jacp = np.zeros((3, model.nv))
         self._jacr = np.zeros((3, model.nv))
         self._jac = np.zeros((6, 7))
-        self._limits = np.asarray(TORQUE_LIMITS)
+        self._limits = np.asarray(TORQUE_LIMITS, dtype=float)
+        self._neg_limits = -self._limits
         self.posture = np.asarray(HOME_Q, dtype=float).copy()
         self.target_pos = np.zeros(3)
         self.target_rot = np.eye(3)
@@ -152,12 +153,11 @@ class CartesianImpedanceController:
         twist = (jac @ qvel).reshape(2, 3) @ r  # both halves in the TCP frame
         wrench_tcp = self._k * err - self._d * twist.reshape(6)
         w = self._wrench
-        w[:3] = r @ wrench_tcp[:3]
-        w[3:] = r @ wrench_tcp[3:]
-        tau = jac.T @ w
+        np.matmul(wrench_tcp.reshape(2, 3), r.T, out=w.reshape(2, 3))  # back to the world
 
         # Null space of J^T (damped pseudo-inverse): the posture pull cannot move the TCP.
-        # N v = v - J^T (J J^T + reg I)^-1 J v, solved by a Cholesky factorisation in place.
+        # N v = v - J^T (J J^T + reg I)^-1 J v, solved by a Cholesky factorisation in place;
+        # tau = J^T w + N pull = J^T (w - (J J^T + reg I)^-1 J pull) + pull.
         pull = cfg.nullspace_stiffness * (self.posture - qpos) - cfg.nullspace_damping * qvel
         jjt = self._jjt
         np.matmul(jac, jac.T, out=jjt)
@@ -165,8 +165,11 @@ class CartesianImpedanceController:
         mujoco.mju_cholFactor(jjt, 0.0)
         np.matmul(jac, pull, out=self._ns_rhs)
         mujoco.mju_cholSolve(self._ns_sol, jjt, self._ns_rhs)
-        tau += pull - jac.T @ self._ns_sol
+        w -= self._ns_sol
+        tau = jac.T @ w
+        tau += pull
         tau += data.qfrc_bias[dofs]
-        np.clip(tau, -self._limits, self._limits, out=tau)
+        np.minimum(tau, self._limits, out=tau)
+        np.maximum(tau, self._neg_limits, out=tau)
         self.last_torque = tau
         return tau
