@@ -20,6 +20,17 @@ from workbench.teach_app import TeachApp
 from workbench.teach_view import TeachView
 
 
+def _dismiss_notifications(browser: HeadlessBrowser) -> None:
+    """Close viser's toasts (headless Chromium renders WebGL in software and viser says so)."""
+    buttons = browser.page.locator("[class*='Notification'] button")
+    for _ in range(buttons.count()):
+        try:
+            buttons.first.click(timeout=2000)
+        except Exception:  # noqa: BLE001 - a toast that went away on its own is fine
+            break
+    time.sleep(0.5)
+
+
 def _free_port() -> int:
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
@@ -47,6 +58,7 @@ def take(out: Path, settle_s: float = 6.0) -> Path:
         with HeadlessBrowser(viewport=(1280, 800)) as browser:
             browser.open(f"http://127.0.0.1:{server.get_port()}", timeout_s=60)
             time.sleep(settle_s)  # software WebGL: let the meshes draw
+            _dismiss_notifications(browser)
             browser.screenshot(out)
         stop.set()
         thread.join(timeout=10)
