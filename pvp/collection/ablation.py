@@ -129,7 +129,7 @@ def bar_chart(rows: list[AblationRow], width: int = 640, height: int = 420) -> n
 
     img = np.full((height, width, 3), 255, dtype=np.uint8)
     left, right, top, bottom = 70, 30, 50, 60
-    top_value = max([r.failures for r in rows] + [1])
+    top_value = max([r.failures for r in rows] + [0]) + 1  # headroom for the value labels
     plot_h = height - top - bottom
     slot = (width - left - right) / max(len(rows), 1)
     colours = [(200, 80, 60), (230, 160, 40), (60, 140, 70)]
