@@ -23,7 +23,8 @@ def test_plan_records_l_and_k_and_stays_on_the_query(frame_and_objects) -> None:
     frame, objects, scene = frame_and_objects
     plan = plan_grasp(frame, objects, "green plate", np.random.default_rng(1))
     assert plan.object_name == "green_plate"
-    assert 1 <= plan.num_pruned <= plan.num_candidates
+    # Candidates are sampled on every plate; pruning to the green plate's mask drops the rest.
+    assert 1 <= plan.num_pruned < plan.num_candidates
     # Within a few centimetres of the plate's top rim (the sensing errors are millimetres).
     pose = scene.object_pose("green_plate")
     top = pose[2, 3] + 0.11
