@@ -20,6 +20,7 @@ OBJECT_CONAFFINITY = 1
 RACK_RGBA = (0.62, 0.64, 0.68, 1.0)
 TABLE_RGBA = (0.55, 0.42, 0.3, 1.0)
 RIM_SEGMENTS = 24
+PLATE_BAND_WIDTH = 0.028  # radial width of the flat band the finger pads grip, metres
 VESSEL_SEGMENTS = 32  # sides of a bowl's or cup's polygonal wall (see add_vessel)
 
 
@@ -54,7 +55,7 @@ def add_plate(
     radius = plate.diameter / 2.0
     rc = plate.rim_radius
     ring = radius - rc  # radius of the rim capsules' axis
-    band = 0.028  # radial width of the flat band the pads grip, metres
+    band = PLATE_BAND_WIDTH
     rgba = list(plate.rgba)
     angles = np.linspace(0.0, 2 * np.pi, RIM_SEGMENTS, endpoint=False)
     step = 2 * np.pi / RIM_SEGMENTS
@@ -69,13 +70,17 @@ def add_plate(
             fromto=[ring * np.cos(a), ring * np.sin(a), 0, ring * np.cos(b), ring * np.sin(b), 0],
             rgba=rgba,
         )
+        # Each band box is as wide as its sector at the band's outer edge, so neighbours
+        # overlap towards the centre and close the band's face. Boxes as wide as the sector at
+        # mid-band left notches up to 2.7 mm wide through the plate at the outer edge, beside
+        # the rounded rim: a fingertip that slid into one jammed there with ~700 N.
         r_mid = ring - band / 2
         _object_geom(
             body,
             plate.friction,
             name=f"{plate.name}_band{k}",
             type=mujoco.mjtGeom.mjGEOM_BOX,
-            size=[band / 2, r_mid * np.tan(step / 2) + 0.0005, rc * 0.98],
+            size=[band / 2, ring * np.tan(step / 2) + 0.0005, rc * 0.98],
             pos=[r_mid * np.cos(phi), r_mid * np.sin(phi), 0],
             quat=_quat_z(phi),
             rgba=rgba,

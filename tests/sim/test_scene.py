@@ -7,6 +7,7 @@ import pytest
 from pvp.errors import ConfigError, UnknownObjectError
 from pvp.placement import placement_status
 from pvp.sim.config import DEFAULT_PLATES, DishRackConfig, PlateSpec, SceneConfig
+from pvp.sim.objects import PLATE_BAND_WIDTH
 from pvp.sim.robot import SimRobot
 from pvp.sim.scene import build_scene
 
@@ -111,3 +112,42 @@ def test_unknown_object_lists_the_scene():
     scene = build_scene()
     with pytest.raises(UnknownObjectError, match="green_plate, blue_plate"):
         scene.object("teapot")
+
+
+def _inside_plate_geom(model: mujoco.MjModel, body: int, point: np.ndarray) -> bool:
+    """Whether ``point`` (plate body frame) lies inside one of the plate's collision geoms."""
+    for g in np.flatnonzero(model.geom_bodyid == body):
+        rot = np.zeros(9)
+        mujoco.mju_quat2Mat(rot, model.geom_quat[g])
+        local = rot.reshape(3, 3).T @ (point - model.geom_pos[g])
+        size = model.geom_size[g]
+        kind = model.geom_type[g]
+        if kind == mujoco.mjtGeom.mjGEOM_BOX and np.all(np.abs(local) <= size):
+            return True
+        if kind == mujoco.mjtGeom.mjGEOM_CAPSULE:
+            along = np.clip(local[2], -size[1], size[1])
+            if np.linalg.norm(local - [0.0, 0.0, along]) <= size[0]:
+                return True
+        if kind == mujoco.mjtGeom.mjGEOM_CYLINDER:
+            if np.hypot(local[0], local[1]) <= size[0] and abs(local[2]) <= size[1]:
+                return True
+    return False
+
+
+def test_the_band_the_pads_grip_has_no_holes():
+    # Just beneath either face, every point of the band lies inside the plate: a gap between
+    # band boxes lets a fingertip slide into the plate and jam there.
+    scene = build_scene()
+    model = scene.model
+    for plate in scene.config.rack.plates:
+        ring = plate.diameter / 2 - plate.rim_radius
+        depth = plate.rim_radius * 0.98 - 0.0005
+        body = model.body(plate.name).id
+        holes = [
+            (r, phi)
+            for r in np.linspace(ring - PLATE_BAND_WIDTH + 0.001, ring, 12)
+            for phi in np.linspace(0.0, 2 * np.pi, 480, endpoint=False)
+            for z in (depth, -depth)
+            if not _inside_plate_geom(model, body, np.array([r * np.cos(phi), r * np.sin(phi), z]))
+        ]
+        assert not holes, f"{plate.name}: {len(holes)} holes, e.g. r, phi = {holes[0]}"
