@@ -128,9 +128,9 @@ def _inside_plate_geom(model: mujoco.MjModel, body: int, point: np.ndarray) -> b
             along = np.clip(local[2], -size[1], size[1])
             if np.linalg.norm(local - [0.0, 0.0, along]) <= size[0]:
                 return True
-        if kind == mujoco.mjtGeom.mjGEOM_CYLINDER:
-            if np.hypot(local[0], local[1]) <= size[0] and abs(local[2]) <= size[1]:
-                return True
+        in_disc = np.hypot(local[0], local[1]) <= size[0] and abs(local[2]) <= size[1]
+        if kind == mujoco.mjtGeom.mjGEOM_CYLINDER and in_disc:
+            return True
     return False
 
 
