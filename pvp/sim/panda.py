@@ -81,6 +81,12 @@ LINK_INERTIALS: tuple[tuple[float, tuple[float, ...], tuple[float, ...]], ...] =
 HAND_MASS = 0.73
 FINGER_MASS = 0.015
 FINGER_TRAVEL = 0.04  # metres per finger; the hand opens 0.08 m
+# Each finger is driven through a spindle, so the drive's rotor inertia, reflected onto the
+# slide, outweighs the 15 g finger. It also bounds how far the 20 N drive throws a finger in
+# one 2 ms step when the solver lets a pad's contact go slack for that step: 0.2 mm with
+# 0.15 kg, 1.8 mm with 0.02 kg (tests/sim/test_gripper.py), deep enough that the stiff
+# contacts then jammed the pad inside the plate.
+FINGER_ARMATURE = 0.15
 
 ARM_RGBA = (0.92, 0.92, 0.95, 1.0)
 DARK_RGBA = (0.2, 0.2, 0.22, 1.0)
@@ -290,7 +296,7 @@ def _add_hand(spec: mujoco.MjSpec, link7: mujoco.MjsBody, hand: HandGeometry) ->
             range=[0.0, FINGER_TRAVEL],
             limited=mujoco.mjtLimited.mjLIMITED_TRUE,
             damping=5.0,
-            armature=0.02,
+            armature=FINGER_ARMATURE,
         )
         slide.solref_limit = [0.004, 1.0]  # the default limit lets 40 N push 7 mm past it
         body_geom = _arm_geom(
