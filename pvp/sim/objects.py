@@ -74,13 +74,16 @@ def add_plate(
         # overlap towards the centre and close the band's face. Boxes as wide as the sector at
         # mid-band left notches up to 2.7 mm wide through the plate at the outer edge, beside
         # the rounded rim: a fingertip that slid into one jammed there with ~700 N.
+        # The band is a hair thinner than the rim: its crown stands 0.035 mm proud of the
+        # band's faces, so a pinch on the crown touches the band as well. At 0.14 mm proud, the
+        # pads of a deep grasp rested on the crown alone and read a 3-row strip, not the band.
         r_mid = ring - band / 2
         _object_geom(
             body,
             plate.friction,
             name=f"{plate.name}_band{k}",
             type=mujoco.mjtGeom.mjGEOM_BOX,
-            size=[band / 2, ring * np.tan(step / 2) + 0.0005, rc * 0.98],
+            size=[band / 2, ring * np.tan(step / 2) + 0.0005, rc * 0.995],
             pos=[r_mid * np.cos(phi), r_mid * np.sin(phi), 0],
             quat=_quat_z(phi),
             rgba=rgba,
