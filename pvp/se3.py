@@ -144,20 +144,6 @@ def angle_between(r_a: np.ndarray, r_b: np.ndarray) -> float:
     return float(np.arccos(np.clip(c, -1.0, 1.0)))
 
 
-def slerp(q0: np.ndarray, q1: np.ndarray, s: float) -> np.ndarray:
-    """Spherical linear interpolation between unit quaternions, s in [0, 1]."""
-    q0 = np.asarray(q0, dtype=float)
-    q1 = np.asarray(q1, dtype=float)
-    dot = float(np.dot(q0, q1))
-    if dot < 0.0:  # take the shorter arc
-        q1, dot = -q1, -dot
-    if dot > 1.0 - 1e-9:
-        q = q0 + s * (q1 - q0)
-        return q / np.linalg.norm(q)
-    omega = np.arccos(dot)
-    return (np.sin((1 - s) * omega) * q0 + np.sin(s * omega) * q1) / np.sin(omega)
-
-
 class PoseInterpolator:
     """Poses between ``a`` (s=0) and ``b`` (s=1): linear in translation, slerp in rotation.
 
