@@ -43,7 +43,9 @@ def test_episode_layout(one_episode: Path) -> None:
     # N = 5 release steps: identity pose, gripper open; before them the gripper is closed.
     np.testing.assert_array_equal(ep.actions[-5:], np.zeros((5, 7)))
     assert np.all(ep.actions[:-5, 6] == 1.0)
-    assert 1 <= ep.attrs["num_pruned"] <= ep.attrs["num_candidates"]
+    # L and K are recorded: the query "plates" keeps the plates' candidates (K >= 1) and
+    # prunes those sampled on the rack and the table (K < L).
+    assert 1 <= ep.attrs["num_pruned"] < ep.attrs["num_candidates"]
     # The demo length follows from the retrieval: M_bar = ceil(duration / 0.2) steps + N.
     m_bar = int(np.ceil(ep.attrs["retrieval_seconds"] / 0.2 - 1e-9))
     assert t == m_bar + 5
