@@ -20,6 +20,7 @@ Sampling, per seed point p with outward normal n (see :func:`sample_grasps`):
 
 from __future__ import annotations
 
+import itertools
 import logging
 from dataclasses import dataclass, field
 from typing import Literal
@@ -233,16 +234,40 @@ class GraspPlan:
     score: float = 0.0
 
 
+_BATCH = 256  # seeds per first-stage batch: large enough to amortise, small enough to stop early
+
+
 def _unit(v: np.ndarray) -> np.ndarray:
     return np.asarray(v, dtype=np.float64) / np.linalg.norm(v)
 
 
-def _rotate_about(v: np.ndarray, axis: np.ndarray, angle: float) -> np.ndarray:
-    return se3.rotvec_to_matrix(axis * angle) @ v
+def _rows_dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Row-wise dot products of two (N, 3) arrays."""
+    return np.einsum("ij,ij->i", a, b)
+
+
+@dataclass(frozen=True)
+class _Early:
+    """What the first stage found for the seeds that passed it (one row per seed)."""
+
+    seeds: np.ndarray  # (S,) point indices
+    exits: np.ndarray  # (S, 3) exit points q
+    cos_exit: np.ndarray  # (S,) cosine between the closing line and q's normal
+    y: np.ndarray  # (S, 3) closing axis
+    z: np.ndarray  # (S, 3) approach
+    cos_app: np.ndarray  # (S,) cosine between approach and the preferred direction
+    depths: np.ndarray  # (S,) TCP distance past the outline
 
 
 class _Sampler:
-    """Per-call state: the cloud, its normals and ids, and the config."""
+    """Per-call state: the cloud, its normals and ids, and the config.
+
+    A candidate is checked in two stages. The first (:meth:`first_stage`) runs on a batch of
+    seeds at once and looks at few points: the exit point, the closing axis, the approach and
+    its angle, and a bound of the depth check. On a packed rack more than nine seeds in ten
+    fail it. The survivors go one by one through :meth:`finish`, which looks at the whole
+    neighbourhood the hand can touch.
+    """
 
     def __init__(
         self,
@@ -250,10 +275,14 @@ class _Sampler:
         normals: np.ndarray,
         ids: np.ndarray,
         cfg: GraspSamplerConfig,
+        exhaustive: bool = False,
     ) -> None:
-        self.all_points = points
-        self.all_normals = normals
-        self.all_ids = ids
+        """Index the cloud.
+
+        Args:
+            exhaustive: Look for exits in one ball of the whole reach and skip the depth
+                bound: the slow reference the tests hold the two shortcuts to.
+        """
         self.points, self.normals, self.ids = points, normals, ids
         self.tree = cKDTree(points)
         self.cfg = cfg
@@ -261,33 +290,122 @@ class _Sampler:
         self.pref = _unit(np.asarray(cfg.approach_direction))
         self.pref_x = _unit(np.asarray(cfg.preferred_x))
         self.cos_max_approach = float(np.cos(np.deg2rad(cfg.max_approach_angle_deg)))
-        # Every exit point lies within this distance of its seed (at most max_width -
-        # width_clearance along -n and contact_radius off the ray): the first checks of a
-        # candidate need only these points, the full neighbourhood only the survivors.
-        self.exit_reach = float(np.hypot(cfg.max_width - cfg.width_clearance, cfg.contact_radius))
+        longest = cfg.max_width - cfg.width_clearance
+        # Balls along -n covering every point within contact_radius of the ray between
+        # min_width and the longest width: centres ``step`` apart, radius to a gap's corner.
+        step = 2.0 * cfg.contact_radius
+        self._ray_steps = np.linspace(
+            cfg.min_width, longest, max(2, int(np.ceil((longest - cfg.min_width) / step)) + 1)
+        )
+        gap = self._ray_steps[1] - self._ray_steps[0]
+        self._ray_radius = float(np.hypot(gap / 2, cfg.contact_radius)) + 1e-6
+        self._depth_probe = 0.02  # radius (m) of the ball the depth bound looks in
+        if exhaustive:
+            self._ray_steps = np.zeros(1)
+            self._ray_radius = float(np.hypot(longest, cfg.contact_radius)) + 1e-6
+            self._depth_probe = 0.0
 
-    def exit_point(self, i: int) -> tuple[np.ndarray, float] | None:
-        """The antipodal exit point along -n from seed i and its normal's cosine, or None."""
+    def _pairs(self, centres: np.ndarray, radius: float | None = None):
+        """(point, seed row) pairs: the points within ``radius`` of any of a seed's centres.
+
+        Args:
+            centres: (B, J, 3) J ball centres per seed.
+            radius: Ball radius (default: the ray balls').
+        """
+        b, j = centres.shape[:2]
+        r = self._ray_radius if radius is None else radius
+        balls = self.tree.query_ball_point(centres.reshape(-1, 3), r)
+        counts = np.fromiter((len(x) for x in balls), dtype=np.int64, count=len(balls))
+        near = np.fromiter(itertools.chain.from_iterable(balls), dtype=np.int64, count=counts.sum())
+        row = np.repeat(np.arange(b * j) // j, counts)
+        return near, row
+
+    def _opening(self, width: np.ndarray) -> np.ndarray:
+        """How far the hand opens for each contact width (never beyond its largest opening)."""
         cfg = self.cfg
-        p, n = self.points[i], self.normals[i]
-        same = self.ids == self.ids[i]
-        v = self.points[same] - p  # (M, 3)
-        s = -(v @ n)  # distance along -n
-        perp = np.linalg.norm(v + s[:, None] * n, axis=1)
+        if cfg.opening == "max":
+            return np.full_like(width, cfg.max_width)
+        return np.minimum(width + cfg.width_clearance, cfg.max_width)
+
+    def first_stage(self, seeds: np.ndarray, spreads: np.ndarray, depths: np.ndarray) -> _Early:
+        """The checks that need only each seed's exit neighbourhood, for a batch of seeds.
+
+        Args:
+            seeds: (B,) point indices.
+            spreads: (B,) standard-normal draws that turn each approach about its closing axis.
+            depths: (B,) TCP distance past the outline, one per seed.
+        """
+        cfg = self.cfg
+        finite = np.isfinite(self.normals[seeds]).all(axis=1)
+        seeds, spreads, depths = seeds[finite], spreads[finite], depths[finite]
+        p, n = self.points[seeds], self.normals[seeds]
+        # Candidate exits lie in a thin cylinder along -n: cover it with small balls strung
+        # along the ray, far fewer points than one ball of the whole reach.
+        near, row = self._pairs(p[:, None, :] - self._ray_steps[None, :, None] * n[:, None, :])
+        same = self.ids[near] == self.ids[seeds][row]
+        near, row = near[same], row[same]
+
+        # 1. The exit: the nearest point along -n, near the ray, antipodal with the seed.
+        v = self.points[near] - p[row]
+        s = -_rows_dot(v, n[row])  # distance along -n
+        perp = np.linalg.norm(v + s[:, None] * n[row], axis=1)
         ok = (s >= cfg.min_width) & (s <= cfg.max_width - cfg.width_clearance)
         ok &= perp <= cfg.contact_radius
-        if ok.any():
-            cand = np.flatnonzero(ok)
-            d = v[cand] / np.linalg.norm(v[cand], axis=1, keepdims=True)  # p -> q directions
-            nq = self.normals[same][cand]
-            anti = (-(d @ n) >= self.cos_cone) & (np.einsum("ij,ij->i", d, nq) >= self.cos_cone)
-            if anti.any():
-                k = np.argmin(np.where(anti, s[cand], np.inf))  # the first exit along the ray
-                return self.points[same][cand[k]], float(d[k] @ nq[k])
+        dist = np.linalg.norm(v, axis=1)
+        d = v / np.where(dist > 0.0, dist, 1.0)[:, None]  # p -> q directions
+        cos_q = _rows_dot(d, self.normals[near])
+        ok &= (-_rows_dot(d, n[row]) >= self.cos_cone) & (cos_q >= self.cos_cone)
+        exits = np.full_like(p, np.nan)
+        cos_exit = np.full(len(seeds), np.nan)
+        valid = np.flatnonzero(ok)
+        order = valid[np.lexsort((s[valid], row[valid]))]  # by seed, then along the ray
+        first = order[np.r_[True, row[order][1:] != row[order][:-1]]] if len(order) else order
+        exits[row[first]] = self.points[near[first]]
+        cos_exit[row[first]] = cos_q[first]
+        unseen = np.isnan(cos_exit)
         if cfg.occluded_thickness is not None:
             # Unseen exit: assume it, at the cone's edge so that seen pairs score higher.
-            return p - cfg.occluded_thickness * n, self.cos_cone
-        return None
+            exits[unseen] = p[unseen] - cfg.occluded_thickness * n[unseen]
+            cos_exit[unseen] = self.cos_cone
+            unseen[:] = False
+
+        # 2. The approach: the preferred direction made perpendicular to y, spread about y.
+        with np.errstate(invalid="ignore", divide="ignore"):  # rows without an exit are NaN
+            width = np.linalg.norm(p - exits, axis=1)
+            y = (p - exits) / width[:, None]
+            z0 = self.pref - (y @ self.pref)[:, None] * y
+            z0_norm = np.linalg.norm(z0, axis=1)
+            z0 = z0 / z0_norm[:, None]
+            angle = np.deg2rad(cfg.approach_spread_deg) * spreads
+            # z0 is perpendicular to y, so turning it about y is a rotation in their plane.
+            z = z0 * np.cos(angle)[:, None] + np.cross(y, z0) * np.sin(angle)[:, None]
+            z /= np.linalg.norm(z, axis=1, keepdims=True)
+            cos_app = z @ self.pref
+            alive = ~unseen & (z0_norm >= 1e-6) & (cos_app >= self.cos_max_approach)
+
+        # 3. Depth, bounded: a point of the object in the hand's slab more than
+        # pad_length / 2 + depth before the contacts along +z means the TCP cannot reach them.
+        # Looking only near the first point where that is so can miss such points (finish()
+        # then rejects the seed), never invent one.
+        def survivors() -> _Early:
+            a = alive
+            return _Early(seeds[a], exits[a], cos_exit[a], y[a], z[a], cos_app[a], depths[a])
+
+        centre = 0.5 * (p + exits)
+        limit = cfg.pad_length / 2 + depths
+        if self._depth_probe == 0.0:
+            return survivors()
+        watch = np.where(alive[:, None], centre - (limit + self._depth_probe)[:, None] * z, 0.0)
+        near, row = self._pairs(watch[:, None, :], self._depth_probe)
+        keep = alive[row] & (self.ids[near] == self.ids[seeds][row])
+        near, row = near[keep], row[keep]
+        rel = self.points[near] - centre[row]
+        half = self._opening(width) / 2 + cfg.finger_thickness
+        slab = np.abs(_rows_dot(rel, np.cross(y, z)[row])) <= cfg.pad_width / 2
+        slab &= np.abs(_rows_dot(rel, y[row])) <= half[row]
+        too_high = slab & (_rows_dot(rel, z[row]) < -limit[row])
+        alive[row[too_high]] = False
+        return survivors()
 
     def pad_fill(self, rel: np.ndarray, tcp_z: float) -> float:
         """Fraction of a 4 x 4 grid over the pad (x by z) holding points of the object."""
@@ -297,72 +415,28 @@ class _Sampler:
         ok = (gx >= 0) & (gx < 4) & (gz >= 0) & (gz < 4)
         return len(np.unique(gx[ok] * 4 + gz[ok])) / 16.0
 
-    def _focus(self, seed: int, radius: float) -> None:
-        """Restrict the working cloud to the points within ``radius`` of the seed (which
-        becomes index 0)."""
-        near = np.asarray(self.tree.query_ball_point(self.all_points[seed], radius), dtype=np.int64)
-        near = np.concatenate([[seed], near[near != seed]])
-        self.points = self.all_points[near]
-        self.normals = self.all_normals[near]
-        self.ids = self.all_ids[near]
-
-    def candidate(self, i: int, rng: np.random.Generator) -> tuple | None:
-        """One candidate from seed i, or None when it fails a check."""
+    def finish(self, early: _Early, k: int) -> tuple | None:
+        """The rest of the checks for the k-th survivor of the first stage, or None."""
         cfg = self.cfg
-        if not np.isfinite(self.all_normals[i]).all():
-            return None
-        seed = i
-        # First only the points an exit can be among (the exit point is then exactly the one
-        # the full neighbourhood gives); most seeds fail before the full neighbourhood matters.
-        self._focus(seed, self.exit_reach + 1e-6)
-        i = 0
-        p, n = self.points[i], self.normals[i]
-        found = self.exit_point(i)
-        if found is None:
-            return None
-        q, cos_q = found
+        seed = int(early.seeds[k])
+        p, n, q = self.points[seed], self.normals[seed], early.exits[k]
+        y, z, cos_app = early.y[k], early.z[k], float(early.cos_app[k])
         width = float(np.linalg.norm(p - q))
-        y = (p - q) / width
         centre = 0.5 * (p + q)
-        # Approach: the preferred direction made perpendicular to y, then spread about y.
-        z0 = self.pref - (self.pref @ y) * y
-        if np.linalg.norm(z0) < 1e-6:
-            return None
-        z0 = _unit(z0)
-        spread = np.deg2rad(cfg.approach_spread_deg) * rng.standard_normal()
-        z = _unit(_rotate_about(z0, y, spread))
-        cos_app = float(z @ self.pref)
-        if cos_app < self.cos_max_approach:
-            return None
         x = np.cross(y, z)
         basis = np.stack([x, y, z], axis=1)
-        opening = cfg.max_width if cfg.opening == "max" else width + cfg.width_clearance
-        half = min(opening, cfg.max_width) / 2 + cfg.finger_thickness
-        # The outline among these points can only lie lower than the true one (a subset of
-        # the object): if the TCP would already sit too far past it, the seed is out. (The
-        # depth is drawn exactly when the full check would draw it: when the object is seen
-        # in the slab.)
-        rel = (self.points - centre) @ basis
+        opening = float(self._opening(np.array([width]))[0])
+        half = opening / 2 + cfg.finger_thickness
+        # Only the seed's neighbourhood matters: the hand's fingers and the palm behind them.
+        near = np.asarray(self.tree.query_ball_point(p, cfg.neighbourhood_radius), dtype=np.int64)
+        rel = (self.points[near] - centre) @ basis  # hand-frame coordinates
         slab = (np.abs(rel[:, 0]) <= cfg.pad_width / 2) & (np.abs(rel[:, 1]) <= half)
-        own = slab & (self.ids == self.ids[i])
-        depth = None
-        if own.any():
-            depth = rng.uniform(*cfg.grasp_depth)
-            if float(rel[own, 2].min()) + depth < -cfg.pad_length / 2:
-                return None
-        # Only the seed's neighbourhood matters for the rest (index 0 is the seed itself).
-        self._focus(seed, cfg.neighbourhood_radius)
-        # Hand-frame coordinates of the cloud around the centre.
-        rel = (self.points - centre) @ basis  # (N, 3)
-        slab = (np.abs(rel[:, 0]) <= cfg.pad_width / 2) & (np.abs(rel[:, 1]) <= half)
-        same = self.ids == self.ids[i]
+        same = self.ids[near] == self.ids[seed]
         own = slab & same
         if not own.any():
             return None
         outline = float(rel[own, 2].min())  # first point of the object met along +z
-        if depth is None:
-            depth = rng.uniform(*cfg.grasp_depth)
-        tcp_z = outline + depth
+        tcp_z = outline + float(early.depths[k])
         if abs(tcp_z) > cfg.pad_length / 2:  # contacts (at z = 0) must touch the pads
             return None
         reach = tcp_z + cfg.pad_length / 2  # fingertips' depth in the hand frame
@@ -373,17 +447,18 @@ class _Sampler:
         swept = slab & (rel[:, 2] <= reach)
         if (swept & ~same).any() or (swept & same & ~between).any():
             return None
+        # y = (p - q)/|p - q|, so y.n is the cosine at the seed (before any turn).
+        anti = min(float(y @ n), float(early.cos_exit[k]))
         if x @ self.pref_x < -1e-9 or (abs(x @ self.pref_x) <= 1e-9 and y[1] > 0.0):
             x, y = -x, -y  # the same grasp turned 180 degrees about z
         pose = se3.make_pose(centre + tcp_z * z, np.stack([x, y, z], axis=1))
-        anti = min(float(y @ n), cos_q)  # y = (p - q)/|p - q|, so y.n = -(d.n) for d = p->q
         anti_q = (anti - self.cos_cone) / (1.0 - self.cos_cone)
         app_q = (cos_app - self.cos_max_approach) / (1.0 - self.cos_max_approach)
         width_q = 1.0 - width / cfg.max_width
         score = 0.4 * anti_q + 0.25 * app_q + 0.15 * width_q + 0.2 * fill
         score = float(np.clip(score, 0.0, 1.0))
         contacts = np.stack([p, q]) if pose[:3, 1] @ (p - q) > 0 else np.stack([q, p])
-        return pose, width, score, contacts, int(self.ids[i]), min(opening, cfg.max_width)
+        return pose, width, score, contacts, int(self.ids[seed]), opening
 
 
 def _near_outline(
@@ -456,16 +531,22 @@ def sample_grasps(
         steep = np.abs(nrm[seeds] @ pref) > np.sin(limit) + 1e-9
         seeds = seeds[~steep] if (~steep).any() else seeds
     sampler = _Sampler(pts, nrm, ids, cfg)
-    found = []
-    order = rng.choice(seeds, size=cfg.max_attempts, replace=len(seeds) < cfg.max_attempts)
+    attempts = cfg.max_attempts
+    order = rng.choice(seeds, size=attempts, replace=len(seeds) < attempts)
+    spreads = rng.standard_normal(attempts)  # one approach spread and one depth per attempt
+    depths = rng.uniform(*cfg.grasp_depth, size=attempts)
+    found: list[tuple] = []
     tried = 0
-    for i in order:
-        tried += 1
-        cand = sampler.candidate(int(i), rng)
-        if cand is not None:
-            found.append(cand)
-            if len(found) == cfg.num_candidates:
-                break
+    while tried < attempts and len(found) < cfg.num_candidates:
+        batch = slice(tried, tried + _BATCH)
+        early = sampler.first_stage(order[batch], spreads[batch], depths[batch])
+        tried = min(attempts, tried + _BATCH)
+        for k in range(len(early.seeds)):
+            cand = sampler.finish(early, k)
+            if cand is not None:
+                found.append(cand)
+                if len(found) == cfg.num_candidates:
+                    break
     logger.debug("antipodal sampler: %d candidates from %d seeds", len(found), tried)
     if not found:
         return GraspCandidates.empty()

@@ -2,12 +2,15 @@
 
 from __future__ import annotations
 
+from functools import partial
+
 import cv2
 import numpy as np
 import pytest
 
 from pvp import se3
 from pvp.errors import ConfigError, PvpError
+from pvp.grasping import antipodal
 from pvp.grasping.antipodal import (
     GraspSamplerConfig,
     NoGraspError,
@@ -170,6 +173,64 @@ def test_occluded_thickness_lets_a_single_face_be_grasped() -> None:
     assert len(cands) > 50
     np.testing.assert_allclose(cands.widths, 0.015)
     assert np.abs(cands.poses[:, :3, 1] @ np.array([1.0, 0, 0])).min() > 0.999
+
+
+def _leaning_plates_cloud(rng: np.random.Generator):
+    """Three plates leaning 11 degrees, 4 cm apart, with noisy points and normals."""
+    axis = se3.rotvec_to_matrix(np.array([0.0, np.deg2rad(11.0), 0.0])) @ np.array([1.0, 0, 0])
+    clouds = [disc_cloud(CENTRE + [0.04 * k, 0.0, 0.0], axis, RADIUS, THICK) for k in range(3)]
+    pts = np.concatenate([c[0] for c in clouds]) + rng.normal(0.0, 5e-4, (1, 3))
+    pts = pts + rng.normal(0.0, 5e-4, pts.shape)
+    nrm = np.concatenate([c[1] for c in clouds]) + rng.normal(0.0, 0.05, pts.shape)
+    nrm /= np.linalg.norm(nrm, axis=1, keepdims=True)
+    ids = np.concatenate([np.full(len(c[0]), k) for k, c in enumerate(clouds)])
+    return pts, nrm, ids
+
+
+@pytest.mark.parametrize(
+    "case",
+    ["plates", "plates, back faces hidden", "box", "cylinder"],
+)
+def test_the_first_stage_shortcuts_change_no_candidate(case: str, monkeypatch) -> None:
+    """The batched first stage looks at few points (balls strung along the ray, and a probe
+    of the depth bound). Against the exhaustive reference (one ball of the whole reach, no
+    bound, every other seed checked in full) it must only save work: same candidates."""
+    rng = np.random.default_rng(11)
+    cfg = GraspSamplerConfig(num_candidates=400, max_attempts=1500)
+    ids = None
+    if case.startswith("plates"):
+        pts, nrm, ids = _leaning_plates_cloud(rng)
+        cfg = GraspSamplerConfig(num_candidates=400, max_attempts=1500, opening="fit")
+        if "hidden" in case:
+            front = nrm[:, 0] > 0.5
+            pts, nrm, ids = pts[front], nrm[front], ids[front]
+            cfg = GraspSamplerConfig(
+                num_candidates=400, max_attempts=1500, opening="fit", occluded_thickness=0.015
+            )
+    elif case == "box":
+        pts, nrm = box_cloud(np.array([0.4, 0.1, 0.05]), np.array([0.05, 0.05, 0.10]))
+    else:
+        pts, nrm = cylinder_cloud(np.array([0.3, -0.2, 0.0]), 0.03, 0.09)
+
+    checked = {"n": 0}
+    finish = antipodal._Sampler.finish
+
+    def counted(self, early, k):
+        checked["n"] += 1
+        return finish(self, early, k)
+
+    monkeypatch.setattr(antipodal._Sampler, "finish", counted)
+    fast = sample_grasps(pts, nrm, np.random.default_rng(3), cfg, ids)
+    fast_checks = checked["n"]
+    checked["n"] = 0
+    monkeypatch.setattr(antipodal, "_Sampler", partial(antipodal._Sampler, exhaustive=True))
+    slow = sample_grasps(pts, nrm, np.random.default_rng(3), cfg, ids)
+    assert len(fast) > 10
+    assert len(fast) == len(slow)
+    np.testing.assert_array_equal(fast.poses, slow.poses)
+    np.testing.assert_array_equal(fast.scores, slow.scores)
+    np.testing.assert_array_equal(fast.contacts, slow.contacts)
+    assert checked["n"] > fast_checks  # the depth bound did reject seeds early
 
 
 @pytest.mark.parametrize(
