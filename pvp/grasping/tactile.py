@@ -10,6 +10,16 @@ Active taxels are counted, not summed: the depth reading depends on force and co
 the count on how much of the pad the object covers. A shallow grasp covers only the first rows
 at the fingertip; pushing the TCP deeper along +z by the missing rows times the pitch covers
 the ideal region.
+
+A grasp whose closing axis is tilted against the object's faces reads partial contact too, but
+at opposite ends of the two pads: the slab between parallel pads touches the left pad (TCP +y)
+where its face leans out furthest and the right pad where the other face does. A tilt by an
+angle a about TCP z puts the left patch at +x and the right one at -x; a tilt about TCP x by
+b puts the left patch towards the palm (-z) and the right one at the fingertip. Turning the
+hand about the axis ``(-dz, 0, dx)`` (dx, dz: left centroid minus right centroid) lines the
+pads up with the faces. With both pads ``w`` apart and the patches ``D`` apart along them, the
+tilt is about ``atan(D / w)`` for a slab nearly as thick as the opening, which the regrasp
+turns back in steps of at most ``max_rotation_step_deg``.
 """
 
 from __future__ import annotations
@@ -44,6 +54,9 @@ class TactileConfig:
         max_lateral_step: Largest correction along TCP x (m).
         no_contact_step: Push along +z (m) when neither pad feels anything.
         min_object_width: Finger opening (m) below which the hand holds nothing.
+        min_tilt_offset: Distance (m) between the two pads' patch centroids, along the pads,
+            from which partial contact is read as a tilted grasp and corrected by a turn.
+        max_rotation_step_deg: Largest turn of one regrasp (degrees).
     """
 
     threshold: float = 1e-4
@@ -55,6 +68,8 @@ class TactileConfig:
     max_lateral_step: float = 0.01
     no_contact_step: float = 0.01
     min_object_width: float = 0.001
+    min_tilt_offset: float = 0.008
+    max_rotation_step_deg: float = 12.0
 
     def __post_init__(self) -> None:
         for name in ("threshold", "pitch", "max_step", "no_contact_step"):
@@ -62,6 +77,11 @@ class TactileConfig:
                 raise ConfigError(f"{name} must be > 0, got {getattr(self, name)}")
         if self.max_lateral_step < 0.0 or self.min_object_width < 0.0:
             raise ConfigError("max_lateral_step and min_object_width must be >= 0")
+        if not (self.min_tilt_offset > 0.0 and 0.0 <= self.max_rotation_step_deg <= 45.0):
+            raise ConfigError(
+                "need min_tilt_offset > 0 and 0 <= max_rotation_step_deg <= 45, got "
+                f"{self.min_tilt_offset}, {self.max_rotation_step_deg}"
+            )
         if self.min_active_taxels < 1 or not 1 <= self.min_rows <= self.ideal_rows:
             raise ConfigError(
                 "need min_active_taxels >= 1 and 1 <= min_rows <= ideal_rows, got "
@@ -167,6 +187,23 @@ def _delta(dx: float, dz: float) -> np.ndarray:
     return se3.make_pose(np.array([dx, 0.0, dz]))
 
 
+def _tilt_correction(
+    left: ContactRegion, right: ContactRegion, opening: float | None, cfg: TactileConfig
+) -> np.ndarray | None:
+    """The turn that lines the pads up with a slab they touch at opposite ends, or None."""
+    if left.active_taxels == 0 or right.active_taxels == 0:
+        return None
+    dx = left.centroid[0] - right.centroid[0]
+    dz = left.centroid[1] - right.centroid[1]
+    apart = float(np.hypot(dx, dz))
+    if apart < cfg.min_tilt_offset:
+        return None
+    width = opening if opening is not None and opening > cfg.min_object_width else apart
+    angle = min(0.5 * np.arctan2(apart, width), np.deg2rad(cfg.max_rotation_step_deg))
+    axis = np.array([-dz, 0.0, dx]) / apart
+    return se3.make_pose(np.zeros(3), se3.rotvec_to_matrix(axis * angle))
+
+
 def assess_grasp(
     left: np.ndarray,
     right: np.ndarray,
@@ -183,9 +220,10 @@ def assess_grasp(
             hand is empty (and pad-on-pad contact must not read as "full").
 
     Returns:
-        The assessment. For partial contact the correction moves the TCP along +z by the
-        missing rows times the pitch (clamped to ``max_step``) and along x to re-centre the
-        patch (clamped to ``max_lateral_step``).
+        The assessment. For partial contact with the two patches at opposite ends of the pads
+        (a tilted grasp) the correction turns the hand about the TCP (module docstring);
+        otherwise it moves the TCP along +z by the missing rows times the pitch (clamped to
+        ``max_step``) and along x to re-centre the patch (clamped to ``max_lateral_step``).
     """
     cfg = cfg or TactileConfig()
     regions = (
@@ -207,8 +245,11 @@ def assess_grasp(
     )
     if full:
         return GraspAssessment("full", True, counts, np.eye(4), regions)
-    # Rows covered from the fingertip = far_row + 1; the worse pad decides (a tilted grasp
-    # is fixed by going deeper for the shallower side).
+    turn = _tilt_correction(regions[0], regions[1], finger_width, cfg)
+    if turn is not None:
+        logger.info("tactile: patches at opposite ends %s, turning the hand", counts)
+        return GraspAssessment("partial", False, counts, turn, regions)
+    # Rows covered from the fingertip = far_row + 1; the worse pad decides.
     covered = min(r.far_row + 1 for r in touching)
     dz = float(np.clip((cfg.ideal_rows - covered) * cfg.pitch, 0.0, cfg.max_step))
     dx = float(np.mean([r.centroid[0] for r in touching]))

@@ -1,12 +1,16 @@
-"""The grasping phase on a known grasp: TR repairs a shallow pinch, or lets go of it."""
+"""The grasping phase on a known grasp: TR repairs a shallow pinch or a tilted grasp, or lets
+go of it."""
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 
+from pvp import se3
 from pvp.collection.config import CollectionConfig
 from pvp.collection.grasp import GraspOutcome, execute_grasp, let_go
 from pvp.grasping.antipodal import GraspPlan, pregrasp_of
+from pvp.grasping.tactile import TactileConfig
 from pvp.placement import placement_status, touches_fingers
 from pvp.sim.reference_grasps import plate_rim_grasp
 from pvp.sim.robot import SimRobot
@@ -16,10 +20,13 @@ from pvp.sim.sensors import TactileSensor
 SHALLOW = 0.004  # m past the rim's top: the pads hold only the rim's crown
 
 
-def _grasp(cfg: CollectionConfig, depth: float) -> tuple[SimRobot, GraspPlan, GraspOutcome]:
+def _grasp(
+    cfg: CollectionConfig, depth: float, tilt_deg: tuple[float, float, float] = (0.0, 0.0, 0.0)
+) -> tuple[SimRobot, GraspPlan, GraspOutcome]:
     scene = build_scene(cfg.scene)
     robot = SimRobot(scene)
     grasp = plate_rim_grasp(scene, "green_plate", depth=depth)
+    grasp = grasp @ se3.make_pose(np.zeros(3), se3.rotvec_to_matrix(np.deg2rad(tilt_deg)))
     plan = GraspPlan(grasp, pregrasp_of(grasp, 0.15), 1, 1, "green_plate", width=0.014)
     return robot, plan, execute_grasp(robot, plan, cfg, TactileSensor(scene))
 
@@ -29,6 +36,26 @@ def test_tr_regrasps_a_shallow_pinch_into_full_contact() -> None:
     assert outcome.regrasps >= 1
     assert outcome.status == "full" and outcome.trusted
     assert min(outcome.active_taxels) >= 20
+
+
+def _misalignment_deg(robot: SimRobot) -> float:
+    """Angle between the closing axis and the plate's normal."""
+    scene = robot.scene
+    cos = abs(float(scene.tcp_pose()[:3, 1] @ scene.object_pose("green_plate")[:3, 2]))
+    return float(np.degrees(np.arccos(min(1.0, cos))))
+
+
+@pytest.mark.parametrize("tilt_deg", [(12.0, 0.0, 0.0), (0.0, 0.0, 18.0), (10.0, 0.0, 10.0)])
+def test_tr_turns_a_tilted_grasp_into_full_contact(tilt_deg: tuple[float, float, float]) -> None:
+    # The closing axis tilted off the plate's normal, as a bad normal estimate makes it: the
+    # pads touch the plate at opposite ends, and pushing deeper cannot fix that.
+    robot, _, outcome = _grasp(CollectionConfig(ablation="ccg+tr"), 0.018, tilt_deg)
+    assert outcome.status == "full" and 1 <= outcome.regrasps <= 3
+    assert _misalignment_deg(robot) < 6.0
+    no_turn = CollectionConfig(ablation="ccg+tr", tactile=TactileConfig(min_tilt_offset=1.0))
+    robot, _, outcome = _grasp(no_turn, 0.018, tilt_deg)
+    assert outcome.status == "partial" and outcome.regrasps == 3
+    assert _misalignment_deg(robot) > 8.0
 
 
 @pytest.mark.parametrize("depth", [0.0, SHALLOW])

@@ -69,6 +69,39 @@ def test_off_centre_patch_is_recentred_and_steps_are_clamped() -> None:
     assert result.correction[2, 3] == pytest.approx(min(7 * cfg.pitch, cfg.max_step))
 
 
+def _rotvec(pose: np.ndarray) -> np.ndarray:
+    rot = pose[:3, :3]
+    angle = np.arccos(np.clip((np.trace(rot) - 1.0) / 2.0, -1.0, 1.0))
+    axis = np.array([rot[2, 1] - rot[1, 2], rot[0, 2] - rot[2, 0], rot[1, 0] - rot[0, 1]])
+    return axis / (2.0 * np.sin(angle)) * angle
+
+
+def test_patches_at_opposite_ends_turn_the_hand_about_the_tcp() -> None:
+    cfg = TactileConfig()
+    # A slab turned about TCP z: the left pad (+y) touches at +x, the right pad at -x.
+    left, right = _patch(slice(0, 6), slice(7, 10)), _patch(slice(0, 6), slice(0, 3))
+    yaw = assess_grasp(left, right, cfg, finger_width=0.018)
+    assert yaw.status == "partial"
+    np.testing.assert_allclose(yaw.correction[:3, 3], 0.0, atol=1e-12)  # about the TCP
+    r = _rotvec(yaw.correction)
+    assert r[2] > 0.0 and abs(r[0]) < 1e-9 and abs(r[1]) < 1e-9
+    # Half the tilt a 14 mm offset across an 18 mm opening means, within the step limit.
+    assert np.linalg.norm(r) == pytest.approx(
+        min(0.5 * np.arctan2(0.014, 0.018), np.deg2rad(cfg.max_rotation_step_deg))
+    )
+    # Turned about TCP x: the left patch towards the palm (-z, high rows), the right one at
+    # the fingertip; the turn about +x. Swapping the pads reverses every turn.
+    left, right = _patch(slice(6, 10)), _patch(slice(0, 4))
+    pitch = _rotvec(assess_grasp(left, right, cfg, finger_width=0.018).correction)
+    assert pitch[0] > 0.0 and abs(pitch[2]) < 1e-9
+    back = _rotvec(assess_grasp(right, left, cfg, finger_width=0.018).correction)
+    np.testing.assert_allclose(back, -pitch, atol=1e-12)
+    # Patches side by side at the fingertip are a shallow grasp, not a tilt: no turn.
+    shallow = assess_grasp(_patch(slice(0, 2), slice(2, 8)), _patch(slice(0, 2)), cfg)
+    np.testing.assert_allclose(shallow.correction[:3, :3], np.eye(3))
+    assert shallow.correction[2, 3] > 0.0
+
+
 def test_no_contact_pushes_deeper_and_empty_hand_does_not() -> None:
     zero = np.zeros((10, 10))
     cfg = TactileConfig()
@@ -89,7 +122,14 @@ def test_tactile_to_image_upscales_to_uint8() -> None:
 
 
 @pytest.mark.parametrize(
-    "kwargs", [{"threshold": 0.0}, {"min_rows": 9, "ideal_rows": 8}, {"no_contact_step": 0.1}]
+    "kwargs",
+    [
+        {"threshold": 0.0},
+        {"min_rows": 9, "ideal_rows": 8},
+        {"no_contact_step": 0.1},
+        {"min_tilt_offset": 0.0},
+        {"max_rotation_step_deg": 60.0},
+    ],
 )
 def test_bad_tactile_config_is_rejected(kwargs: dict) -> None:
     with pytest.raises(ConfigError):
