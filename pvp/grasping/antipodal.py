@@ -395,9 +395,11 @@ class _Sampler:
         limit = cfg.pad_length / 2 + depths
         if self._depth_probe == 0.0:
             return survivors()
-        watch = np.where(alive[:, None], centre - (limit + self._depth_probe)[:, None] * z, 0.0)
+        live = np.flatnonzero(alive)
+        watch = centre[live] - (limit[live] + self._depth_probe)[:, None] * z[live]
         near, row = self._pairs(watch[:, None, :], self._depth_probe)
-        keep = alive[row] & (self.ids[near] == self.ids[seeds][row])
+        row = live[row]
+        keep = self.ids[near] == self.ids[seeds][row]
         near, row = near[keep], row[keep]
         rel = self.points[near] - centre[row]
         half = self._opening(width) / 2 + cfg.finger_thickness
