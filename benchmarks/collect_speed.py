@@ -54,7 +54,7 @@ def main() -> None:
     render = Timer(sensors._Camera.rgb)
     sensors._Camera.rgb = lambda self: render(self)
     capture = Timer(sensors.SceneCamera.capture)
-    sensors.SceneCamera.capture = lambda self: capture(self)
+    sensors.SceneCamera.capture = lambda self, *a, **k: capture(self, *a, **k)
     plan = Timer(cycle_mod.plan_grasp)
     cycle_mod.plan_grasp = plan
 

@@ -174,6 +174,23 @@ class PoseInterpolator:
         w1 = math.sin(s * self._omega) / self._sin_omega
         return pos, w0 * self._q0 + w1 * self._q1
 
+    def pos_quats(self, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Positions (N, 3) and unit quaternions (N, 4) at each of ``s`` (N,): a whole motion
+        at once. The same arithmetic as :meth:`pos_quat`, value for value."""
+        s = np.asarray(s, dtype=np.float64)
+        pos = self._p0 + s[:, None] * self._dp
+        if self._linear:
+            q = self._q0 + s[:, None] * (self._q1 - self._q0)
+            # One norm per row, as pos_quat takes it: a norm along an axis sums differently
+            # and may differ in the last bit, and a motion replayed from a stored state must
+            # follow the same targets. The same holds for math.sin below.
+            norms = np.array([np.linalg.norm(row) for row in q])
+            return pos, q / norms[:, None]
+        omega, sin_omega = self._omega, self._sin_omega
+        w0 = np.array([math.sin((1.0 - v) * omega) for v in s.tolist()]) / sin_omega
+        w1 = np.array([math.sin(v * omega) for v in s.tolist()]) / sin_omega
+        return pos, w0[:, None] * self._q0 + w1[:, None] * self._q1
+
     def __call__(self, s: float) -> np.ndarray:
         pos, q = self.pos_quat(s)
         return make_pose(pos, quat_to_matrix(q))

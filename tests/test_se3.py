@@ -33,3 +33,11 @@ def test_interpolation_is_geodesic_at_every_fraction_and_for_equal_ends():
             assert abs(np.linalg.norm(quat) - 1.0) < 1e-12
             assert abs(angle_between(a[:3, :3], pose[:3, :3]) - s * total) < 1e-7
             np.testing.assert_allclose(pose[:3, :3].T @ pose[:3, :3], np.eye(3), atol=1e-12)
+        # A whole motion at once gives exactly the targets of one call per step (a replay
+        # from a stored state must follow the same targets, bit for bit).
+        fractions = np.linspace(0.0, 1.0, 7) ** 2
+        positions, quats = between.pos_quats(fractions)
+        for s, pos, quat in zip(fractions, positions, quats, strict=True):
+            one_pos, one_quat = between.pos_quat(float(s))
+            np.testing.assert_array_equal(pos, one_pos)
+            np.testing.assert_array_equal(quat, one_quat)

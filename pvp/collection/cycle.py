@@ -146,7 +146,7 @@ class Collector:
         cfg, robot, scene = self.cfg, self.robot, self.scene
         self.cycles += 1
         self._to_scan_pose()
-        frame = self.camera.capture()
+        frame = self.camera.capture(rgb=False)  # the planner reads depth and masks only
         try:
             plan = plan_grasp(frame, list(scene.objects.values()), cfg.query, self.rng, cfg.planner)
         except NoGraspError as exc:

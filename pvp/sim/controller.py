@@ -95,7 +95,8 @@ class CartesianImpedanceController:
         self._neg_limits = -self._limits
         self.posture = np.asarray(HOME_Q, dtype=float).copy()
         self.target_pos = np.zeros(3)
-        self.target_rot = np.eye(3)
+        self._target_rot = np.eye(3)
+        self._rot_stale = False  # _target_rot lags _target_quat (built on demand)
         self._target_quat = np.array([1.0, 0.0, 0.0, 0.0])
         self._quat = np.zeros(4)
         self._rot_err = np.zeros(3)
@@ -122,15 +123,25 @@ class CartesianImpedanceController:
     def set_target(self, pose: np.ndarray) -> None:
         """Set the TCP target pose (4x4, world frame)."""
         self.target_pos[:] = pose[:3, 3]
-        self.target_rot[:] = pose[:3, :3]
-        mujoco.mju_mat2Quat(self._target_quat, self.target_rot.ravel())
+        self._target_rot[:] = pose[:3, :3]
+        self._rot_stale = False
+        mujoco.mju_mat2Quat(self._target_quat, self._target_rot.ravel())
 
     def set_target_pos_quat(self, pos: np.ndarray, quat: np.ndarray) -> None:
         """Set the TCP target from a position and a unit quaternion (w, x, y, z): the cheap
         path for motions stepped at every physics step."""
         self.target_pos[:] = pos
         self._target_quat[:] = quat
-        mujoco.mju_quat2Mat(self.target_rot.reshape(9), self._target_quat)
+        self._rot_stale = True
+
+    @property
+    def target_rot(self) -> np.ndarray:
+        """The target orientation (3, 3). The torque law needs only the quaternion, so a
+        motion stepped at 500 Hz builds the matrix only when someone reads it."""
+        if self._rot_stale:
+            mujoco.mju_quat2Mat(self._target_rot.reshape(9), self._target_quat)
+            self._rot_stale = False
+        return self._target_rot
 
     def compute(self, data: mujoco.MjData) -> np.ndarray:
         """Arm torques (7,) for the current state, clipped to the Panda's limits."""

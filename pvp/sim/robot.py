@@ -196,12 +196,11 @@ class SimRobot:
         duration = max(dist / speed, angle / angular_speed, 2 * self.dt)
         steps = max(1, math.ceil(duration / self.dt))
         t0 = self.time
-        between = PoseInterpolator(start, pose)
-        for k in range(1, steps + 1):
-            # Smooth (minimum-jerk-like) timing keeps the start and stop free of jolts.
-            s = k / steps
-            s = s * s * (3.0 - 2.0 * s)
-            c.set_target_pos_quat(*between.pos_quat(s))
+        # Smooth (minimum-jerk-like) timing keeps the start and stop free of jolts.
+        s = np.arange(1, steps + 1) / steps
+        positions, quats = PoseInterpolator(start, pose).pos_quats(s * s * (3.0 - 2.0 * s))
+        for pos, quat in zip(positions, quats, strict=True):
+            c.set_target_pos_quat(pos, quat)
             self.step()
         self.wait(settle)
         tcp = self.scene.tcp_pose()

@@ -86,7 +86,7 @@ class RGBDFrame:
     """One scene-camera capture, as the grasp planner sees it.
 
     Attributes:
-        rgb: (H, W, 3) uint8.
+        rgb: (H, W, 3) uint8, or (0, 0, 3) when the capture skipped colour.
         depth: (H, W) float32 metric depth along the optical axis, with sensor noise.
         segmentation: (H, W) int32 object index into ``object_names``, -1 for background.
         object_names: Names of the objects, indexed by segmentation ids.
@@ -123,12 +123,20 @@ class SceneCamera(_Camera):
         """The camera pose as calibrated: truth composed with the calibration error."""
         return self.pose() @ self.calibration_error
 
-    def capture(self) -> RGBDFrame:
-        """Render RGB, depth (with noise) and segmentation of the current state."""
+    def capture(self, rgb: bool = True) -> RGBDFrame:
+        """Render RGB, depth (with noise) and segmentation of the current state.
+
+        Args:
+            rgb: Also render the colour image. The grasp planner reads only depth and the
+                masks, so collection skips it (one render pass of three).
+        """
         r = self._renderer
         data = self.scene.data
-        r.update_scene(data, self.camera)
-        rgb = r.render().copy()
+        if rgb:
+            r.update_scene(data, self.camera)
+            colour = r.render().copy()
+        else:
+            colour = np.zeros((0, 0, 3), dtype=np.uint8)
         r.enable_depth_rendering()
         r.update_scene(data, self.camera)
         depth = r.render().astype(np.float32)
@@ -139,7 +147,7 @@ class SceneCamera(_Camera):
                 np.float32
             )
         return RGBDFrame(
-            rgb,
+            colour,
             depth,
             segmentation,
             self.object_names,
