@@ -9,7 +9,7 @@ import numpy as np
 from pvp.dataset import Episode
 from pvp.placement import PlacementResult, check_placement
 from pvp.reversal import GRIPPER_CLOSED, compose_actions
-from pvp.se3 import PoseInterpolator
+from pvp.se3 import PoseInterpolator, pose_from_pos_quat
 from pvp.sim.controller import STIFF
 from pvp.sim.robot import SimRobot
 
@@ -40,8 +40,6 @@ def replay_episode(robot: SimRobot, episode: Episode, plate: str, dt: float = 0.
     robot.set_stiffness(STIFF)
     robot.controller.posture[:] = robot.data.qpos[robot.scene.arm_qpos_adr]
     ee = np.asarray(episode.obs["ee_pose"][0])
-    from pvp.se3 import pose_from_pos_quat
-
     start = pose_from_pos_quat(ee[:3], ee[3:])
     poses = compose_actions(start, np.asarray(episode.actions))
     robot.set_gripper(bool(episode.obs["gripper"][0, 0] == GRIPPER_CLOSED))

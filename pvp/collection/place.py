@@ -85,6 +85,7 @@ def execute_actions(
     """
     scene = robot.scene
     steps = max(1, round(dt / robot.dt))
+    fractions = np.arange(1, steps + 1) / steps
     frames, states, ee, grip, targets = [], [], [], [], []
     for row in np.asarray(actions, dtype=float):
         start = _target(robot)
@@ -96,9 +97,9 @@ def execute_actions(
         targets.append(pose_vector(start))
         goal = start @ action_to_transform(row)
         robot.gripper_target = FINGERS_OPEN if row[6] == GRIPPER_OPEN else GRIPPER_CLOSED
-        between = se3.PoseInterpolator(start, goal)
-        for k in range(1, steps + 1):
-            robot.set_target_pos_quat(*between.pos_quat(k / steps))
+        positions, quats = se3.PoseInterpolator(start, goal).pos_quats(fractions)
+        for pos, quat in zip(positions, quats, strict=True):
+            robot.set_target_pos_quat(pos, quat)
             robot.step()
     empty = np.zeros((0, 1, 1, 3), dtype=np.uint8)
     return Rollout(
