@@ -5,7 +5,10 @@ physics), rendering (wrist frames and scene captures), grasp planning, and the r
 controller, hooks and loop code). The baseline in the same run is ``mj_step`` alone: the
 printed ratio is loop time per physics step over ``mj_step`` time per step.
 
-    python benchmarks/collect_speed.py --episodes 16
+    python benchmarks/collect_speed.py --episodes 48
+
+Fewer episodes are not representative: TR's misses come in runs (4 in this run's first 20
+cycles, 6 in the 134 cycles of the seed-0 robustness ablation).
 """
 
 from __future__ import annotations
@@ -44,7 +47,7 @@ class Timer:
 
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--episodes", type=int, default=16)
+    p.add_argument("--episodes", type=int, default=48)
     p.add_argument("--ablation", default="ccg+tr")
     p.add_argument("--seed", type=int, default=0)
     args = p.parse_args()
