@@ -25,6 +25,7 @@ import logging
 import os
 import sys
 import tempfile
+import time
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, fields
 from importlib import metadata
@@ -36,6 +37,8 @@ import h5py
 import numpy as np
 
 from pvp.errors import DatasetError, OutputError
+
+LOCK_WAIT_SECONDS = 30.0  # how long an append waits for a reader to let go of the file
 
 log = logging.getLogger(__name__)
 
@@ -454,13 +457,20 @@ class DatasetWriter:
         return len(done), interventions
 
     def _open_append(self) -> h5py.File:
-        try:
-            return h5py.File(self._path, "a")
-        except OSError as exc:
-            msg = str(exc).splitlines()[0]
-            raise OutputError(
-                f"cannot append to {self._path}: {msg}; choose another --out"
-            ) from None
+        # A reader that has the file open (``pvp-workbench info`` while a collection runs)
+        # holds HDF5's file lock for a moment; wait for it rather than lose the run.
+        deadline = time.monotonic() + LOCK_WAIT_SECONDS
+        while True:
+            try:
+                return h5py.File(self._path, "a")
+            except OSError as exc:
+                msg = str(exc).splitlines()[0]
+                if "unable to lock file" in msg and time.monotonic() < deadline:
+                    time.sleep(0.05)
+                    continue
+                raise OutputError(
+                    f"cannot append to {self._path}: {msg}; choose another --out"
+                ) from None
 
     def add_episode(
         self,

@@ -108,6 +108,29 @@ def test_round_trip(tmp_path: Path) -> None:
         r.episode(3)
 
 
+def test_an_append_waits_for_a_reader_that_holds_the_file(tmp_path: Path) -> None:
+    # `pvp-workbench info` on a file a collection is writing holds HDF5's lock for a moment;
+    # the collection must wait for it, not fail.
+    path = tmp_path / "d.hdf5"
+    w = write(path, 1)
+    reader = subprocess.Popen(
+        [
+            sys.executable,
+            "-c",
+            f"import h5py, time; f = h5py.File({str(path)!r}, 'r'); "
+            "print('open', flush=True); time.sleep(1.0)",
+        ],
+        stdout=subprocess.PIPE,
+        text=True,
+    )
+    assert reader.stdout.readline().strip() == "open"
+    with pytest.raises(OSError, match="unable to lock file"):
+        h5py.File(path, "a")  # the lock is real
+    w.add_episode(*episode_arrays(1))
+    reader.wait()
+    assert open_dataset(path).num_episodes == 2
+
+
 def test_existing_file_is_refused_without_resume(tmp_path: Path) -> None:
     path = tmp_path / "d.hdf5"
     write(path, 1)
