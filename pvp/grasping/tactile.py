@@ -199,6 +199,7 @@ def _tilt_correction(
     apart = float(np.hypot(dx, dz))
     if apart < cfg.min_tilt_offset:
         return None
+    # Without a measured opening the turn is as large as one step allows (atan(1) / 2 > 12 deg).
     width = opening if opening is not None and opening > cfg.min_object_width else apart
     angle = min(0.5 * np.arctan2(apart, width), np.deg2rad(cfg.max_rotation_step_deg))
     axis = np.array([-dz, 0.0, dx]) / apart
