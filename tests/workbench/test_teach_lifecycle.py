@@ -107,7 +107,9 @@ def test_closing_the_browser_and_killing_the_session_mid_recording_keeps_saved_d
             browser.click_button("Record")
             time.sleep(1.5)
         time.sleep(0.5)
-        assert proc.poll() is None, "closing the browser must not end the session"
+        if proc.poll() is not None:
+            output = proc.stdout.read() if proc.stdout else ""
+            raise AssertionError(f"closing the browser must not end the session:\n{output}")
         proc.send_signal(signal.SIGKILL)  # and then the session dies mid-recording
         proc.wait(timeout=10)
     finally:
