@@ -386,28 +386,24 @@ class _Sampler:
         # 3. Depth, bounded: a point of the object in the hand's slab more than
         # pad_length / 2 + depth before the contacts along +z means the TCP cannot reach them.
         # Looking only near the first point where that is so can miss such points (finish()
-        # then rejects the seed), never invent one.
-        def survivors() -> _Early:
-            a = alive
-            return _Early(seeds[a], exits[a], cos_exit[a], y[a], z[a], cos_app[a], depths[a])
-
-        centre = 0.5 * (p + exits)
-        limit = cfg.pad_length / 2 + depths
-        if self._depth_probe == 0.0:
-            return survivors()
-        live = np.flatnonzero(alive)
-        watch = centre[live] - (limit[live] + self._depth_probe)[:, None] * z[live]
-        near, row = self._pairs(watch[:, None, :], self._depth_probe)
-        row = live[row]
-        keep = self.ids[near] == self.ids[seeds][row]
-        near, row = near[keep], row[keep]
-        rel = self.points[near] - centre[row]
-        half = self._opening(width) / 2 + cfg.finger_thickness
-        slab = np.abs(_rows_dot(rel, np.cross(y, z)[row])) <= cfg.pad_width / 2
-        slab &= np.abs(_rows_dot(rel, y[row])) <= half[row]
-        too_high = slab & (_rows_dot(rel, z[row]) < -limit[row])
-        alive[row[too_high]] = False
-        return survivors()
+        # then rejects the seed), never invent one. The exhaustive reference skips it.
+        if self._depth_probe > 0.0:
+            centre = 0.5 * (p + exits)
+            limit = cfg.pad_length / 2 + depths
+            live = np.flatnonzero(alive)
+            watch = centre[live] - (limit[live] + self._depth_probe)[:, None] * z[live]
+            near, row = self._pairs(watch[:, None, :], self._depth_probe)
+            row = live[row]
+            keep = self.ids[near] == self.ids[seeds][row]
+            near, row = near[keep], row[keep]
+            rel = self.points[near] - centre[row]
+            half = self._opening(width) / 2 + cfg.finger_thickness
+            slab = np.abs(_rows_dot(rel, np.cross(y[row], z[row]))) <= cfg.pad_width / 2
+            slab &= np.abs(_rows_dot(rel, y[row])) <= half[row]
+            too_high = slab & (_rows_dot(rel, z[row]) < -limit[row])
+            alive[row[too_high]] = False
+        a = alive
+        return _Early(seeds[a], exits[a], cos_exit[a], y[a], z[a], cos_app[a], depths[a])
 
     def pad_fill(self, rel: np.ndarray, tcp_z: float) -> float:
         """Fraction of a 4 x 4 grid over the pad (x by z) holding points of the object."""
