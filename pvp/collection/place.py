@@ -14,16 +14,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from pvp import se3
+from pvp.actions import apply_action, controller_target
 from pvp.noise import augment_poses
-from pvp.reversal import (
-    GRIPPER_OPEN,
-    action_to_transform,
-    build_place_actions,
-    downsample_nearest,
-)
+from pvp.reversal import build_place_actions, downsample_nearest
 from pvp.sim.controller import STIFF
-from pvp.sim.robot import GRIPPER_CLOSED, SimRobot
-from pvp.sim.robot import GRIPPER_OPEN as FINGERS_OPEN
+from pvp.sim.robot import SimRobot
 from pvp.sim.sensors import WristCamera
 
 from .config import CollectionConfig
@@ -67,11 +62,6 @@ class Rollout:
     target_pose: np.ndarray
 
 
-def _target(robot: SimRobot) -> np.ndarray:
-    c = robot.controller
-    return se3.make_pose(c.target_pos.copy(), c.target_rot.copy())
-
-
 def execute_actions(
     robot: SimRobot, actions: np.ndarray, dt: float, wrist: WristCamera | None = None
 ) -> Rollout:
@@ -84,23 +74,15 @@ def execute_actions(
         wrist: Camera for the observations (None records no frames: replays).
     """
     scene = robot.scene
-    steps = max(1, round(dt / robot.dt))
-    fractions = np.arange(1, steps + 1) / steps
     frames, states, ee, grip, targets = [], [], [], [], []
     for row in np.asarray(actions, dtype=float):
-        start = _target(robot)
         if wrist is not None:
             frames.append(wrist.rgb())
         states.append(scene.get_state())
         ee.append(pose_vector(scene.tcp_pose()))
         grip.append([scene.finger_opening()])
-        targets.append(pose_vector(start))
-        goal = start @ action_to_transform(row)
-        robot.gripper_target = FINGERS_OPEN if row[6] == GRIPPER_OPEN else GRIPPER_CLOSED
-        positions, quats = se3.PoseInterpolator(start, goal).pos_quats(fractions)
-        for pos, quat in zip(positions, quats, strict=True):
-            robot.set_target_pos_quat(pos, quat)
-            robot.step()
+        targets.append(pose_vector(controller_target(robot)))
+        apply_action(robot, row, dt)
     empty = np.zeros((0, 1, 1, 3), dtype=np.uint8)
     return Rollout(
         np.asarray(frames, dtype=np.uint8) if frames else empty,
