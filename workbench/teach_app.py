@@ -54,6 +54,7 @@ class TeachApp:
     mirror_hz = 25.0
     wrist_hz = 5.0
     step_chunk = 0.01  # sim seconds per physics batch between command checks
+    max_lag = 0.1  # s: a shorter lag behind wall time is made up, a longer one (a stall) dropped
 
     def __init__(
         self,
@@ -76,8 +77,8 @@ class TeachApp:
         self.writer: DatasetWriter | None = None
         self.saved = 0
         self.message = ""
-        self.sim_seconds = 0.0
-        self.wall_seconds = 0.0
+        self.sim_seconds = 0.0  # since the last reset
+        self.wall_seconds = 0.0  # since the last reset, less the stalls dropped
         self.ready = threading.Event()
         self.error: BaseException | None = None
 
@@ -181,8 +182,10 @@ class TeachApp:
                         wall0, sim0 = time.perf_counter(), self.robot.time
                 wall = time.perf_counter() - wall0
                 behind = wall - (self.robot.time - sim0)
-                if behind > 0.25:  # fell behind (a slow machine): drop time rather than race
-                    sim0 += behind - 0.25
+                if behind > self.max_lag:  # a stall: drop the lost time rather than race it
+                    log.debug("%.2f s behind wall time; dropped", behind)
+                    wall0 += behind
+                    wall -= behind
                 if self.robot.time - sim0 < wall:
                     self.robot.wait(self.step_chunk)
                 else:
