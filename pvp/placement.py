@@ -144,11 +144,21 @@ def check_placement(
         away[:3, 3] -= away[:3, 2] * retreat
         robot.hold_current_pose()
         robot.move_to(away, speed=0.15, settle=0.0)
-    body = scene.model.body(name).id
     robot.wait(stable_time)
+    return placement_now(scene, name)
+
+
+def placement_now(scene: Scene, name: str) -> PlacementResult:
+    """The judgement of :func:`check_placement` on the scene as it is, moving nothing.
+
+    The object is placed when no finger touches it, it moves slower than
+    :data:`MAX_REST_SPEED`, and :func:`placement_status` finds it in a valid target. Neither
+    the arm nor time moves, so it can judge a demonstration where its recording stopped.
+    """
     if touches_fingers(scene, name):
         return PlacementResult(False, None, "the fingers still hold the object")
     vel = np.zeros(6)
+    body = scene.model.body(name).id
     mujoco.mj_objectVelocity(scene.model, scene.data, mujoco.mjtObj.mjOBJ_BODY, body, vel, 0)
     speed = float(np.linalg.norm(vel[3:]))
     if speed > MAX_REST_SPEED:
