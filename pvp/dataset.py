@@ -4,7 +4,7 @@ Layout::
 
     data                      attrs: format, source, teacher, task, noise_augmented, seed,
                                      config_json, versions_json, env_args, total, interventions
-    data/demo_<i>             attrs: num_samples, complete, <episode attrs>
+    data/demo_<i>             attrs: num_samples, complete, placed, <episode attrs>
         actions     (T, 7)    float64  [dx, dy, dz, rx, ry, rz, gripper]
         states      (T, S)    float64  full simulator state per step
         obs/wrist_rgb (T, 128, 128, 3) uint8   single frames; see :func:`stack_frames`
@@ -16,6 +16,10 @@ Layout::
 Crash safety: the file is opened, written and closed once per episode, so a crash (even
 SIGKILL) between episodes leaves a valid file. Within an episode ``complete=True`` is set
 last; a demo without it is a crash mid-write, ignored by readers and deleted on resume.
+
+``placed`` (bool) says whether the demo ended with its object in a valid target
+(:mod:`pvp.placement`); every writer of demos sets it. In files written before it existed, a
+demo counts as placed when its ``placed_in`` or ``placed_target`` attribute names a target.
 """
 
 from __future__ import annotations
@@ -232,6 +236,13 @@ def _complete_demos(path: Path, data: h5py.Group) -> tuple[list[int], list[str]]
     if done != list(range(len(done))):
         raise _not_dataset(path, f"demo indices are not contiguous from 0: {done[:10]}")
     return done, partial
+
+
+def _was_placed(attrs: h5py.AttributeManager) -> bool:
+    """A demo's ``placed`` attribute, or in older files whether it recorded a target."""
+    if "placed" in attrs:
+        return bool(attrs["placed"])
+    return any(str(attrs.get(key, "")) for key in ("placed_in", "placed_target"))
 
 
 def _json_attr(value: Any) -> Any:
@@ -582,7 +593,9 @@ class DatasetReader:
         done, partial = _complete_demos(self._path, data)
         if partial:
             log.warning("%s: ignoring incomplete demos %s", self._path, partial)
-        self._lengths = tuple(int(data[f"demo_{i}"].attrs["num_samples"]) for i in done)
+        demos = [data[f"demo_{i}"].attrs for i in done]
+        self._lengths = tuple(int(attrs["num_samples"]) for attrs in demos)
+        self._placed = tuple(_was_placed(attrs) for attrs in demos)
         masks = f.get("mask")
         self._masks = {
             key: tuple(s.decode() for s in masks[key][()])
@@ -618,6 +631,19 @@ class DatasetReader:
     def lengths(self) -> tuple[int, ...]:
         """num_samples of each episode."""
         return self._lengths
+
+    @property
+    def placed(self) -> tuple[bool, ...]:
+        """Whether each episode ended with its object placed (see the module docstring)."""
+        return self._placed
+
+    def placed_indices(self) -> tuple[int, ...]:
+        """Indices of the episodes that placed their object, in order.
+
+        What a training loader reads by default: an unplaced demo shows a motion that did not
+        end in a valid target.
+        """
+        return tuple(i for i, placed in enumerate(self._placed) if placed)
 
     @property
     def interventions(self) -> int:
@@ -675,18 +701,21 @@ class DatasetSummary:
     """Headline numbers of a dataset.
 
     Attributes:
-        episodes: Complete episodes.
+        episodes: Complete episodes, placed or not.
+        unplaced: Those of them that did not place their object.
         source: ``"pvp"`` or ``"kinesthetic"``.
         teacher: Who produced kinesthetic demos (``"none"`` for PvP).
         task: Task name.
         noise_augmented: Whether place poses were perturbed.
-        length_mean: Mean num_samples (0.0 without episodes).
-        length_std: Population standard deviation of num_samples (0.0 without episodes).
+        length_mean: Mean num_samples of the placed episodes (0.0 without any).
+        length_std: Population standard deviation of num_samples of the placed episodes
+            (0.0 without any).
         interventions: Failed, discarded episodes.
-        total_samples: Sum of num_samples.
+        total_samples: Sum of num_samples over all episodes.
     """
 
     episodes: int
+    unplaced: int
     source: str
     teacher: str
     task: str
@@ -701,14 +730,16 @@ def summarize(path: str | os.PathLike[str]) -> DatasetSummary:
     """Summarise a dataset file (raises DatasetError like :func:`open_dataset`)."""
     r = open_dataset(path)
     lengths = np.asarray(r.lengths, dtype=float)
+    placed = lengths[list(r.placed_indices())]
     return DatasetSummary(
         episodes=r.num_episodes,
+        unplaced=r.num_episodes - placed.size,
         source=r.meta.source,
         teacher=r.meta.teacher,
         task=r.meta.task,
         noise_augmented=r.meta.noise_augmented,
-        length_mean=float(lengths.mean()) if lengths.size else 0.0,
-        length_std=float(lengths.std()) if lengths.size else 0.0,
+        length_mean=float(placed.mean()) if placed.size else 0.0,
+        length_std=float(placed.std()) if placed.size else 0.0,
         interventions=r.interventions,
         total_samples=int(lengths.sum()),
     )
@@ -724,8 +755,9 @@ def format_summary(s: DatasetSummary) -> str:
         [
             f"task {s.task}: source {s.source}, teacher {s.teacher}, "
             f"noise-augmented {'yes' if s.noise_augmented else 'no'}",
-            f"episodes {s.episodes}, samples {s.total_samples}, "
-            f"length {s.length_mean:.2f} +- {s.length_std:.2f} steps",
+            f"episodes {s.episodes} ({s.episodes - s.unplaced} placed, {s.unplaced} unplaced), "
+            f"samples {s.total_samples}, "
+            f"length of placed demos {s.length_mean:.2f} +- {s.length_std:.2f} steps",
             f"interventions {s.interventions}{rate}",
         ]
     )

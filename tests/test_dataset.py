@@ -354,22 +354,58 @@ def test_stack_frames_pads_with_first_frame() -> None:
         stack_frames(frames, 6)
 
 
+def write_placed(path: Path, placed: tuple[bool, ...]) -> DatasetWriter:
+    w = DatasetWriter(path, make_meta())
+    for i, ok in enumerate(placed):
+        w.add_episode(*episode_arrays(i), {"placed": ok, "placed_in": "slot_3" if ok else ""})
+    return w
+
+
 def test_summary(tmp_path: Path) -> None:
     path = tmp_path / "d.hdf5"
-    w = write(path, 3)  # lengths 3, 4, 5
+    w = write_placed(path, (True, True, False, True))  # lengths 3, 4, 5, 6
     w.add_intervention()
     w.add_intervention()
     s = summarize(path)
-    assert s.episodes == 3
-    assert s.total_samples == 12
-    assert s.length_mean == pytest.approx(4.0)
-    assert s.length_std == pytest.approx(math.sqrt(2.0 / 3.0))  # population std
+    assert s.episodes == 4 and s.unplaced == 1
+    assert s.total_samples == 18
+    assert s.length_mean == pytest.approx(13.0 / 3.0)  # placed demos only: 3, 4, 6
+    assert s.length_std == pytest.approx(math.sqrt(14.0 / 9.0))  # population std
     assert s.interventions == 2
     assert (s.source, s.teacher, s.task, s.noise_augmented) == ("pvp", "none", "plate_rack", True)
     text = format_summary(s)
-    assert "4.00 +- 0.82" in text
+    assert "3 placed, 1 unplaced" in text
+    assert "length of placed demos 4.33 +- 1.25" in text
     assert "interventions 2" in text
     assert "plate_rack" in text
+
+
+def test_reader_says_which_demos_placed(tmp_path: Path) -> None:
+    path = tmp_path / "d.hdf5"
+    write_placed(path, (True, False, False, True))
+    r = open_dataset(path)
+    assert r.placed == (True, False, False, True)
+    assert r.placed_indices() == (0, 3)
+    assert r.episode(1).attrs["placed"] is False
+
+
+def test_older_files_count_a_demo_with_a_recorded_target_as_placed(tmp_path: Path) -> None:
+    # Written before the placed attribute: kinesthetic demos kept placed_in, PvP placed_target.
+    path = tmp_path / "old.hdf5"
+    attrs = (
+        {"placed_in": "slot_3"},
+        {"placed_in": ""},
+        {"placed_target": "coaster"},
+        {"placed_target": ""},
+        {},
+    )
+    w = DatasetWriter(path, make_meta())
+    for i, a in enumerate(attrs):
+        w.add_episode(*episode_arrays(i), a)
+    r = open_dataset(path)
+    assert r.placed == (True, False, True, False, False)
+    assert r.placed_indices() == (0, 2)
+    assert summarize(path).unplaced == 3
 
 
 @pytest.mark.parametrize(

@@ -10,7 +10,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     """Add the ``info`` sub-command."""
     p = sub.add_parser(
         "info",
-        help="summarise a dataset: episodes, source, length mean/std, interventions",
+        help=(
+            "summarise a dataset: episodes (placed, unplaced), source, length mean/std of "
+            "placed demos, interventions"
+        ),
         description="Print what a pvp-workbench HDF5 dataset holds.",
     )
     p.add_argument("file", type=Path, help="the .hdf5 dataset")
