@@ -364,7 +364,12 @@ def collect_simulated(
                 session.save(
                     writer,
                     rec,
-                    {"plate": plate, "slot": start.slot, "placed_in": str(result.target)},
+                    {
+                        "plate": plate,
+                        "slot": start.slot,
+                        "placed": True,
+                        "placed_in": str(result.target),
+                    },
                 )
                 saved += 1
                 lengths.append(rec.num_steps)

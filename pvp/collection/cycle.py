@@ -185,6 +185,7 @@ class Collector:
         final = scene.object_pose(name)[:3, 3]
         attrs.update(
             {
+                "placed": result.success,
                 "placed_target": result.target or "",
                 "placed_x": float(final[0]),
                 "placed_y": float(final[1]),

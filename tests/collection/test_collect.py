@@ -46,6 +46,7 @@ def test_episode_layout(one_episode: Path) -> None:
     # L and K are recorded: the query "plates" keeps the plates' candidates (K >= 1) and
     # prunes those sampled on the rack and the table (K < L).
     assert 1 <= ep.attrs["num_pruned"] < ep.attrs["num_candidates"]
+    assert ep.attrs["placed"] is True and r.placed_indices() == (0,)  # only placed ones kept
     # The demo length follows from the retrieval: M_bar = ceil(duration / 0.2) steps + N.
     m_bar = int(np.ceil(ep.attrs["retrieval_seconds"] / 0.2 - 1e-9))
     assert t == m_bar + 5

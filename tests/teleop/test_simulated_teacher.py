@@ -28,6 +28,8 @@ def test_collection_lengths_vary_and_failures_are_counted(robot, tmp_path) -> No
     summary = summarize(path)
     assert summary.teacher == "simulated" and summary.episodes == 2
     assert summary.interventions == stats.failed
+    assert summary.unplaced == 0  # only placed demos are kept
+    assert open_dataset(path).episode(0).attrs["placed"] is True
     lengths = open_dataset(path).lengths
     assert lengths == stats.lengths
     # Lengths come from how the teacher moves: they differ demo to demo (no padding constant)
