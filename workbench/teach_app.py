@@ -5,6 +5,11 @@ queue (callbacks only enqueue), applies the commands to a :class:`teleop.Teachin
 mirrors body poses to the browser at :attr:`TeachApp.mirror_hz` and pushes the wrist image
 and status line. Saved demos are written one durable episode at a time, so closing the browser
 (or killing the process) mid-recording loses only the demo in progress.
+
+Stop and save judges where the demo ended with the shared placement test
+(:func:`pvp.placement.placement_now`) and records it as the episode's ``placed`` and
+``placed_in`` attributes. An unplaced demo is not written at once: the status line says why it
+is not placed, and a second Stop and save keeps it (``placed=False``); Discard or Record drops it.
 """
 
 from __future__ import annotations
@@ -18,11 +23,11 @@ import numpy as np
 
 from pvp.dataset import DatasetMeta, DatasetWriter
 from pvp.errors import PvpError
-from pvp.placement import placement_status
+from pvp.placement import PlacementResult, placement_now
 from pvp.se3 import matrix_to_quat, pose_from_pos_quat
 from pvp.sim.robot import SimRobot
 from pvp.sim.scene import Scene
-from teleop.session import TeachingSession
+from teleop.session import Recording, TeachingSession
 from teleop.start import HeldStart, grasp_to_clearance, stand_in_slot
 from workbench.commands import (
     DiscardCmd,
@@ -76,6 +81,7 @@ class TeachApp:
         self.start: HeldStart | None = None
         self.writer: DatasetWriter | None = None
         self.saved = 0
+        self.unconfirmed: Recording | None = None  # an unplaced demo awaiting a second save
         self.message = ""
         self.sim_seconds = 0.0  # since the last reset
         self.wall_seconds = 0.0  # since the last reset, less the stalls dropped
@@ -87,6 +93,7 @@ class TeachApp:
         session = self.session
         assert session is not None
         session.discard()
+        self.unconfirmed = None
         session.release_arm()
         self.robot.reset()
         try:
@@ -101,27 +108,50 @@ class TeachApp:
         self.view.set_handle_pose(tcp[:3, 3], matrix_to_quat(tcp[:3, :3]))
         self.view.set_gripper_closed(session.gripper_closed)
 
+    def _judge(self) -> PlacementResult:
+        """Whether the held plate is placed where the demo ended (moves nothing)."""
+        if self.start is None:
+            return PlacementResult(False, None, "no plate was handed to the arm at the reset")
+        return placement_now(self.scene, self.start.plate)
+
     def _save(self) -> None:
         session = self.session
         assert session is not None
+        if self.unconfirmed is not None:  # the second press: keep it as an unplaced demo
+            self._write(self.unconfirmed, PlacementResult(False, None))
+            self.unconfirmed = None  # only once written: a failed write can be retried
+            return
         rec = session.stop_recording()
         if rec.num_steps < 1:
             self.message = "too short to save (under 0.2 s); discarded"
             return
+        placed = self._judge()
+        if placed.success:
+            self._write(rec, placed)
+            return
+        self.unconfirmed = rec
+        plate = self.start.plate if self.start is not None else "the plate"
+        self.message = (
+            f"{plate} is not placed ({placed.reason}): press Stop and save again to keep it "
+            "as an unplaced demo, or Discard"
+        )
+
+    def _write(self, rec: Recording, placed: PlacementResult) -> None:
+        session = self.session
+        assert session is not None
         if self.writer is None:
             self.writer = DatasetWriter(self.out, self.meta, resume=self.resume)
             self.resume = True
-        attrs: dict[str, str | int | float | bool] = {}
+        attrs: dict[str, str | int | float | bool] = {
+            "placed": placed.success,
+            "placed_in": placed.target or "",
+        }
         if self.start is not None:
-            placed = placement_status(self.scene, self.start.plate)
-            attrs = {
-                "plate": self.start.plate,
-                "slot": self.start.slot,
-                "placed_in": str(placed.target) if placed.success else "",
-            }
+            attrs.update(plate=self.start.plate, slot=self.start.slot)
         index = session.save(self.writer, rec, attrs)
         self.saved += 1
-        self.message = f"saved demo_{index} ({rec.num_steps} steps)"
+        where = f"placed in {placed.target}" if placed.success else "unplaced"
+        self.message = f"saved demo_{index} ({rec.num_steps} steps), {where}"
 
     def apply(self, cmd: TeachCommand) -> None:
         """Apply one command from the view (on the simulation thread)."""
@@ -134,11 +164,13 @@ class TeachApp:
                 session.set_gripper(cmd.closed)
             elif isinstance(cmd, RecordCmd):
                 session.start_recording()
-                self.message = ""
+                self.message = "" if self.unconfirmed is None else "unplaced demo discarded"
+                self.unconfirmed = None
             elif isinstance(cmd, StopSaveCmd):
                 self._save()
             elif isinstance(cmd, DiscardCmd):
                 session.discard()
+                self.unconfirmed = None
                 self.message = "discarded"
             elif isinstance(cmd, ResetCmd):
                 self._reset(cmd.plate, cmd.slot)
@@ -203,5 +235,7 @@ class TeachApp:
         finally:
             if self.session.recording:
                 log.warning("stopped mid-recording: the demo in progress is not saved")
+            if self.unconfirmed is not None:
+                log.warning("stopped before a second Stop and save: the unplaced demo is not saved")
             self.session.close()
             wrist.close()

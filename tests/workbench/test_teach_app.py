@@ -58,6 +58,10 @@ def test_record_drag_release_save_in_browser(server, tmp_path) -> None:
             _wait(lambda: not app.session.gripper_closed)
             time.sleep(0.5)
             browser.click_button("Stop and save")
+            _wait(lambda: app.saved == 1 or app.unconfirmed is not None)
+            if app.unconfirmed is not None:  # released in the air: asked to confirm
+                assert "Stop and save again" in app.message
+                browser.click_button("Stop and save")
             _wait(lambda: app.saved == 1)
     finally:
         stop.set()
@@ -65,6 +69,7 @@ def test_record_drag_release_save_in_browser(server, tmp_path) -> None:
     assert app.error is None
     ds = open_dataset(out)
     assert ds.num_episodes == 1 and ds.meta.teacher == "human"
+    assert ds.placed == (ds.episode(0).attrs["placed"],)
     actions = ds.episode(0).actions
     assert actions.shape[0] >= 3
     assert actions[0, 6] == 1.0 and actions[-1, 6] == 0.0  # held, then opened by the click

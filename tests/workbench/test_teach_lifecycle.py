@@ -95,11 +95,13 @@ def test_closing_the_browser_and_killing_the_session_mid_recording_keeps_saved_d
                     assert proc.poll() is None, proc.stdout.read() if proc.stdout else ""
                     assert time.monotonic() < deadline, "the teach view never came up"
                     time.sleep(1.0)
-            # First demo: record a second holding still, open the gripper, save.
+            # First demo: record a second holding still, open the gripper, save. The plate
+            # dropped in the air is unplaced, so the first press asks and the second keeps it.
             browser.click_button("Record")
             time.sleep(1.5)
             browser.click_button("Gripper: closed")
             time.sleep(1.0)
+            browser.click_button("Stop and save")
             browser.click_button("Stop and save")
             _wait(lambda: out.exists() and _episodes(out) == 1, what="the first demo on disk")
             first = open_dataset(out).episode(0)

@@ -1,0 +1,101 @@
+"""The teach app's Stop and save, driven by queued commands: each demo records whether it placed,
+and an unplaced one is saved only when asked again."""
+
+from __future__ import annotations
+
+import threading
+import time
+from collections.abc import Iterator
+from pathlib import Path
+
+import pytest
+
+import workbench.teach_app
+from pvp.dataset import DatasetMeta, open_dataset, summarize
+from pvp.placement import PlacementResult
+from pvp.sim.scene import build_scene
+from workbench.commands import DiscardCmd, RecordCmd, StopSaveCmd
+from workbench.teach_app import TeachApp
+from workbench.teach_view import TeachView
+
+
+def _wait(predicate, what: str, timeout_s: float = 30.0) -> None:
+    deadline = time.monotonic() + timeout_s
+    while not predicate():
+        assert time.monotonic() < deadline, f"timed out waiting for {what}"
+        time.sleep(0.02)
+
+
+@pytest.fixture()
+def app(server, tmp_path) -> Iterator[TeachApp]:
+    """A running teach app holding a plate at the clearance pose (in the air)."""
+    scene = build_scene()
+    plates = [n for n, o in scene.objects.items() if o.category == "plate"]
+    view = TeachView(server, scene.model, plates, [s.name for s in scene.slots])
+    meta = DatasetMeta("kinesthetic", "human", "dishrack", False, 0, {})
+    teach = TeachApp(scene, view, tmp_path / "human.hdf5", meta)
+    stop = threading.Event()
+    thread = threading.Thread(target=teach.run, args=(stop,), daemon=True)
+    thread.start()
+    try:
+        assert teach.ready.wait(60) and teach.error is None
+        assert teach.start is not None, teach.message
+        yield teach
+    finally:
+        stop.set()
+        thread.join(timeout=10)
+    assert teach.error is None
+
+
+def _record(app: TeachApp) -> None:
+    app.view.commands.put(RecordCmd())
+    _wait(lambda: app.session.steps_recorded >= 2, "two recorded steps")
+
+
+def _press(app: TeachApp, cmd, until, what: str) -> None:
+    app.view.commands.put(cmd)
+    _wait(until, what)
+
+
+def test_an_unplaced_demo_is_kept_only_on_a_second_stop_and_save(app: TeachApp) -> None:
+    out: Path = app.out
+    _record(app)
+    _press(app, StopSaveCmd(), lambda: "not placed" in app.message, "the unplaced warning")
+    assert app.start.plate in app.message and "Stop and save again" in app.message
+    assert "not placed" in app.status_line()
+    assert app.saved == 0 and not out.exists()  # asked, nothing written yet
+    _press(app, StopSaveCmd(), lambda: app.saved == 1, "the second press to save it")
+    assert "unplaced" in app.message
+    reader = open_dataset(out)
+    assert reader.placed == (False,) and reader.placed_indices() == ()
+    attrs = reader.episode(0).attrs
+    assert attrs["placed"] is False and attrs["placed_in"] == ""
+    assert attrs["plate"] == app.start.plate and attrs["slot"] == app.start.slot
+    assert summarize(out).unplaced == 1
+
+
+def test_discard_drops_an_unplaced_demo_waiting_to_be_confirmed(app: TeachApp) -> None:
+    _record(app)
+    _press(app, StopSaveCmd(), lambda: "not placed" in app.message, "the unplaced warning")
+    _press(app, DiscardCmd(), lambda: app.message == "discarded", "the discard")
+    _press(app, StopSaveCmd(), lambda: "not recording" in app.message, "nothing left to save")
+    assert app.saved == 0 and not app.out.exists()
+
+
+def test_a_placed_demo_is_saved_at_once_with_its_target(app: TeachApp, monkeypatch) -> None:
+    # The judgement itself is pvp.placement's (tested there); here it says "placed".
+    judged = []
+
+    def placed_in_slot_5(scene, name: str) -> PlacementResult:
+        judged.append(name)
+        return PlacementResult(True, "slot_5")
+
+    monkeypatch.setattr(workbench.teach_app, "placement_now", placed_in_slot_5)
+    _record(app)
+    _press(app, StopSaveCmd(), lambda: app.saved == 1, "the save")
+    assert judged == [app.start.plate]
+    assert "placed in slot_5" in app.message
+    reader = open_dataset(app.out)
+    assert reader.placed == (True,) and reader.placed_indices() == (0,)
+    attrs = reader.episode(0).attrs
+    assert attrs["placed"] is True and attrs["placed_in"] == "slot_5"
