@@ -26,3 +26,7 @@ class OutputError(PvpError, OSError):
 
 class DatasetError(PvpError):
     """A file is not a dataset, or does not match the requested settings."""
+
+
+class CheckpointError(PvpError):
+    """A policy checkpoint is missing, damaged, or does not fit what is asked of it."""

@@ -20,8 +20,9 @@ from workbench.cli import collect as collect_cmd  # noqa: E402
 from workbench.cli import info as info_cmd  # noqa: E402
 from workbench.cli import scene as scene_cmd  # noqa: E402
 from workbench.cli import teach as teach_cmd  # noqa: E402
+from workbench.cli import train as train_cmd  # noqa: E402
 
-SUBCOMMANDS = (scene_cmd, collect_cmd, info_cmd, ablate_cmd, teach_cmd)
+SUBCOMMANDS = (scene_cmd, collect_cmd, info_cmd, ablate_cmd, teach_cmd, train_cmd)
 
 
 def build_parser() -> argparse.ArgumentParser:

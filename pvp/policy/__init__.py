@@ -1,0 +1,1 @@
+"""Placing policies learnt from demonstrations by behaviour cloning (wrist frames -> actions)."""

@@ -1,0 +1,325 @@
+"""Checkpoints without pickle: safetensors weights plus a JSON file that says what they are.
+
+A run folder holds:
+
+- ``policy.safetensors``: the network's weights;
+- ``optimizer.safetensors``: AdamW's moments, for resuming (not needed to act);
+- ``policy.json``: the run's settings, the action statistics, the dataset's path, content
+  hash and metadata, the demos used, the step, the loss history, the batch generator's state,
+  package versions and the weights file's sha256 (a weights file that does not match is
+  refused).
+
+Files are written under temporary names and renamed, weights first and ``policy.json`` last,
+so the JSON never describes weights that are not there.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import os
+import sys
+from dataclasses import dataclass, field
+from importlib import metadata
+from pathlib import Path
+from typing import Any
+
+import torch
+from safetensors import SafetensorError
+from safetensors.torch import load_file, save_file
+
+from pvp.errors import CheckpointError, OutputError
+from pvp.policy.config import (
+    NetworkConfig,
+    TrainConfig,
+    network_from_json,
+    to_json_dict,
+    train_from_json,
+)
+from pvp.policy.data import ActionStats, DemoSelection
+from pvp.policy.network import PolicyNetwork
+
+FORMAT = "pvp-workbench-policy/1"
+WEIGHTS_FILE = "policy.safetensors"
+OPTIMIZER_FILE = "optimizer.safetensors"
+META_FILE = "policy.json"
+_VERSIONED = ("torch", "numpy", "safetensors", "mujoco")
+
+
+def package_versions() -> dict[str, str]:
+    """Versions of Python and the packages that shape a policy."""
+    out = {"python": sys.version.split()[0]}
+    for name in _VERSIONED:
+        try:
+            out[name] = metadata.version(name)
+        except metadata.PackageNotFoundError:
+            continue
+    return out
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    """Everything that decides a training run's result.
+
+    Attributes:
+        data: The dataset file (as given).
+        demos: Training demos N.
+        preset: The preset's name.
+        network: The network (the preset's, with the chosen head).
+        train: Training settings.
+        include_unplaced: Train on unplaced demos too.
+    """
+
+    data: str
+    demos: int
+    preset: str
+    network: NetworkConfig
+    train: TrainConfig
+    include_unplaced: bool = False
+
+    def to_json(self) -> dict[str, Any]:
+        """Plain JSON data."""
+        out = to_json_dict(self)
+        out["network"], out["train"] = to_json_dict(self.network), to_json_dict(self.train)
+        return out
+
+    @staticmethod
+    def from_json(data: dict[str, Any]) -> RunSpec:
+        """Inverse of :meth:`to_json`."""
+        return RunSpec(
+            data=str(data["data"]),
+            demos=int(data["demos"]),
+            preset=str(data["preset"]),
+            network=network_from_json(data["network"]),
+            train=train_from_json(data["train"]),
+            include_unplaced=bool(data.get("include_unplaced", False)),
+        )
+
+    def same_run(self, other: RunSpec) -> bool:
+        """Whether ``other`` trains the same policy (the step count may differ: a longer run
+        continues a shorter one; the file must be the same dataset, checked by its hash)."""
+        mine = dataclasses.replace(self, train=dataclasses.replace(self.train, steps=1))
+        theirs = dataclasses.replace(other, train=dataclasses.replace(other.train, steps=1))
+        return mine.to_json() | {"data": ""} == theirs.to_json() | {"data": ""}
+
+
+@dataclass(frozen=True)
+class DatasetInfo:
+    """What the training data was.
+
+    Attributes:
+        path: Absolute path of the file when trained.
+        sha256: Digest of the training demos' indices, actions and frames.
+        source: ``"pvp"`` or ``"kinesthetic"``.
+        teacher: Who made kinesthetic demos (``"none"`` for PvP).
+        task: The task (evaluation builds this task's scene).
+        noise_augmented: Whether the place poses were perturbed.
+        selection: Training and validation demos.
+    """
+
+    path: str
+    sha256: str
+    source: str
+    teacher: str
+    task: str
+    noise_augmented: bool
+    selection: DemoSelection
+
+
+@dataclass(frozen=True)
+class CheckpointMeta:
+    """The contents of ``policy.json``.
+
+    Attributes:
+        spec: The run's settings.
+        step: Gradient steps taken.
+        stats: Action normalisation (from the training demos only).
+        dataset: The training data.
+        train_loss: (step, mean training NLL over the steps since the previous entry).
+        val_loss: (step, validation NLL); empty without validation demos.
+        rng_state: The batch generator's state (numpy PCG64), to resume exactly.
+        seconds: Training wall time so far.
+        versions: Package versions.
+        weights_sha256: sha256 of ``policy.safetensors``.
+    """
+
+    spec: RunSpec
+    step: int
+    stats: ActionStats
+    dataset: DatasetInfo
+    train_loss: tuple[tuple[int, float], ...] = ()
+    val_loss: tuple[tuple[int, float], ...] = ()
+    rng_state: dict[str, Any] = field(default_factory=dict)
+    seconds: float = 0.0
+    versions: dict[str, str] = field(default_factory=package_versions)
+    weights_sha256: str = ""
+
+    def to_json(self) -> dict[str, Any]:
+        """Plain JSON data, the format tag first."""
+        ds = self.dataset
+        return {
+            "format": FORMAT,
+            "spec": self.spec.to_json(),
+            "step": self.step,
+            "stats": self.stats.to_json(),
+            "dataset": {
+                **{k: getattr(ds, k) for k in ("path", "sha256", "source", "teacher", "task")},
+                "noise_augmented": ds.noise_augmented,
+                "train_demos": list(ds.selection.train),
+                "val_demos": list(ds.selection.val),
+                "selected_by": ds.selection.source,
+            },
+            "train_loss": [list(p) for p in self.train_loss],
+            "val_loss": [list(p) for p in self.val_loss],
+            "rng_state": self.rng_state,
+            "seconds": self.seconds,
+            "versions": self.versions,
+            "weights_sha256": self.weights_sha256,
+        }
+
+    @staticmethod
+    def from_json(data: dict[str, Any]) -> CheckpointMeta:
+        """Inverse of :meth:`to_json`."""
+        ds = data["dataset"]
+        selection = DemoSelection(
+            tuple(ds["train_demos"]), tuple(ds["val_demos"]), str(ds["selected_by"])
+        )
+        return CheckpointMeta(
+            spec=RunSpec.from_json(data["spec"]),
+            step=int(data["step"]),
+            stats=ActionStats.from_json(data["stats"]),
+            dataset=DatasetInfo(
+                ds["path"],
+                ds["sha256"],
+                ds["source"],
+                ds["teacher"],
+                ds["task"],
+                bool(ds["noise_augmented"]),
+                selection,
+            ),
+            train_loss=tuple((int(s), float(v)) for s, v in data["train_loss"]),
+            val_loss=tuple((int(s), float(v)) for s, v in data["val_loss"]),
+            rng_state=dict(data["rng_state"]),
+            seconds=float(data["seconds"]),
+            versions=dict(data["versions"]),
+            weights_sha256=str(data["weights_sha256"]),
+        )
+
+
+def _sha256(path: Path) -> str:
+    digest = hashlib.sha256()
+    with open(path, "rb") as f:
+        for chunk in iter(lambda: f.read(1 << 20), b""):
+            digest.update(chunk)
+    return digest.hexdigest()
+
+
+def _write_atomic(path: Path, write) -> None:
+    tmp = path.with_name(f".{path.name}.tmp")
+    try:
+        write(tmp)
+        os.replace(tmp, path)
+    except OSError as exc:
+        tmp.unlink(missing_ok=True)
+        raise OutputError(f"cannot write {path}: {exc.strerror or exc}") from None
+
+
+def _optimizer_tensors(optimizer: torch.optim.Optimizer) -> tuple[dict, dict[str, str]]:
+    state = optimizer.state_dict()
+    tensors = {}
+    for index, slots in state["state"].items():
+        for name, value in slots.items():
+            tensors[f"state.{index}.{name}"] = torch.as_tensor(value).clone().contiguous()
+    groups = [{k: v for k, v in g.items()} for g in state["param_groups"]]
+    return tensors, {"param_groups": json.dumps(groups)}
+
+
+def save_checkpoint(
+    folder: Path, net: PolicyNetwork, optimizer: torch.optim.Optimizer, meta: CheckpointMeta
+) -> CheckpointMeta:
+    """Write weights, optimizer state and ``policy.json``; returns the meta as written."""
+    folder.mkdir(parents=True, exist_ok=True)
+    weights = {k: v.detach().cpu().contiguous() for k, v in net.state_dict().items()}
+    _write_atomic(folder / WEIGHTS_FILE, lambda p: save_file(weights, str(p)))
+    tensors, extra = _optimizer_tensors(optimizer)
+    _write_atomic(folder / OPTIMIZER_FILE, lambda p: save_file(tensors, str(p), metadata=extra))
+    meta = dataclasses.replace(meta, weights_sha256=_sha256(folder / WEIGHTS_FILE))
+    text = json.dumps(meta.to_json(), indent=1)
+    _write_atomic(folder / META_FILE, lambda p: p.write_text(text))
+    return meta
+
+
+def read_meta(folder: Path) -> CheckpointMeta:
+    """``policy.json`` of a run folder.
+
+    Raises:
+        CheckpointError: Missing, unreadable, or not a policy checkpoint.
+    """
+    path = Path(folder) / META_FILE
+    if not path.is_file():
+        raise CheckpointError(f"{folder} holds no policy ({META_FILE} is missing)")
+    try:
+        data = json.loads(path.read_text())
+        if data.get("format") != FORMAT:
+            raise CheckpointError(f"{path} is not a pvp-workbench policy ({data.get('format')})")
+        return CheckpointMeta.from_json(data)
+    except CheckpointError:
+        raise
+    except (OSError, ValueError, KeyError, TypeError, AttributeError) as exc:
+        raise CheckpointError(f"{path} is damaged ({type(exc).__name__}: {exc})") from None
+
+
+def _load_tensors(path: Path, what: str) -> dict[str, torch.Tensor]:
+    if not path.is_file():
+        raise CheckpointError(f"{path.parent}: the {what} file {path.name} is missing")
+    try:
+        return load_file(str(path))
+    except (SafetensorError, OSError, ValueError) as exc:
+        raise CheckpointError(f"{path} is damaged ({exc})") from None
+
+
+def load_network(folder: Path, meta: CheckpointMeta | None = None) -> PolicyNetwork:
+    """The trained network of a run folder, in eval mode.
+
+    Raises:
+        CheckpointError: Missing or damaged files, weights that do not match ``policy.json``
+            or do not fit its network.
+    """
+    folder = Path(folder)
+    meta = meta or read_meta(folder)
+    path = folder / WEIGHTS_FILE
+    tensors = _load_tensors(path, "weights")
+    if _sha256(path) != meta.weights_sha256:
+        raise CheckpointError(f"{path} does not match {META_FILE} (corrupt or replaced)")
+    net = PolicyNetwork(meta.spec.network)
+    try:
+        net.load_state_dict(tensors, strict=True)
+    except RuntimeError as exc:
+        first = str(exc).strip().splitlines()[0]
+        raise CheckpointError(
+            f"{path} does not fit the '{meta.spec.preset}' network of {META_FILE} ({first})"
+        ) from None
+    return net.eval()
+
+
+def load_optimizer_state(folder: Path, optimizer: torch.optim.Optimizer) -> None:
+    """Restore AdamW's moments saved by :func:`save_checkpoint`.
+
+    Raises:
+        CheckpointError: The file is missing, damaged or from another network.
+    """
+    path = Path(folder) / OPTIMIZER_FILE
+    tensors = _load_tensors(path, "optimizer")
+    from safetensors import safe_open
+
+    with safe_open(str(path), framework="pt") as f:
+        groups = json.loads((f.metadata() or {}).get("param_groups", "[]"))
+    state: dict[int, dict[str, torch.Tensor]] = {}
+    for key, value in tensors.items():
+        _, index, name = key.split(".", 2)
+        state.setdefault(int(index), {})[name] = value
+    try:
+        optimizer.load_state_dict({"state": state, "param_groups": groups})
+    except (ValueError, KeyError, RuntimeError) as exc:
+        raise CheckpointError(f"{path} does not fit this network ({exc})") from None

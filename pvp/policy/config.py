@@ -1,0 +1,195 @@
+"""Typed settings of a placing policy and of its training; the presets are named here.
+
+A preset fixes the network (what a checkpoint's weights mean); the training settings may vary
+per run. ``paper`` is the paper's architecture (ResNet18 on four stacked 128x128 frames);
+``cpu`` is a small convolutional encoder on 64x64 frames that trains in minutes on two cores;
+``ci`` is the same shape again, tiny, for tests of the whole pipeline.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+from dataclasses import dataclass, field
+from typing import Any, Literal
+
+from pvp.errors import ConfigError
+
+HeadKind = Literal["gaussian", "gmm"]
+EncoderKind = Literal["conv", "resnet18"]
+PresetName = Literal["ci", "cpu", "paper"]
+HEADS: tuple[str, ...] = ("gaussian", "gmm")
+ENCODERS: tuple[str, ...] = ("conv", "resnet18")
+PRESETS: tuple[str, ...] = ("ci", "cpu", "paper")
+
+
+def _check_int(name: str, value: Any, lo: int, hi: int) -> None:
+    if isinstance(value, bool) or not isinstance(value, int) or not lo <= value <= hi:
+        raise ConfigError(f"{name} must be an integer in [{lo}, {hi}], got {value!r}")
+
+
+def _check_float(name: str, value: Any, lo: float, hi: float) -> None:
+    ok = isinstance(value, (int, float)) and not isinstance(value, bool)
+    if not ok or not (math.isfinite(value) and lo <= value <= hi):
+        raise ConfigError(f"{name} must be a number in [{lo}, {hi}], got {value!r}")
+
+
+@dataclass(frozen=True)
+class NetworkConfig:
+    """The policy network: image encoder, MLP and action head.
+
+    Attributes:
+        encoder: ``"conv"`` (small CNN) or ``"resnet18"`` (the paper's backbone).
+        image_size: Side of the square frames the network sees (stored frames are resized).
+        frames: Frames stacked on the channel axis, oldest first (the paper's 4).
+        conv_channels: Channels of the small CNN's four layers (``encoder="conv"``).
+        keypoints: Spatial-softmax keypoints on the last feature map (2 features each).
+        mlp: Hidden widths of the MLP between encoder and head.
+        head: ``"gaussian"`` (unimodal) or ``"gmm"`` (mixture of ``modes`` Gaussians).
+        modes: Mixture components (the paper's 5); 1 for the Gaussian head.
+        min_std: Lower bound of every predicted standard deviation (normalised units).
+        action_dim: Action size: translation (3), rotation vector (3), gripper (1).
+    """
+
+    encoder: EncoderKind = "conv"
+    image_size: int = 64
+    frames: int = 4
+    conv_channels: tuple[int, int, int, int] = (32, 32, 64, 64)
+    keypoints: int = 32
+    mlp: tuple[int, ...] = (256, 256)
+    head: HeadKind = "gmm"
+    modes: int = 5
+    min_std: float = 1e-4
+    action_dim: int = 7
+
+    def __post_init__(self) -> None:
+        if self.encoder not in ENCODERS:
+            raise ConfigError(f"unknown encoder {self.encoder!r}: valid are {', '.join(ENCODERS)}")
+        if self.head not in HEADS:
+            raise ConfigError(f"unknown policy {self.head!r}: valid are {', '.join(HEADS)}")
+        _check_int("image_size", self.image_size, 16, 256)
+        _check_int("frames", self.frames, 1, 8)
+        _check_int("keypoints", self.keypoints, 1, 512)
+        _check_int("modes", self.modes, 1, 16)
+        _check_int("action_dim", self.action_dim, 1, 32)
+        _check_float("min_std", self.min_std, 1e-6, 1.0)
+        if len(self.conv_channels) != 4 or any(c < 1 for c in self.conv_channels):
+            raise ConfigError("conv_channels must be four positive integers")
+        if not self.mlp or any(w < 1 for w in self.mlp):
+            raise ConfigError("mlp must list at least one positive width")
+        if self.head == "gaussian" and self.modes != 1:
+            object.__setattr__(self, "modes", 1)
+        object.__setattr__(self, "conv_channels", tuple(self.conv_channels))
+        object.__setattr__(self, "mlp", tuple(self.mlp))
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """How one policy is trained (AdamW; weight decay on conv and linear weights only).
+
+    Attributes:
+        steps: Gradient steps.
+        batch_size: Samples per step.
+        lr: Learning rate (the paper's 1e-4).
+        weight_decay: AdamW decay on convolution and linear weights (the paper's 0.1).
+        shift: Random-shift augmentation: frames are padded by this many pixels (edge
+            replicated) and cropped back at a random offset, the same for the four frames of a
+            sample (DrQ's augmentation); 0 turns it off.
+        val_demos: Demos after the training ones held out for the validation loss.
+        eval_every: Steps between validation losses (and progress updates).
+        checkpoint_every: Steps between checkpoints (one is always written at the end).
+        threads: Torch CPU threads (fixed per run: results may differ with the thread count).
+        seed: Seeds the initial weights, the batches and the augmentation.
+    """
+
+    steps: int = 3000
+    batch_size: int = 64
+    lr: float = 1e-4
+    weight_decay: float = 0.1
+    shift: int = 4
+    val_demos: int = 4
+    eval_every: int = 100
+    checkpoint_every: int = 500
+    threads: int = 1
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        _check_int("steps", self.steps, 1, 10_000_000)
+        _check_int("batch_size", self.batch_size, 1, 4096)
+        _check_float("lr", self.lr, 1e-7, 1.0)
+        _check_float("weight_decay", self.weight_decay, 0.0, 10.0)
+        _check_int("shift", self.shift, 0, 32)
+        _check_int("val_demos", self.val_demos, 0, 10_000)
+        _check_int("eval_every", self.eval_every, 1, 10_000_000)
+        _check_int("checkpoint_every", self.checkpoint_every, 1, 10_000_000)
+        _check_int("threads", self.threads, 1, 256)
+        _check_int("seed", self.seed, 0, 2**32 - 1)
+        if self.checkpoint_every % self.eval_every:
+            raise ConfigError(
+                f"checkpoint_every ({self.checkpoint_every}) must be a multiple of eval_every "
+                f"({self.eval_every}): checkpoints keep the loss history whole"
+            )
+
+
+@dataclass(frozen=True)
+class Preset:
+    """A named network plus its default training settings.
+
+    Attributes:
+        name: ``"ci"``, ``"cpu"`` or ``"paper"``.
+        network: The architecture (the head is chosen per run).
+        train: Default training settings.
+    """
+
+    name: str
+    network: NetworkConfig
+    train: TrainConfig = field(default_factory=TrainConfig)
+
+
+def preset(name: str, head: str = "gmm") -> Preset:
+    """The named preset with the chosen head.
+
+    Raises:
+        ConfigError: Unknown preset or head.
+    """
+    if name not in PRESETS:
+        raise ConfigError(f"unknown preset {name!r}: valid presets are {', '.join(PRESETS)}")
+    if head not in HEADS:
+        raise ConfigError(f"unknown policy {head!r}: valid policies are {', '.join(HEADS)}")
+    if name == "paper":
+        net = NetworkConfig(encoder="resnet18", image_size=128, mlp=(1024, 1024), head=head)
+        return Preset(name, net, TrainConfig(steps=20_000, batch_size=32, threads=2))
+    if name == "ci":
+        net = NetworkConfig(image_size=32, conv_channels=(8, 8, 16, 16), keypoints=8, mlp=(32,))
+        net = dataclasses.replace(net, head=head)
+        train = TrainConfig(steps=40, batch_size=16, eval_every=10, checkpoint_every=20, shift=2)
+        return Preset(name, net, train)
+    return Preset(name, NetworkConfig(head=head), TrainConfig())
+
+
+def to_json_dict(value: Any) -> dict[str, Any]:
+    """A config dataclass as plain JSON data."""
+    return json.loads(json.dumps(dataclasses.asdict(value)))
+
+
+def network_from_json(data: dict[str, Any]) -> NetworkConfig:
+    """Rebuild a :class:`NetworkConfig` from :func:`to_json_dict` output."""
+    known = {f.name for f in dataclasses.fields(NetworkConfig)}
+    unknown = set(data) - known
+    if unknown:
+        raise ConfigError(f"unknown network settings {sorted(unknown)}")
+    kwargs = dict(data)
+    for key in ("conv_channels", "mlp"):
+        if key in kwargs:
+            kwargs[key] = tuple(kwargs[key])
+    return NetworkConfig(**kwargs)
+
+
+def train_from_json(data: dict[str, Any]) -> TrainConfig:
+    """Rebuild a :class:`TrainConfig` from :func:`to_json_dict` output."""
+    known = {f.name for f in dataclasses.fields(TrainConfig)}
+    unknown = set(data) - known
+    if unknown:
+        raise ConfigError(f"unknown training settings {sorted(unknown)}")
+    return TrainConfig(**data)

@@ -1,0 +1,36 @@
+"""The training loss curve as a PNG (matplotlib, no display needed)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from pvp.policy.checkpoint import CheckpointMeta
+
+
+def write_loss_curve(meta: CheckpointMeta, path: Path) -> None:
+    """Training and validation NLL against the step, written to ``path``."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from matplotlib import pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6.4, 4.0), dpi=100)
+    try:
+        if meta.train_loss:
+            steps, values = zip(*meta.train_loss, strict=True)
+            ax.plot(steps, values, label="training")
+        if meta.val_loss:
+            steps, values = zip(*meta.val_loss, strict=True)
+            ax.plot(steps, values, label="validation (held-out demos)")
+        ax.set_xlabel("step")
+        ax.set_ylabel("negative log-likelihood per sample")
+        spec = meta.spec
+        ax.set_title(f"{spec.preset} preset, {spec.network.head}, {spec.demos} demos")
+        ax.grid(alpha=0.3)
+        ax.legend()
+        fig.tight_layout()
+        tmp = path.with_name(f".{path.name}.tmp.png")
+        fig.savefig(tmp)
+        tmp.replace(path)
+    finally:
+        plt.close(fig)

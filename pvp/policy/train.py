@@ -1,0 +1,254 @@
+"""Behaviour cloning: maximise the likelihood of the demos' actions given their frames.
+
+The loss is the paper's negative log-likelihood averaged over samples; AdamW with weight decay
+on convolution and linear weights only. Everything random (initial weights, batches, shifts)
+comes from the run's seed, and a run resumed from its last checkpoint continues exactly where
+an uninterrupted run would have been (the batch generator's state is saved with the weights).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import dataclasses
+import logging
+import time
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from pvp.dataset import open_dataset
+from pvp.errors import CheckpointError, OutputError
+from pvp.policy.checkpoint import (
+    META_FILE,
+    CheckpointMeta,
+    DatasetInfo,
+    RunSpec,
+    load_network,
+    load_optimizer_state,
+    read_meta,
+    save_checkpoint,
+)
+from pvp.policy.data import ActionStats, DemoSet, load_demo_set, select_demos
+from pvp.policy.network import PolicyNetwork, decay_groups, frames_to_tensor
+from pvp.policy.plots import write_loss_curve
+
+log = logging.getLogger(__name__)
+
+LOSS_CURVE_FILE = "loss.png"
+_TRAIN_STREAM = 0x7EA1  # the batch generator's stream, apart from every collection stream
+_VAL_CHUNK = 256
+
+
+@dataclass(frozen=True)
+class TrainProgress:
+    """A progress report, sent every ``eval_every`` steps.
+
+    Attributes:
+        step: Steps done.
+        steps: Steps wanted.
+        loss: Mean training NLL since the previous report.
+        val_loss: Validation NLL now (None without validation demos).
+        samples_per_second: Training throughput since the previous report.
+        seconds: Wall time of this process so far.
+    """
+
+    step: int
+    steps: int
+    loss: float
+    val_loss: float | None
+    samples_per_second: float
+    seconds: float
+
+
+@dataclass(frozen=True)
+class TrainResult:
+    """How a call to :func:`train_policy` ended.
+
+    Attributes:
+        folder: The run folder.
+        meta: The final checkpoint's ``policy.json``.
+        resumed_from: The step the run continued from (0 for a fresh run).
+    """
+
+    folder: Path
+    meta: CheckpointMeta
+    resumed_from: int
+
+
+@dataclass
+class _Data:
+    train: DemoSet
+    val: DemoSet | None
+    info: DatasetInfo
+    stats: ActionStats
+
+
+def _load_data(spec: RunSpec) -> _Data:
+    reader = open_dataset(spec.data)
+    sel = select_demos(reader, spec.demos, spec.train.val_demos, spec.include_unplaced)
+    net, shift = spec.network, spec.train.shift
+    train, stats = load_demo_set(reader, sel.train, net.image_size, net.frames, shift)
+    val = None
+    if sel.val:
+        val, _ = load_demo_set(reader, sel.val, net.image_size, net.frames, 0, stats)
+    meta = reader.meta
+    info = DatasetInfo(
+        str(Path(spec.data).resolve()),
+        train.digest,
+        meta.source,
+        meta.teacher,
+        meta.task,
+        meta.noise_augmented,
+        sel,
+    )
+    return _Data(train, val, info, stats)
+
+
+def _existing_run(folder: Path, spec: RunSpec, digest: str) -> CheckpointMeta | None:
+    """The checkpoint to continue, None for a fresh run; refuses a folder of another run."""
+    if folder.exists() and not folder.is_dir():
+        raise OutputError(f"--out {folder} is a file; give a folder for the run")
+    if not folder.exists() or not any(folder.iterdir()):
+        return None
+    if not (folder / META_FILE).exists():
+        raise OutputError(f"--out {folder} holds other files; choose an empty or new folder")
+    meta = read_meta(folder)
+    if not meta.spec.same_run(spec) or meta.dataset.sha256 != digest:
+        raise CheckpointError(
+            f"--out {folder} holds another run (different settings or data); choose another "
+            "--out, or repeat that run's command to resume it"
+        )
+    if meta.step > spec.train.steps:
+        raise CheckpointError(
+            f"--out {folder} already holds {meta.step} steps, more than --steps {spec.train.steps}"
+        )
+    return meta
+
+
+@contextlib.contextmanager
+def _torch_settings(threads: int) -> Iterator[None]:
+    """Fixed thread count and deterministic kernels for the run, restored afterwards."""
+    old_threads = torch.get_num_threads()
+    old_det = torch.are_deterministic_algorithms_enabled()
+    torch.set_num_threads(threads)
+    torch.use_deterministic_algorithms(True)
+    try:
+        yield
+    finally:
+        torch.set_num_threads(old_threads)
+        torch.use_deterministic_algorithms(old_det)
+
+
+def _build(spec: RunSpec, device: torch.device) -> tuple[PolicyNetwork, torch.optim.AdamW]:
+    with torch.random.fork_rng(devices=[]):
+        torch.manual_seed(spec.train.seed)
+        net = PolicyNetwork(spec.network)
+    net.to(device)
+    groups = decay_groups(net, spec.train.weight_decay)
+    return net, torch.optim.AdamW(groups, lr=spec.train.lr)
+
+
+def validation_loss(net: PolicyNetwork, data: DemoSet, device: torch.device) -> float:
+    """Mean NLL over every sample of ``data`` (centre crop, no augmentation)."""
+    net.eval()
+    total = 0.0
+    with torch.no_grad():
+        for start in range(0, len(data), _VAL_CHUNK):
+            rows = np.arange(start, min(start + _VAL_CHUNK, len(data)))
+            frames, actions = data.batch(rows, None)
+            x = frames_to_tensor(frames).to(device)
+            y = torch.from_numpy(actions).to(device)
+            total += float(-net(x).log_prob(y).sum())
+    net.train()
+    return total / len(data)
+
+
+def _step(net, optimizer, data: DemoSet, rng, batch: int, device) -> float:
+    rows = rng.integers(0, len(data), size=batch)
+    frames, actions = data.batch(rows, rng)
+    x = frames_to_tensor(frames).to(device)
+    y = torch.from_numpy(actions).to(device)
+    loss = -net(x).log_prob(y).mean()
+    optimizer.zero_grad(set_to_none=True)
+    loss.backward()
+    optimizer.step()
+    return float(loss.detach())
+
+
+def _start(spec: RunSpec, folder: Path, data: _Data, device) -> tuple:
+    """Network, optimizer, batch generator and meta: fresh, or from the last checkpoint."""
+    existing = _existing_run(folder, spec, data.info.sha256)
+    net, optimizer = _build(spec, device)
+    rng = np.random.default_rng([spec.train.seed, _TRAIN_STREAM])
+    if existing is None:
+        meta = CheckpointMeta(spec=spec, step=0, stats=data.stats, dataset=data.info)
+        return net, optimizer, rng, meta
+    net.load_state_dict(load_network(folder, existing).state_dict())
+    load_optimizer_state(folder, optimizer)
+    rng.bit_generator.state = existing.rng_state
+    meta = dataclasses.replace(existing, spec=spec, dataset=data.info)
+    log.info("resuming %s at step %d", folder, existing.step)
+    return net, optimizer, rng, meta
+
+
+def train_policy(
+    spec: RunSpec,
+    folder: str | Path,
+    *,
+    on_progress: Callable[[TrainProgress], None] | None = None,
+    device: str | None = None,
+) -> TrainResult:
+    """Train (or continue training) the policy ``spec`` describes into ``folder``.
+
+    Uses a GPU when one is present unless ``device`` says otherwise. A KeyboardInterrupt
+    keeps the last checkpoint written (every ``checkpoint_every`` steps) and propagates.
+
+    Raises:
+        DatasetError: The file is not a dataset, or holds too few demos.
+        CheckpointError / OutputError: ``folder`` holds another run or cannot be written.
+    """
+    folder = Path(folder)
+    dev = torch.device(device or ("cuda" if torch.cuda.is_available() else "cpu"))
+    data = _load_data(spec)
+    with _torch_settings(spec.train.threads):
+        net, optimizer, rng, meta = _start(spec, folder, data, dev)
+        resumed_from = meta.step
+        meta = _loop(spec, folder, data, net, optimizer, rng, meta, dev, on_progress)
+    return TrainResult(folder, meta, resumed_from)
+
+
+def _loop(spec, folder, data: _Data, net, optimizer, rng, meta, dev, on_progress):
+    cfg = spec.train
+    t0, seconds0 = time.perf_counter(), meta.seconds
+    train_loss, val_loss = list(meta.train_loss), list(meta.val_loss)
+    running, since, tick = 0.0, 0, time.perf_counter()
+    net.train()
+    for step in range(meta.step, cfg.steps):
+        running += _step(net, optimizer, data.train, rng, cfg.batch_size, dev)
+        since += 1
+        done = step + 1
+        if done % cfg.eval_every == 0 or done == cfg.steps:
+            train_loss.append((done, running / since))
+            val = validation_loss(net, data.val, dev) if data.val is not None else None
+            if val is not None:
+                val_loss.append((done, val))
+            now = time.perf_counter()
+            if on_progress is not None:
+                rate = since * cfg.batch_size / max(now - tick, 1e-9)
+                on_progress(TrainProgress(done, cfg.steps, running / since, val, rate, now - t0))
+            running, since, tick = 0.0, 0, now
+        if done % cfg.checkpoint_every == 0 or done == cfg.steps:
+            meta = dataclasses.replace(
+                meta,
+                step=done,
+                train_loss=tuple(train_loss),
+                val_loss=tuple(val_loss),
+                rng_state=rng.bit_generator.state,
+                seconds=seconds0 + time.perf_counter() - t0,
+            )
+            meta = save_checkpoint(folder, net, optimizer, meta)
+            write_loss_curve(meta, folder / LOSS_CURVE_FILE)
+    return meta

@@ -1,0 +1,109 @@
+"""``pvp-workbench train``: behaviour cloning of a placing policy from one dataset file."""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+from pathlib import Path
+
+from pvp.policy.config import HEADS, PRESETS
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    """Add the ``train`` sub-command."""
+    p = sub.add_parser(
+        "train",
+        help="train a placing policy (behaviour cloning) on demos of one dataset",
+        description=(
+            "Train a policy that maps four stacked wrist frames to a relative-pose action and a "
+            "gripper command, on the first N placed demos of --data (or its mask/<N>_demos), "
+            "by maximising their likelihood. Writes safetensors weights, policy.json (settings, "
+            "normalisation, dataset hash, versions) and loss.png to --out; rerunning the same "
+            "command resumes from the last checkpoint."
+        ),
+    )
+    p.add_argument("--data", type=Path, required=True, help="dataset file (.hdf5)")
+    p.add_argument("--demos", type=int, required=True, help="training demos N (nested subsets)")
+    p.add_argument("--policy", choices=HEADS, default="gmm", help="action head (default gmm)")
+    p.add_argument(
+        "--preset",
+        choices=PRESETS,
+        default="cpu",
+        help="network: cpu (small CNN, 64x64), paper (ResNet18, 128x128), ci (tiny)",
+    )
+    p.add_argument("--seed", type=int, default=0, help="seed of weights, batches, augmentation")
+    p.add_argument("--steps", type=int, default=None, help="gradient steps (preset default)")
+    p.add_argument(
+        "--include-unplaced", action="store_true", help="also train on demos that did not place"
+    )
+    p.add_argument("--out", type=Path, required=True, help="run folder, e.g. runs/pvp32")
+    p.set_defaults(func=run)
+
+
+def _spec(args: argparse.Namespace):
+    from pvp.policy.checkpoint import RunSpec
+    from pvp.policy.config import preset
+
+    chosen = preset(args.preset, args.policy)
+    train = dataclasses.replace(chosen.train, seed=args.seed)
+    if args.steps is not None:
+        train = dataclasses.replace(train, steps=args.steps)
+    return RunSpec(
+        str(args.data), args.demos, chosen.name, chosen.network, train, args.include_unplaced
+    )
+
+
+def run(args: argparse.Namespace) -> int:
+    """Train with a progress bar; print where the policy is."""
+    from rich.progress import (
+        BarColumn,
+        MofNCompleteColumn,
+        Progress,
+        TextColumn,
+        TimeRemainingColumn,
+    )
+
+    from pvp.policy.train import train_policy
+
+    spec = _spec(args)  # bad settings fail here, before anything is read or written
+    columns = (
+        TextColumn("[bold]train"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TextColumn("{task.fields[info]}"),
+        TimeRemainingColumn(),
+    )
+    with Progress(*columns) as progress:
+        bar = progress.add_task("train", total=spec.train.steps, info="loading demos")
+
+        def on_progress(p) -> None:
+            val = f"  val {p.val_loss:.3f}" if p.val_loss is not None else ""
+            info = f"loss {p.loss:.3f}{val}  {p.samples_per_second:.0f} samples/s"
+            progress.update(bar, completed=p.step, info=info)
+
+        try:
+            result = train_policy(spec, args.out, on_progress=on_progress)
+        except KeyboardInterrupt:
+            progress.stop()
+            _say_what_was_kept(args.out)
+            return 130
+    meta = result.meta
+    val = f", validation NLL {meta.val_loss[-1][1]:.3f}" if meta.val_loss else ""
+    start = f" (resumed at step {result.resumed_from})" if result.resumed_from else ""
+    print(
+        f"{args.out}: {meta.step} steps{start} on {len(meta.dataset.selection.train)} demos, "
+        f"training NLL {meta.train_loss[-1][1]:.3f}{val}, {meta.seconds:.0f} s"
+    )
+    return 0
+
+
+def _say_what_was_kept(out: Path) -> None:
+    from pvp.errors import PvpError
+    from pvp.policy.checkpoint import read_meta
+
+    try:
+        step = read_meta(out).step
+    except PvpError:
+        print(f"interrupted before the first checkpoint; nothing kept in {out}")
+        return
+    print(f"interrupted; the checkpoint at step {step} is kept in {out} (rerun to resume)")
