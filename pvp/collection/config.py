@@ -18,6 +18,10 @@ Ablation = Literal["naive", "ccg", "ccg+tr"]
 ABLATIONS: tuple[str, ...] = ("naive", "ccg", "ccg+tr")
 DEFAULT_QUERIES = {"dishrack": "plates", "table": "objects"}
 DEFAULT_PLANNERS = {"dishrack": PlannerConfig, "table": table_planner}
+# Above the rack's centre (anchored on the rails) high enough that the largest plate, held by
+# its rim, clears the rims of the plates standing in the rack by 3 sigma of clearance noise;
+# above the table setting at the height of its per-object clearance poses.
+DEFAULT_CLEARANCE_OFFSETS = {"dishrack": (-0.08, 0.0, 0.54), "table": (-0.08, 0.0, 0.45)}
 
 
 @dataclass(frozen=True)
@@ -31,8 +35,11 @@ class CollectionConfig:
         query: Text naming the objects to collect with ("plates", "green plate", "bowl").
         noise: Perturb the first 75 % of the place poses (``pvp.noise``).
         seed: Seed of everything random: camera errors, grasp choice, clearance, noise.
-        clearance_offset: The fixed clearance position relative to the grasped object's start
-            position (m, world frame): "a set fixed pose above the scene".
+        clearance_offset: The fixed clearance position, "a set fixed pose above the scene",
+            relative to the scene's anchor (m, world frame; see
+            :func:`~pvp.collection.start.clearance_anchor`): the same for every object. None:
+            the task's default (``DEFAULT_CLEARANCE_OFFSETS``), above the rack's centre or the
+            middle of the table setting, 8 cm toward the robot.
         clearance_sigma: Std of the random translation per axis added to it (m); 2.5 cm.
         approach_speed: TCP speed in free space: back to the scan pose and on to the pregrasp
             (m/s; well below the Panda's 1.7 m/s, and the stiff controller settles in 0.2 s).
@@ -56,7 +63,7 @@ class CollectionConfig:
     query: str = ""
     noise: bool = False
     seed: int = 0
-    clearance_offset: tuple[float, float, float] = (-0.08, 0.0, 0.44)
+    clearance_offset: tuple[float, float, float] | None = None
     clearance_sigma: float = 0.025
     approach_speed: float = 0.4
     grasp_speed: float = 0.08
@@ -79,6 +86,11 @@ class CollectionConfig:
             )
         if not self.query:
             object.__setattr__(self, "query", DEFAULT_QUERIES[self.task])
+        if self.clearance_offset is None:
+            object.__setattr__(self, "clearance_offset", DEFAULT_CLEARANCE_OFFSETS[self.task])
+        if len(self.clearance_offset) != 3:
+            raise ConfigError("clearance_offset must be three numbers (x, y, z) in metres")
+        object.__setattr__(self, "clearance_offset", tuple(map(float, self.clearance_offset)))
         if self.planner is None:
             object.__setattr__(self, "planner", DEFAULT_PLANNERS[self.task]())
         if self.scene is None:

@@ -18,24 +18,22 @@ from typing import Literal
 
 import numpy as np
 
-from pvp.grasping.antipodal import GraspPlan, NoGraspError, pregrasp_of
-from pvp.grasping.planner import plan_grasp
+from pvp.grasping.antipodal import GraspPlan
 from pvp.grasping.query import select_objects
-from pvp.placement import check_placement, placement_status, touches_fingers
+from pvp.placement import check_placement, placement_status
 from pvp.sim.controller import STIFF
 from pvp.sim.robot import SimRobot
 from pvp.sim.scene import Scene, build_scene
 from pvp.sim.sensors import SceneCamera, TactileSensor, WristCamera
 
 from .config import CollectionConfig
-from .grasp import GraspOutcome, execute_grasp, let_go
+from .grasp import GraspOutcome
 from .place import PLACE_STIFFNESS, Rollout, execute_actions, place_actions
-from .retrieve import retrieve, sample_clearance
+from .start import Unretrieved, pick_up
 
 logger = logging.getLogger(__name__)
 
 Outcome = Literal["success", "intervention", "miss"]
-MIN_LIFT = 0.05  # m the object must rise with the hand for a retrieval to count
 
 
 @dataclass
@@ -83,7 +81,6 @@ class Collector:
         self.camera = SceneCamera(self.scene, np.random.default_rng([cfg.seed, 0xCA11B]))
         self.wrist = WristCamera(self.scene)
         self.tactile = TactileSensor(self.scene)
-        self.anchors = {n: self.scene.object_pose(n)[:3, 3].copy() for n in self.scene.objects}
         self.cycles = 0
 
     def close(self) -> None:
@@ -111,14 +108,6 @@ class Collector:
                 return False, f"{name}: {status.reason}"
         return True, ""
 
-    def _to_scan_pose(self) -> None:
-        robot = self.robot
-        robot.set_stiffness(STIFF)
-        tcp = self.scene.tcp_pose()
-        if np.linalg.norm(tcp[:3, 3] - self.home[:3, 3]) > 0.01:
-            robot.move_to(pregrasp_of(tcp, 0.08), speed=self.cfg.approach_speed, settle=0.0)
-            robot.move_to(self.home, speed=self.cfg.approach_speed, settle=0.2)
-
     def _grasp_attrs(self, plan: GraspPlan, grasp: GraspOutcome) -> dict:
         return {
             "object": plan.object_name,
@@ -145,37 +134,18 @@ class Collector:
         t0 = time.perf_counter()
         cfg, robot, scene = self.cfg, self.robot, self.scene
         self.cycles += 1
-        self._to_scan_pose()
-        frame = self.camera.capture(rgb=False)  # the planner reads depth and masks only
-        try:
-            plan = plan_grasp(frame, list(scene.objects.values()), cfg.query, self.rng, cfg.planner)
-        except NoGraspError as exc:
-            logger.warning("cycle %d: %s; resetting", self.cycles, exc)
+        picked = pick_up(self, cfg.query, self.rng)
+        if isinstance(picked, Unretrieved) and picked.plan is None:
+            logger.warning("cycle %d: %s; resetting", self.cycles, picked.reason)
             self.reset_scene()
-            return CycleResult(
-                "intervention", f"no grasp: {exc}", "", seconds=time.perf_counter() - t0
-            )
-        name = plan.object_name
-        grasp: GraspOutcome = execute_grasp(robot, plan, cfg, self.tactile)
-        if not grasp.trusted:
-            let_go(robot, plan, cfg)
-            return self._unretrieved(
-                name,
-                f"TR gave up after {grasp.regrasps} regrasps ({grasp.status} contact)",
-                self._grasp_attrs(plan, grasp),
-                t0,
-            )
-        clearance = sample_clearance(grasp.grasp_pose, self.anchors[name], self.rng, cfg)
-        start_height = scene.object_pose(name)[2, 3]
-        times, poses = retrieve(robot, clearance, cfg)
-        attrs = self._grasp_attrs(plan, grasp)
+            return CycleResult("intervention", picked.reason, "", seconds=time.perf_counter() - t0)
+        attrs = self._grasp_attrs(picked.plan, picked.grasp)
+        name = picked.object_name
+        if isinstance(picked, Unretrieved):
+            return self._unretrieved(name, picked.reason, attrs, t0)
+        times, poses, clearance = picked.times, picked.poses, picked.clearance
         attrs["retrieval_seconds"] = float(times[-1] - times[0])
         attrs["retrieval_samples"] = len(times)
-        lifted = scene.object_pose(name)[2, 3] - start_height
-        if lifted < MIN_LIFT or not touches_fingers(scene, name):
-            robot.gripper_target = 0.04
-            robot.wait(0.5)
-            return self._unretrieved(name, f"{name} not lifted ({lifted * 100:.1f} cm)", attrs, t0)
         actions = place_actions(times, poses, cfg, self.rng)
         robot.set_stiffness(PLACE_STIFFNESS)
         robot.set_target(clearance)

@@ -81,6 +81,13 @@ class WristCamera(_Camera):
         super().__init__(scene, "wrist", size, size)
 
 
+class OverviewCamera(_Camera):
+    """The fixed camera that shows the whole scene, for pictures and videos (no policy sees it)."""
+
+    def __init__(self, scene: Scene, width: int = 320, height: int = 240) -> None:
+        super().__init__(scene, "overview", width, height)
+
+
 @dataclass(frozen=True)
 class RGBDFrame:
     """One scene-camera capture, as the grasp planner sees it.

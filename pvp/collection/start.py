@@ -1,0 +1,160 @@
+"""The start of every placing episode: an object picked up where it belongs, held up high.
+
+PvP collection, policy evaluation, the simulated teacher and the teach view all start here,
+so demonstrations of either source and the rollouts that judge policies share one start
+distribution. The grasp planner plans on the scene camera's view; the hand grasps (compliant
+closing and tactile regrasps as the ablation says); retrieval, compliant in rotation, backs
+the object out along the approach to the pregrasp, lifts it straight up to the clearance
+height (clear of everything standing in the rack) and carries it across to the clearance pose:
+one fixed pose above the scene, the same for every object, plus N(0, sigma) per axis, in the
+grasp's orientation. The retrieval is logged at 120 Hz; PvP reverses it into the place demo.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from pvp.grasping.antipodal import GraspPlan, NoGraspError, pregrasp_of
+from pvp.grasping.planner import plan_grasp
+from pvp.placement import TABLE_TARGETS, placement_status, touches_fingers
+from pvp.sim.controller import ROTATION_COMPLIANT, STIFF
+from pvp.sim.robot import GRIPPER_OPEN, PoseLogger, SimRobot
+from pvp.sim.scene import Scene
+
+from .config import CollectionConfig
+from .grasp import GraspOutcome, execute_grasp, let_go
+
+MIN_LIFT = 0.05  # m the object must rise with the hand for a pick-up to count
+
+
+def clearance_anchor(scene: Scene) -> np.ndarray:
+    """The scene point the fixed clearance pose is set from (3,): the rack's centre on the
+    rails, or the middle of the table setting's targets on the table."""
+    if scene.rack is not None:
+        cx, cy = scene.config.rack.center
+        return np.array([cx, cy, scene.rack.rail_height])
+    targets = [scene.object_pose(t)[:3, 3] for t in TABLE_TARGETS.values()]
+    return np.mean(targets, axis=0)
+
+
+def fixed_clearance_position(scene: Scene, cfg: CollectionConfig) -> np.ndarray:
+    """The noise-free clearance position (3,), the same for every object of the scene."""
+    return clearance_anchor(scene) + np.asarray(cfg.clearance_offset, dtype=float)
+
+
+def sample_clearance(
+    grasp_pose: np.ndarray, fixed: np.ndarray, rng: np.random.Generator, sigma: float
+) -> np.ndarray:
+    """The clearance pose (4, 4): ``fixed + N(0, sigma)`` per axis, in the grasp's orientation."""
+    pose = np.array(grasp_pose, dtype=float, copy=True)
+    pose[:3, 3] = np.asarray(fixed, dtype=float) + rng.normal(0.0, sigma, 3)
+    return pose
+
+
+def retrieve(
+    robot: SimRobot, clearance: np.ndarray, cfg: CollectionConfig
+) -> tuple[np.ndarray, np.ndarray]:
+    """Carry the grasped object to ``clearance``: back to the pregrasp, up, across.
+
+    Returns:
+        The pose log: times (M+1,) and TCP poses (M+1, 4, 4), grasp first.
+    """
+    robot.set_stiffness(ROTATION_COMPLIANT)
+    logger = PoseLogger(robot, cfg.pose_log_hz)
+    logger.start()
+    pre = pregrasp_of(robot.scene.tcp_pose(), cfg.planner.sampler.pregrasp_offset)
+    robot.move_to(pre, speed=cfg.retrieve_speed, settle=0.0)
+    up = clearance.copy()
+    up[:2, 3] = pre[:2, 3]
+    up[2, 3] = max(clearance[2, 3], pre[2, 3])
+    robot.move_to(up, speed=cfg.retrieve_speed, settle=0.0)
+    robot.move_to(clearance, speed=cfg.retrieve_speed, settle=0.2)
+    return logger.stop()
+
+
+@dataclass(frozen=True)
+class PickUp:
+    """An object held at a clearance pose.
+
+    Attributes:
+        object_name: The object.
+        home: The target it stood in before the grasp (``slot_3``, ``coaster``; "" if none).
+        plan: The planned grasp.
+        grasp: How the grasping phase ended.
+        clearance: The commanded clearance pose (4, 4): the controller's target now.
+        object_goal: The object's pose (4, 4) where it stood before the grasp.
+        times: Retrieval log timestamps (M+1,).
+        poses: Retrieval log TCP poses (M+1, 4, 4), grasp first, clearance last.
+    """
+
+    object_name: str
+    home: str
+    plan: GraspPlan
+    grasp: GraspOutcome
+    clearance: np.ndarray
+    object_goal: np.ndarray
+    times: np.ndarray
+    poses: np.ndarray
+
+
+@dataclass(frozen=True)
+class Unretrieved:
+    """A pick-up that did not end with the object held.
+
+    Attributes:
+        object_name: The object planned on ("" when no grasp was found).
+        reason: What went wrong.
+        plan: The plan, when there was one.
+        grasp: The grasping phase's outcome, when it ran.
+    """
+
+    object_name: str
+    reason: str
+    plan: GraspPlan | None = None
+    grasp: GraspOutcome | None = None
+
+
+def to_scan_pose(robot: SimRobot, home: np.ndarray, cfg: CollectionConfig) -> None:
+    """Back away along the approach and return to the pose the scene camera plans from."""
+    robot.set_stiffness(STIFF)
+    tcp = robot.scene.tcp_pose()
+    if np.linalg.norm(tcp[:3, 3] - home[:3, 3]) > 0.01:
+        robot.move_to(pregrasp_of(tcp, 0.08), speed=cfg.approach_speed, settle=0.0)
+        robot.move_to(home, speed=cfg.approach_speed, settle=0.2)
+
+
+def pick_up(collector, query: str, rng: np.random.Generator) -> PickUp | Unretrieved:
+    """Plan, grasp and retrieve an object the query names, from the scan pose.
+
+    Args:
+        collector: A :class:`~pvp.collection.cycle.Collector` (scene, robot and sensors).
+        query: Text naming the objects to choose from ("plates", "green_plate").
+        rng: Source of the planner's choices and the clearance noise.
+    """
+    cfg, robot, scene = collector.cfg, collector.robot, collector.scene
+    to_scan_pose(robot, collector.home, cfg)
+    frame = collector.camera.capture(rgb=False)  # the planner reads depth and masks only
+    try:
+        plan = plan_grasp(frame, list(scene.objects.values()), query, rng, cfg.planner)
+    except NoGraspError as exc:
+        return Unretrieved("", f"no grasp: {exc}")
+    name = plan.object_name
+    home = placement_status(scene, name).target or ""
+    goal = scene.object_pose(name)
+    grasp = execute_grasp(robot, plan, cfg, collector.tactile)
+    if not grasp.trusted:
+        let_go(robot, plan, cfg)
+        why = f"TR gave up after {grasp.regrasps} regrasps ({grasp.status} contact)"
+        return Unretrieved(name, why, plan, grasp)
+    fixed = fixed_clearance_position(scene, cfg)
+    clearance = sample_clearance(grasp.grasp_pose, fixed, rng, cfg.clearance_sigma)
+    start_height = scene.object_pose(name)[2, 3]
+    times, poses = retrieve(robot, clearance, cfg)
+    lifted = scene.object_pose(name)[2, 3] - start_height
+    if lifted < MIN_LIFT or not touches_fingers(scene, name):
+        robot.gripper_target = GRIPPER_OPEN
+        robot.wait(0.5)
+        return Unretrieved(name, f"{name} not lifted ({lifted * 100:.1f} cm)", plan, grasp)
+    return PickUp(name, home, plan, grasp, clearance, goal, times, poses)

@@ -1,0 +1,225 @@
+"""One policy rollout: from a held start, 5 Hz actions until the policy lets go, then judged.
+
+The policy sees only the wrist camera. Each of its actions is executed by
+:func:`pvp.actions.apply_action`, exactly as a demo's action was. The rollout ends when the
+policy has held the gripper open for as many steps as the demos' release (the paper's N = 5),
+when the object drops out of a closed hand, or when the horizon passes. Only a released
+object is judged by the shared placement test, which then backs the hand away and waits for
+the object to rest; a policy that never opened the gripper failed, whatever the placement
+test would have said.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+
+from pvp.actions import apply_action, gripper_closed
+from pvp.placement import check_placement, placement_status, touches_fingers
+from pvp.policy.runner import PlacePolicy
+from pvp.sim.controller import STIFF
+from pvp.sim.robot import SimRobot
+from pvp.sim.sensors import WristCamera
+
+Failure = Literal[
+    "",
+    "wrong angle",
+    "misplaced",
+    "not resting",
+    "slot taken",
+    "gripper never opened",
+    "dropped",
+    "timeout",
+]
+FAILURES: tuple[str, ...] = (
+    "wrong angle",
+    "misplaced",
+    "not resting",
+    "slot taken",
+    "gripper never opened",
+    "dropped",
+    "timeout",
+)
+DROP_STEPS = 2  # policy steps without finger contact, gripper closed, that count as a drop
+
+
+@dataclass(frozen=True)
+class RolloutConfig:
+    """How a rollout runs.
+
+    Attributes:
+        dt: Policy period, seconds (the demos' 0.2 s).
+        horizon: Most policy steps before the rollout is cut off.
+        release_steps: Consecutive open-gripper steps that end the rollout (the demos' N).
+    """
+
+    dt: float = 0.2
+    horizon: int = 100
+    release_steps: int = 5
+
+
+@dataclass(frozen=True)
+class EvalStart:
+    """A placing episode's start: an object held at a clearance pose.
+
+    Attributes:
+        index: Position in its list of starts.
+        seed: The seed the start was drawn from (and the policy is reset with).
+        object_name: The held object.
+        home: The target it was taken from (``slot_3``, ``coaster``).
+        state: Full simulator state (``mjSTATE_INTEGRATION``) with the object held.
+        target: The controller's TCP target there (4, 4): where the first action starts.
+        taken: Targets other objects occupy at the start (a plate put there is not placed).
+    """
+
+    index: int
+    seed: int
+    object_name: str
+    home: str
+    state: np.ndarray
+    target: np.ndarray
+    taken: tuple[str, ...]
+
+
+@dataclass(frozen=True)
+class RolloutRecord:
+    """What one rollout did.
+
+    Attributes:
+        index: The start's index.
+        seed: The start's seed.
+        object_name: The held object.
+        home: Where it came from.
+        success: Placed in a free valid target, by the policy's own release.
+        target: Where it ended up ("" if nowhere valid).
+        own_target: Whether that is where it came from.
+        steps: Policy steps taken.
+        release_step: The first step with the gripper open (-1 if never).
+        failure: The failure mode ("" on success).
+        reason: The placement test's words, or why the rollout ended.
+    """
+
+    index: int
+    seed: int
+    object_name: str
+    home: str
+    success: bool
+    target: str
+    own_target: bool
+    steps: int
+    release_step: int
+    failure: str
+    reason: str
+
+
+def restore(robot: SimRobot, start: EvalStart) -> None:
+    """Put the simulation back at a start: state, stiff controller, target."""
+    robot.reset(np.asarray(start.state))
+    robot.set_stiffness(STIFF)
+    robot.set_target(np.asarray(start.target))
+
+
+def _failure_of(reason: str) -> str:
+    """Map the placement test's reason onto a failure mode."""
+    if "tilted" in reason:
+        return "wrong angle"
+    if "still moving" in reason or "not resting" in reason or "still hold" in reason:
+        return "not resting"
+    return "misplaced"
+
+
+@dataclass
+class _Run:
+    steps: int = 0
+    open_run: int = 0
+    release_step: int = -1
+    loose: int = 0
+    ended: str = ""
+
+
+def _act(robot, wrist, policy, start, cfg, on_frame, run: _Run) -> None:
+    """Step the policy until it releases, drops the object, or the horizon passes."""
+    scene = robot.scene
+    while run.steps < cfg.horizon:
+        frame = wrist.rgb()
+        if on_frame is not None:
+            on_frame(frame)
+        action = policy.act(frame)
+        apply_action(robot, action, cfg.dt)
+        run.steps += 1
+        if gripper_closed(action):
+            run.open_run = 0
+            held = touches_fingers(scene, start.object_name)
+            run.loose = 0 if held else run.loose + 1
+            if run.loose >= DROP_STEPS:
+                run.ended = "dropped"
+                return
+        else:
+            run.release_step = run.steps - 1 if run.release_step < 0 else run.release_step
+            run.open_run += 1
+            if run.open_run >= cfg.release_steps:
+                return
+    run.ended = "timeout" if run.release_step >= 0 else "gripper never opened"
+
+
+def run_rollout(
+    robot: SimRobot,
+    wrist: WristCamera,
+    policy: PlacePolicy,
+    start: EvalStart,
+    cfg: RolloutConfig | None = None,
+    on_frame: Callable[[np.ndarray], None] | None = None,
+) -> RolloutRecord:
+    """Roll ``policy`` out from ``start`` and judge it.
+
+    Args:
+        robot: The simulation of the start's scene.
+        wrist: Its wrist camera (the policy's only input).
+        policy: Reset with the start's seed before the first frame.
+        start: Where the episode starts.
+        cfg: Horizon, period and release length.
+        on_frame: Called with every wrist frame the policy sees (videos).
+    """
+    cfg = cfg or RolloutConfig()
+    restore(robot, start)
+    policy.reset(start.seed)
+    run = _Run()
+    _act(robot, wrist, policy, start, cfg, on_frame, run)
+    base = dict(
+        index=start.index,
+        seed=start.seed,
+        object_name=start.object_name,
+        home=start.home,
+        steps=run.steps,
+        release_step=run.release_step,
+    )
+    if run.ended:
+        now = placement_status(robot.scene, start.object_name)
+        where = now.target or ""
+        return RolloutRecord(
+            **base,
+            success=False,
+            target=where,
+            own_target=where == start.home,
+            failure=run.ended,
+            reason=run.ended,
+        )
+    result = check_placement(robot, start.object_name)
+    target = result.target or ""
+    if result.success and target in start.taken:
+        failure, reason = "slot taken", f"{target} already held another object"
+    elif result.success:
+        failure, reason = "", ""
+    else:
+        failure, reason = _failure_of(result.reason), result.reason
+    return RolloutRecord(
+        **base,
+        success=not failure,
+        target=target if result.success else "",
+        own_target=result.success and target == start.home,
+        failure=failure,
+        reason=reason,
+    )

@@ -1,0 +1,110 @@
+"""Policy rollouts: the evaluation loop and the data agree on what an action means."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from pvp.collection.config import CollectionConfig
+from pvp.collection.run import collect
+from pvp.dataset import Episode, open_dataset
+from pvp.evaluation.rollout import EvalStart, RolloutConfig, run_rollout
+from pvp.placement import placement_status
+from pvp.se3 import pose_from_pos_quat
+from pvp.sim.robot import SimRobot
+from pvp.sim.scene import build_scene
+from pvp.sim.sensors import WristCamera
+
+
+class ReplayPolicy:
+    """A test double: acts out a stored demo's actions, one per call, ignoring the frames."""
+
+    def __init__(self, actions: np.ndarray, gripper: float | None = None) -> None:
+        self.actions = np.array(actions, dtype=float)
+        if gripper is not None:
+            self.actions[:, 6] = gripper
+        self.k = 0
+        self.frames: list[np.ndarray] = []
+
+    def reset(self, seed: int) -> None:
+        self.k = 0
+        self.frames.clear()
+
+    def act(self, frame: np.ndarray) -> np.ndarray:
+        self.frames.append(frame)
+        row = self.actions[min(self.k, len(self.actions) - 1)]
+        self.k += 1
+        return row
+
+
+@pytest.fixture(scope="module")
+def demo(tmp_path_factory) -> Episode:
+    out = tmp_path_factory.mktemp("eval") / "pvp.hdf5"
+    collect(CollectionConfig(seed=3, noise=True), 1, out)
+    return open_dataset(out).episode(0)
+
+
+@pytest.fixture(scope="module")
+def world():
+    scene = build_scene(CollectionConfig().scene)
+    robot = SimRobot(scene)
+    wrist = WristCamera(scene)
+    yield robot, wrist
+    wrist.close()
+
+
+def start_of(demo: Episode, world) -> EvalStart:
+    robot, _ = world
+    robot.reset(np.asarray(demo.states[0]))
+    name = str(demo.attrs["object"])
+    taken = tuple(
+        str(placement_status(robot.scene, other).target)
+        for other, obj in robot.scene.objects.items()
+        if other != name and obj.movable
+    )
+    q = demo.obs["target_pose"][0]
+    target = pose_from_pos_quat(q[:3], q[3:])
+    return EvalStart(0, 11, name, str(demo.attrs["placed_target"]), demo.states[0], target, taken)
+
+
+def test_a_policy_that_replays_a_demo_places_from_its_start(demo, world):
+    robot, wrist = world
+    policy = ReplayPolicy(demo.actions)
+    record = run_rollout(robot, wrist, policy, start_of(demo, world))
+    assert record.success, record.reason
+    assert record.own_target and record.target == demo.attrs["placed_target"]
+    assert record.steps == demo.num_samples  # it ends with the demo's N release steps
+    assert record.release_step == demo.num_samples - 5
+    # The policy saw what the demo recorded. (A restored state renders the current pose; a
+    # frame taken after a physics step shows the step's start, so the first frame may differ
+    # by one 2 ms step of motion.)
+    for seen, stored in zip(policy.frames, demo.obs["wrist_rgb"], strict=False):
+        differ = np.abs(seen.astype(int) - stored.astype(int)) > 1
+        assert differ.mean() < 0.01
+
+
+def test_a_policy_that_never_opens_the_gripper_fails(demo, world):
+    robot, wrist = world
+    policy = ReplayPolicy(demo.actions, gripper=1.0)
+    record = run_rollout(robot, wrist, policy, start_of(demo, world), RolloutConfig(horizon=45))
+    assert not record.success
+    assert record.failure == "gripper never opened" and record.release_step == -1
+
+
+def test_a_policy_that_lets_go_in_the_air_misplaces(demo, world):
+    robot, wrist = world
+    policy = ReplayPolicy(np.zeros((1, 7)))  # stay put, gripper open
+    record = run_rollout(robot, wrist, policy, start_of(demo, world))
+    assert not record.success and record.release_step == 0
+    assert record.failure in ("misplaced", "wrong angle", "not resting")
+
+
+def test_a_plate_put_where_another_stands_is_not_placed(demo, world):
+    robot, wrist = world
+    start = start_of(demo, world)
+    crowded = EvalStart(
+        *[getattr(start, f) for f in ("index", "seed", "object_name", "home", "state", "target")],
+        taken=(*start.taken, start.home),
+    )
+    record = run_rollout(robot, wrist, ReplayPolicy(demo.actions), crowded)
+    assert not record.success and record.failure == "slot taken"
