@@ -3,7 +3,8 @@
 The policy sees only the wrist camera. Each of its actions is executed by
 :func:`pvp.actions.apply_action`, exactly as a demo's action was. The rollout ends when the
 policy has held the gripper open for as many steps as the demos' release (the paper's N = 5),
-when the object drops out of a closed hand, or when the horizon passes. Only a released
+when the object is no longer in a closed hand (dropped, or let go by an opening the policy
+took back), or when the horizon passes. Only a released
 object is judged by the shared placement test, which then backs the hand away and waits for
 the object to rest; a policy that never opened the gripper failed, whatever the placement
 test would have said.
@@ -32,6 +33,7 @@ Failure = Literal[
     "slot taken",
     "gripper never opened",
     "dropped",
+    "early release",
     "timeout",
 ]
 FAILURES: tuple[str, ...] = (
@@ -41,6 +43,7 @@ FAILURES: tuple[str, ...] = (
     "slot taken",
     "gripper never opened",
     "dropped",
+    "early release",
     "timeout",
 )
 DROP_STEPS = 2  # policy steps without finger contact, gripper closed, that count as a drop
@@ -67,7 +70,7 @@ class EvalStart:
 
     Attributes:
         index: Position in its list of starts.
-        seed: The seed the start was drawn from (and the policy is reset with).
+        seed: The seed the policy is reset with at this start.
         object_name: The held object.
         home: The target it was taken from (``slot_3``, ``coaster``).
         state: Full simulator state (``mjSTATE_INTEGRATION``) with the object held.
@@ -154,8 +157,8 @@ def _act(robot, wrist, policy, start, cfg, on_frame, run: _Run) -> None:
             run.open_run = 0
             held = touches_fingers(scene, start.object_name)
             run.loose = 0 if held else run.loose + 1
-            if run.loose >= DROP_STEPS:
-                run.ended = "dropped"
+            if run.loose >= DROP_STEPS:  # it fell from a closed hand, or after a brief opening
+                run.ended = "early release" if run.release_step >= 0 else "dropped"
                 return
         else:
             run.release_step = run.steps - 1 if run.release_step < 0 else run.release_step

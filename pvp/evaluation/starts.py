@@ -1,0 +1,160 @@
+"""Held-out starts for evaluation, drawn by the one start procedure PvP collects with.
+
+Start ``i`` picks up the scene's objects in turn (start 0 the first plate, start 1 the second,
+...) with the grasp planner, compliant closing and tactile regrasps, and carries it to a
+sampled clearance pose (:func:`pvp.collection.start.pick_up`). A pick-up that fails (tactile
+regrasping gave up, the object slipped) is retried from a reset scene with the next draw;
+that is a property of the start, not of the policy, and is not counted against it.
+
+The draws of start ``i``, attempt ``j`` come from ``numpy.random.default_rng([EVAL_STREAM,
+seed, i, j])``. Collection seeds its cycles with one integer (``default_rng(seed)``) or three
+(``[seed, episodes, interventions]`` on resume), never four beginning with ``EVAL_STREAM``, so
+no evaluation start shares a random stream with any collected demo. Every policy evaluated on
+the same ``(task, count, seed)`` faces the same starts: comparisons are paired.
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+
+from pvp.actions import controller_target
+from pvp.collection.config import CollectionConfig
+from pvp.collection.cycle import Collector
+from pvp.collection.start import PickUp, pick_up
+from pvp.errors import ConfigError, DatasetError, OutputError
+from pvp.evaluation.rollout import EvalStart
+from pvp.placement import placement_status
+
+log = logging.getLogger(__name__)
+
+EVAL_STREAM = 0xE7A1  # the first entropy word of every evaluation start's generator
+MAX_ATTEMPTS = 10  # pick-up attempts per start before the scene is declared unusable
+
+
+def start_objects(collector: Collector) -> list[str]:
+    """The objects evaluation picks up in turn: the scene's placeable objects."""
+    return [n for n, o in collector.scene.objects.items() if o.movable]
+
+
+def _taken(collector: Collector, held: str) -> tuple[str, ...]:
+    scene = collector.scene
+    out = []
+    for name in start_objects(collector):
+        if name != held:
+            target = placement_status(scene, name).target
+            if target:
+                out.append(target)
+    return tuple(out)
+
+
+def policy_seed(seed: int, index: int) -> int:
+    """The seed a policy is reset with at start ``index`` (its own mixture draws)."""
+    return int(np.random.SeedSequence([EVAL_STREAM, seed, index]).generate_state(1)[0])
+
+
+def _snapshot(collector: Collector, picked: PickUp, index: int, seed: int) -> EvalStart:
+    robot = collector.robot
+    return EvalStart(
+        index=index,
+        seed=policy_seed(seed, index),
+        object_name=picked.object_name,
+        home=picked.home,
+        state=robot.scene.get_state(),
+        target=controller_target(robot),
+        taken=_taken(collector, picked.object_name),
+    )
+
+
+def draw_start(collector: Collector, index: int, seed: int) -> EvalStart:
+    """Start ``index`` of the list seeded by ``seed`` (from a reset scene).
+
+    Raises:
+        DatasetError: No attempt picked the object up (the scene cannot be evaluated).
+    """
+    objects = start_objects(collector)
+    name = objects[index % len(objects)]
+    for attempt in range(MAX_ATTEMPTS):
+        collector.reset_scene()
+        rng = np.random.default_rng([EVAL_STREAM, seed, index, attempt])
+        picked = pick_up(collector, name, rng)
+        if isinstance(picked, PickUp):
+            return _snapshot(collector, picked, index, seed)
+        log.info("start %d attempt %d: %s; drawing again", index, attempt, picked.reason)
+    raise DatasetError(f"start {index}: {name} could not be picked up in {MAX_ATTEMPTS} tries")
+
+
+def make_starts(
+    task: str,
+    count: int,
+    seed: int = 0,
+    on_start: Callable[[int], None] | None = None,
+) -> tuple[EvalStart, ...]:
+    """``count`` starts of the task's default scene, each holding an object up high.
+
+    Raises:
+        ConfigError: ``count`` is not a positive integer or ``seed`` is negative.
+    """
+    if isinstance(count, bool) or not isinstance(count, int) or count < 1:
+        raise ConfigError(f"--rollouts must be a positive integer, got {count!r}")
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise ConfigError(f"--seed must be a non-negative integer, got {seed!r}")
+    starts = []
+    with Collector(CollectionConfig(task=task)) as collector:
+        for i in range(count):
+            starts.append(draw_start(collector, i, seed))
+            if on_start is not None:
+                on_start(i + 1)
+    return tuple(starts)
+
+
+_FIELDS = ("index", "seed", "object_name", "home", "state", "target", "taken")
+
+
+def save_starts(path: Path, starts: tuple[EvalStart, ...]) -> None:
+    """Store starts as plain arrays (``.npz``, readable without pickle)."""
+    arrays = {
+        "index": np.array([s.index for s in starts], dtype=np.int64),
+        "seed": np.array([s.seed for s in starts], dtype=np.int64),
+        "object_name": np.array([s.object_name for s in starts], dtype=str),
+        "home": np.array([s.home for s in starts], dtype=str),
+        "state": np.stack([np.asarray(s.state, dtype=np.float64) for s in starts]),
+        "target": np.stack([np.asarray(s.target, dtype=np.float64) for s in starts]),
+        "taken": np.array([",".join(s.taken) for s in starts], dtype=str),
+    }
+    path = Path(path)
+    tmp = path.with_name(f".{path.name}.tmp.npz")
+    try:
+        np.savez(tmp, **arrays)
+        tmp.replace(path)
+    except OSError as exc:
+        tmp.unlink(missing_ok=True)
+        raise OutputError(f"cannot write {path}: {exc.strerror or exc}") from None
+
+
+def load_starts(path: Path) -> tuple[EvalStart, ...]:
+    """Starts written by :func:`save_starts`.
+
+    Raises:
+        DatasetError: The file is missing or not a starts file.
+    """
+    try:
+        with np.load(Path(path), allow_pickle=False) as f:
+            a = {k: f[k] for k in _FIELDS}
+    except (OSError, KeyError, ValueError) as exc:
+        raise DatasetError(f"{path} is not a file of evaluation starts ({exc})") from None
+    return tuple(
+        EvalStart(
+            index=int(a["index"][i]),
+            seed=int(a["seed"][i]),
+            object_name=str(a["object_name"][i]),
+            home=str(a["home"][i]),
+            state=a["state"][i],
+            target=a["target"][i],
+            taken=tuple(t for t in str(a["taken"][i]).split(",") if t),
+        )
+        for i in range(len(a["index"]))
+    )

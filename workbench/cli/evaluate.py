@@ -1,0 +1,125 @@
+"""``pvp-workbench eval``: roll a trained policy out from held-out starts and judge it."""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import time
+from pathlib import Path
+
+from pvp.policy.heads import MODE_CHOICES
+
+START_KINDS = ("rack",)
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    """Add the ``eval`` sub-command."""
+    p = sub.add_parser(
+        "eval",
+        help="evaluate a trained policy by rollouts in the simulation",
+        description=(
+            "Draw --rollouts held-out starts (a plate grasped in its slot by the grasp planner "
+            "and carried to a sampled clearance pose; the starts' random streams never overlap "
+            "a collection's), let the policy place it at 5 Hz at low noise, and judge every "
+            "rollout with the placement test. Writes eval.json (every rollout, its failure "
+            "mode, the summary) and prints a table."
+        ),
+    )
+    p.add_argument("--ckpt", type=Path, required=True, help="run folder made by train")
+    p.add_argument("--rollouts", type=int, default=20, help="starts to evaluate (default 20)")
+    p.add_argument("--start", choices=START_KINDS, default="rack", help="where the object starts")
+    p.add_argument("--seed", type=int, default=0, help="seed of the list of starts")
+    p.add_argument(
+        "--mode",
+        choices=MODE_CHOICES,
+        default="sample",
+        help="mixture at low noise: sample a mode by its weight, or take the likeliest",
+    )
+    p.add_argument("--horizon", type=int, default=100, help="most policy steps per rollout")
+    p.add_argument("--video", type=Path, default=None, help="write an MP4 per rollout here")
+    p.add_argument("--out", type=Path, default=None, help="results file (default CKPT/eval.json)")
+    p.set_defaults(func=run)
+
+
+def _settings(args: argparse.Namespace):
+    from pvp.errors import ConfigError
+    from pvp.evaluation.report import EvalSettings
+    from pvp.evaluation.rollout import RolloutConfig
+
+    if not 1 <= args.horizon <= 10_000:
+        raise ConfigError(f"--horizon must be in [1, 10000], got {args.horizon}")
+    rollout = RolloutConfig(horizon=args.horizon)
+    return EvalSettings(args.rollouts, args.start, args.seed, args.mode, rollout)
+
+
+def _check_out(out: Path, settings) -> None:
+    from pvp.errors import OutputError
+    from pvp.evaluation.report import existing_settings
+
+    old = existing_settings(out)
+    if old is not None and old != dataclasses.asdict(settings):
+        raise OutputError(f"{out} holds an evaluation with other settings; pass another --out")
+    if not out.parent.is_dir():
+        raise OutputError(f"cannot write {out}: {out.parent} is not a folder")
+
+
+def run(args: argparse.Namespace) -> int:
+    """Evaluate with a progress bar; write eval.json; print the summary."""
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn
+
+    from pvp.evaluation.evaluate import evaluate, summarize_rollouts
+    from pvp.evaluation.report import eval_json, write_eval_json
+    from pvp.evaluation.starts import make_starts
+    from pvp.policy.runner import LearnedPolicy
+    from workbench.output import check_writable_dir
+
+    settings = _settings(args)
+    policy, meta = LearnedPolicy.load(args.ckpt, args.mode)  # a bad checkpoint fails here
+    out = args.out or args.ckpt / "eval.json"
+    _check_out(out, settings)
+    if args.video is not None:
+        check_writable_dir(args.video)
+    t0 = time.perf_counter()
+    columns = (TextColumn("[bold]{task.description}"), BarColumn(), MofNCompleteColumn())
+    with Progress(*columns, TextColumn("{task.fields[info]}")) as progress:
+        bar = progress.add_task("starts", total=args.rollouts, info="")
+        starts = make_starts(
+            meta.dataset.task, args.rollouts, args.seed, lambda n: progress.update(bar, completed=n)
+        )
+        progress.update(bar, description="rollouts", completed=0)
+        done = []
+
+        def on_rollout(record) -> None:
+            done.append(record.success)
+            progress.update(bar, completed=len(done), info=f"{sum(done)} placed")
+
+        if args.video is not None:
+            args.video.mkdir(parents=True, exist_ok=True)
+        records = evaluate(
+            policy, meta.dataset.task, starts, settings.rollout, args.video, on_rollout
+        )
+    seconds = time.perf_counter() - t0
+    write_eval_json(out, eval_json(args.ckpt, meta, settings, records, seconds))
+    _print_table(records, summarize_rollouts(records), out, seconds)
+    return 0
+
+
+def _print_table(records, summary, out: Path, seconds: float) -> None:
+    from rich.console import Console
+    from rich.table import Table
+
+    table = Table(title=f"{summary.successes}/{summary.rollouts} placed")
+    for column in ("start", "object", "from", "placed in", "steps", "failure"):
+        table.add_column(column)
+    for r in records:
+        placed = r.target if r.success else "-"
+        table.add_row(str(r.index), r.object_name, r.home, placed, str(r.steps), r.failure or "")
+    console = Console()
+    console.print(table)
+    modes = ", ".join(f"{k} {v}" for k, v in summary.failures.items() if v) or "none"
+    console.print(
+        f"success {100 * summary.success_rate:.1f}% ({summary.successes}/{summary.rollouts}), "
+        f"{summary.own_target} back in their own slot; failures: {modes}; "
+        f"steps of successes {summary.steps_mean:.2f} +- {summary.steps_std:.2f}; "
+        f"{seconds:.0f} s; written to {out}"
+    )
