@@ -12,6 +12,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
+from pvp.se3 import pregrasp_of
 from pvp.sim.robot import GRIPPER_OPEN, SimRobot
 from pvp.sim.scene import Scene
 
@@ -140,8 +141,7 @@ def check_placement(
     robot.gripper_target = GRIPPER_OPEN
     robot.wait(0.2)
     if retreat > 0:
-        away = scene.tcp_pose()
-        away[:3, 3] -= away[:3, 2] * retreat
+        away = pregrasp_of(scene.tcp_pose(), retreat)
         robot.hold_current_pose()
         robot.move_to(away, speed=0.15, settle=0.0)
     robot.wait(stable_time)

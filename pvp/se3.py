@@ -133,6 +133,16 @@ def relative(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return invert(a) @ b
 
 
+def pregrasp_of(pose: np.ndarray, offset: float) -> np.ndarray:
+    """The pose moved ``offset`` metres back along its own approach (+z) axis.
+
+    For a grasp this is its pregrasp; a negative offset moves the pose forward.
+    """
+    pre = np.array(pose, dtype=np.float64, copy=True)
+    pre[:3, 3] -= offset * pre[:3, 2]
+    return pre
+
+
 def rotation_error(r_target: np.ndarray, r_current: np.ndarray) -> np.ndarray:
     """World-frame rotation vector that turns ``r_current`` into ``r_target``."""
     return matrix_to_rotvec(r_target @ r_current.T)

@@ -33,7 +33,7 @@ import numpy as np
 from pvp.dataset import DatasetWriter
 from pvp.errors import ConfigError
 from pvp.placement import check_placement
-from pvp.se3 import interpolate
+from pvp.se3 import interpolate, pregrasp_of
 from pvp.sim.robot import SimRobot
 from teleop.errors import TeachingError
 from teleop.session import Recording, TeachingSession
@@ -154,13 +154,6 @@ class TeacherParams:
             raise ConfigError("handle_rate_hz must be in [1, 500]")
 
 
-def _up(pose: np.ndarray, height: float) -> np.ndarray:
-    """``pose`` moved back along its approach axis (TCP z) by ``height``."""
-    out = pose.copy()
-    out[:3, 3] -= pose[:3, 2] * height
-    return out
-
-
 class SimulatedTeacher:
     """Produces one placing demonstration per :meth:`demonstrate` call."""
 
@@ -212,7 +205,7 @@ class SimulatedTeacher:
         # the target; then lower it toward the slot, the aiming error still there.
         assert scene.rack is not None
         tines = scene.rack.tine_top - scene.rack.rail_height  # tine tops above the place pose
-        above = _up(place, tines + p.approach_height)
+        above = pregrasp_of(place, tines + p.approach_height)
         over = above.copy()
         over[2, 3] = max(above[2, 3], here[2, 3])
         travel = over[:3, 3] - here[:3, 3]
@@ -233,24 +226,24 @@ class SimulatedTeacher:
         self._drag(session, aim_over, aim, self._speed(p.transport_speed))
 
         # Descend to just above the tine tops; the aiming error is still there, then corrected.
-        gap = _up(place, tines + self._u(p.contact_height))
+        gap = pregrasp_of(place, tines + self._u(p.contact_height))
         gap_off = gap.copy()
         gap_off[:3, 3] += (aim[:3, 3] - above[:3, 3]) * rng.uniform(0.3, 0.7)
         self._drag(session, aim, gap_off, self._speed(p.descent_speed))
         self._wait(session, self._u(p.contact_pause))
         # Looking at the gap: re-aim at where the plate must go, as it sits in the hand now.
         place = start.place_pose_now(scene.tcp_pose(), scene.object_pose(start.plate))
-        gap = _up(place, float(np.dot(gap[:3, 3] - place[:3, 3], -place[:3, 2])))
+        gap = pregrasp_of(place, float(np.dot(gap[:3, 3] - place[:3, 3], -place[:3, 2])))
         self._drag(session, gap_off, gap, self._speed(p.descent_speed))
         # Lower it between the tines toward the rails.
-        near = _up(place, self._u(p.slow_height))
+        near = pregrasp_of(place, self._u(p.slow_height))
         self._drag(session, gap, near, self._speed(p.descent_speed))
 
         # Final descent and release, early or late.
-        final = _up(place, -self._u(p.press_depth))
+        final = pregrasp_of(place, -self._u(p.press_depth))
         slow = self._speed(p.descent_speed) * 0.6
         if rng.random() < p.early_release_prob:
-            release_at = _up(place, self._u(p.early_release_height))
+            release_at = pregrasp_of(place, self._u(p.early_release_height))
             self._drag(session, near, release_at, slow)
             session.set_gripper(False)
             last = release_at
@@ -262,7 +255,7 @@ class SimulatedTeacher:
         self._wait(session, self._u(p.release_wait))
 
         # Pull the hand away and press Stop.
-        away = _up(last, self._u(p.retreat_distance))
+        away = pregrasp_of(last, self._u(p.retreat_distance))
         self._drag(session, last, away, self._speed(p.retreat_speed))
         self._wait(session, self._u(p.stop_reaction))
         return session.stop_recording()

@@ -21,9 +21,10 @@ import numpy as np
 
 from pvp.errors import ConfigError
 from pvp.placement import placement_status, plate_bottom
-from pvp.se3 import make_pose
+from pvp.se3 import make_pose, pregrasp_of
+from pvp.sim.config import PREGRASP_OFFSET
 from pvp.sim.controller import MINIMAL, ROTATION_COMPLIANT, STIFF
-from pvp.sim.reference_grasps import plate_rim_grasp, pregrasp_of
+from pvp.sim.reference_grasps import plate_rim_grasp
 from pvp.sim.robot import SimRobot
 
 CLEARANCE_SIGMA = 0.025  # metres per axis (the paper's N(0, 2.5 cm))
@@ -177,20 +178,20 @@ def grasp_to_clearance(
     robot.set_stiffness(STIFF)
     robot.gripper_target = 0.015
     robot.wait(0.2)
-    robot.move_to(pregrasp_of(grasp), settle=0.1)
+    robot.move_to(pregrasp_of(grasp, PREGRASP_OFFSET), settle=0.1)
     robot.move_to(grasp, speed=0.08, settle=0.1)
     robot.set_stiffness(MINIMAL)  # CCG: compliant while the fingers close
     robot.actuate_gripper(True)
     robot.set_stiffness(ROTATION_COMPLIANT)
     robot.hold_current_pose()
-    robot.move_to(pregrasp_of(grasp), speed=0.1, settle=0.1)
+    robot.move_to(pregrasp_of(grasp, PREGRASP_OFFSET), speed=0.1, settle=0.1)
     # Clear of the tines now: stiff again, so the carry does not swing the plate in the hand.
     robot.set_stiffness(STIFF)
     robot.hold_current_pose()
     clearance = fixed_clearance_pose(robot, grasp[:3, :3], plate, hang)
     clearance[:3, 3] += rng.normal(0.0, sigma, 3)
     # Straight up out of the rack first, then across at the clearance height.
-    up = pregrasp_of(grasp)
+    up = pregrasp_of(grasp, PREGRASP_OFFSET)
     up[2, 3] = max(up[2, 3], clearance[2, 3])
     robot.move_to(up, speed=0.06, settle=0.0)
     robot.move_to(clearance, speed=0.06, settle=0.2)

@@ -6,7 +6,9 @@ import mujoco
 import numpy as np
 
 from pvp.placement import MAX_REST_SPEED, placement_now, placement_status
-from pvp.sim.reference_grasps import plate_rim_grasp, pregrasp_of
+from pvp.se3 import pregrasp_of
+from pvp.sim.config import PREGRASP_OFFSET
+from pvp.sim.reference_grasps import plate_rim_grasp
 from pvp.sim.robot import SimRobot
 from pvp.sim.scene import build_scene
 
@@ -36,7 +38,7 @@ def test_a_plate_the_fingers_hold_in_its_slot_is_not_placed() -> None:
     robot = SimRobot(scene)
     grasp = plate_rim_grasp(scene, "green_plate")
     robot.gripper_target = 0.015
-    robot.move_to(pregrasp_of(grasp), settle=0.1)
+    robot.move_to(pregrasp_of(grasp, PREGRASP_OFFSET), settle=0.1)
     robot.move_to(grasp, speed=0.08, settle=0.1)
     robot.actuate_gripper(True)
     assert placement_status(scene, "green_plate").success  # still standing in the slot

@@ -18,8 +18,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from pvp.grasping.antipodal import GraspPlan, pregrasp_of
+from pvp.grasping.antipodal import GraspPlan
 from pvp.grasping.tactile import GraspAssessment, assess_grasp
+from pvp.se3 import pregrasp_of
 from pvp.sim.controller import MINIMAL, ROTATION_COMPLIANT, STIFF
 from pvp.sim.reference_grasps import nearest_symmetric
 from pvp.sim.robot import SimRobot

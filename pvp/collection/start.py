@@ -16,9 +16,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from pvp.grasping.antipodal import GraspPlan, NoGraspError, pregrasp_of
+from pvp.grasping.antipodal import GraspPlan, NoGraspError
 from pvp.grasping.planner import plan_grasp
 from pvp.placement import TABLE_TARGETS, placement_status, touches_fingers
+from pvp.se3 import pregrasp_of
 from pvp.sim.controller import ROTATION_COMPLIANT, STIFF
 from pvp.sim.robot import GRIPPER_OPEN, PoseLogger, SimRobot
 from pvp.sim.scene import Scene

@@ -602,13 +602,6 @@ def prune_to_masks(
     return candidates.subset(keep)
 
 
-def pregrasp_of(grasp: np.ndarray, offset: float) -> np.ndarray:
-    """The pose ``offset`` metres back along the grasp's approach (+z) axis."""
-    pre = np.array(grasp, dtype=np.float64, copy=True)
-    pre[:3, 3] -= offset * pre[:3, 2]
-    return pre
-
-
 def choose_grasp(
     pruned: GraspCandidates,
     rng: np.random.Generator,
@@ -630,7 +623,7 @@ def choose_grasp(
     index = choose_index(pruned, rng)
     cfg = cfg or GraspSamplerConfig()
     grasp = pruned.poses[index].copy()
-    return grasp, pregrasp_of(grasp, cfg.pregrasp_offset)
+    return grasp, se3.pregrasp_of(grasp, cfg.pregrasp_offset)
 
 
 def choose_index(pruned: GraspCandidates, rng: np.random.Generator) -> int:

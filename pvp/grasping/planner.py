@@ -24,7 +24,6 @@ from pvp.grasping.antipodal import (
     GraspSamplerConfig,
     NoGraspError,
     choose_index,
-    pregrasp_of,
     prune_to_masks,
     sample_grasps,
 )
@@ -35,6 +34,8 @@ from pvp.grasping.pointcloud import (
     estimate_normals,
 )
 from pvp.grasping.query import describe_scene, select_objects
+from pvp.se3 import pregrasp_of
+from pvp.sim.config import PREGRASP_OFFSET
 from pvp.sim.scene_objects import SceneObject
 
 logger = logging.getLogger(__name__)
@@ -50,7 +51,7 @@ def _default_sampler() -> GraspSamplerConfig:
         occluded_thickness=0.015,
         opening="fit",
         min_pad_fill=0.5,
-        pregrasp_offset=0.15,  # the plate must clear the 11 cm tines before moving sideways
+        pregrasp_offset=PREGRASP_OFFSET,
     )
 
 

@@ -9,6 +9,7 @@ from pvp.errors import ConfigError
 
 TaskName = Literal["dishrack", "table"]
 TASKS: tuple[str, ...] = ("dishrack", "table")
+PREGRASP_OFFSET = 0.15  # m back along the approach: a plate withdrawn this far clears the tines
 
 
 @dataclass(frozen=True)

@@ -8,8 +8,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from pvp.grasping.antipodal import pregrasp_of as offset_along_approach
-from pvp.se3 import angle_between, make_pose
+from pvp.se3 import angle_between, make_pose, pregrasp_of
+from pvp.sim.config import PREGRASP_OFFSET
+from pvp.sim.controller import MINIMAL, ROTATION_COMPLIANT
+from pvp.sim.robot import SimRobot
 from pvp.sim.scene import Scene
 
 _FLIP_Z = np.diag([-1.0, -1.0, 1.0])  # a parallel-jaw grasp is the same turned 180 deg about z
@@ -66,9 +68,25 @@ def plate_rim_grasp(
     return nearest_symmetric(grasp, scene.tcp_pose() if reference is None else reference)
 
 
-PREGRASP_OFFSET = 0.15  # a plate lifted this far clears the rack's 11 cm tines
+def close_on(robot: SimRobot, grasp: np.ndarray, pre_open: float = 0.015) -> float:
+    """Pre-open, approach through the pregrasp, and close compliantly (CCG) on ``grasp``.
+
+    ``pre_open`` is the opening per finger before the approach: neighbouring plates stand
+    8 cm apart, so the hand must not open fully. Returns the final pad distance.
+    """
+    robot.gripper_target = pre_open
+    robot.wait(0.3)
+    robot.move_to(pregrasp_of(grasp, PREGRASP_OFFSET))
+    robot.move_to(grasp, speed=0.08)
+    robot.set_stiffness(MINIMAL)
+    return robot.actuate_gripper(True)
 
 
-def pregrasp_of(grasp: np.ndarray, offset: float = PREGRASP_OFFSET) -> np.ndarray:
-    """The pose ``offset`` metres back along the grasp's approach axis."""
-    return offset_along_approach(grasp, offset)
+def hold_reference_grasp(robot: SimRobot, name: str, lift: float = 0.05) -> None:
+    """Grasp a standing plate at its rim (compliantly) and lift it slightly."""
+    close_on(robot, plate_rim_grasp(robot.scene, name))
+    robot.set_stiffness(ROTATION_COMPLIANT)
+    robot.hold_current_pose()
+    up = robot.scene.tcp_pose()
+    up[2, 3] += lift
+    robot.move_to(up, speed=0.1)

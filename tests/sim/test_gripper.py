@@ -3,8 +3,10 @@
 import mujoco
 import numpy as np
 
+from pvp.se3 import pregrasp_of
+from pvp.sim.config import PREGRASP_OFFSET
 from pvp.sim.controller import MINIMAL, ROTATION_COMPLIANT
-from pvp.sim.reference_grasps import plate_rim_grasp, pregrasp_of
+from pvp.sim.reference_grasps import plate_rim_grasp
 from pvp.sim.robot import SimRobot
 from pvp.sim.scene import build_scene
 
@@ -17,7 +19,7 @@ def test_a_finger_that_loses_its_contact_runs_less_than_a_millimetre_in_one_step
     robot = SimRobot(scene)
     grasp = plate_rim_grasp(scene, "green_plate")
     robot.gripper_target = 0.012
-    robot.move_to(pregrasp_of(grasp), speed=0.4)
+    robot.move_to(pregrasp_of(grasp, PREGRASP_OFFSET), speed=0.4)
     robot.move_to(grasp)
     robot.set_stiffness(MINIMAL)
     robot.actuate_gripper(True)

@@ -6,8 +6,7 @@ import pytest
 from pvp.se3 import angle_between
 from pvp.sim.config import CameraConfig, SceneConfig
 from pvp.sim.controller import ROTATION_COMPLIANT
-from pvp.sim.overview import close_on, hold_reference_grasp
-from pvp.sim.reference_grasps import plate_rim_grasp
+from pvp.sim.reference_grasps import close_on, hold_reference_grasp, plate_rim_grasp
 from pvp.sim.robot import PoseLogger, SimRobot
 from pvp.sim.scene import build_scene
 from pvp.sim.sensors import SceneCamera, TactileSensor, WristCamera

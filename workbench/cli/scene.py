@@ -60,7 +60,7 @@ def run(args: argparse.Namespace) -> int:
     """Validate everything, render in memory, then write all files at once."""
     import cv2
 
-    from pvp.sim.overview import render_overview
+    from pvp.render.overview import render_overview
     from pvp.sim.scene import build_scene
 
     config = _config(args)

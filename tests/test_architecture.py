@@ -1,0 +1,214 @@
+"""Imports only run down: every module's imports, read from its source, obey the layers.
+
+Within ``pvp`` each part has a rank, and a module may import only parts of a lower rank (and
+its own part). ``pvp/policy`` is the learning half: it reads datasets and actions, never the
+simulator. Between the top-level packages: ``workbench -> analysis -> teleop -> pvp``.
+"""
+
+from __future__ import annotations
+
+import ast
+from dataclasses import dataclass
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+PACKAGES = ("pvp", "teleop", "analysis", "workbench")
+PACKAGE_RANK = {"pvp": 0, "teleop": 1, "analysis": 2, "workbench": 3}
+
+# Rank of each part of pvp: a top-level module or a subpackage. A part may import only parts
+# of a strictly lower rank; a new part must be given a rank here before it can be imported.
+PVP_RANK = {
+    "pvp": 0,  # the package itself: sets up headless rendering
+    "pvp.errors": 0,
+    "pvp.se3": 1,
+    "pvp.seeding": 1,
+    "pvp.reversal": 2,
+    "pvp.noise": 2,
+    "pvp.dataset": 3,
+    "pvp.sim": 4,
+    "pvp.placement": 5,
+    "pvp.actions": 5,
+    "pvp.grasping": 5,
+    "pvp.render": 6,
+    "pvp.collection": 7,
+    "pvp.policy": 7,
+    "pvp.evaluation": 8,
+}
+# The learning half may use these and nothing else of pvp.
+POLICY_MAY_IMPORT = frozenset(
+    {"pvp", "pvp.errors", "pvp.se3", "pvp.seeding", "pvp.reversal", "pvp.dataset"}
+)
+
+
+@dataclass(frozen=True)
+class Import:
+    """One import statement: which module makes it, what it names, and where."""
+
+    module: str  # dotted name of the importing module
+    target: str  # dotted name of the imported module
+    line: int
+
+
+def module_name(root: Path, path: Path) -> str:
+    """Dotted module name of a source file under ``root``."""
+    parts = list(path.relative_to(root).with_suffix("").parts)
+    if parts[-1] == "__init__":
+        parts.pop()
+    return ".".join(parts)
+
+
+def _is_module(root: Path, dotted: str) -> bool:
+    base = root.joinpath(*dotted.split("."))
+    return base.with_suffix(".py").is_file() or (base / "__init__.py").is_file()
+
+
+def imports_of(root: Path, path: Path) -> list[Import]:
+    """Every import in a file, functions' lazy imports included, as absolute module names.
+
+    ``from a import b`` names ``a.b`` when that is a module of the tree, else ``a``.
+    """
+    name = module_name(root, path)
+    package = name if path.name == "__init__.py" else name.rpartition(".")[0]
+    found: list[Import] = []
+    for node in ast.walk(ast.parse(path.read_text(), filename=str(path))):
+        if isinstance(node, ast.Import):
+            found += [Import(name, alias.name, node.lineno) for alias in node.names]
+        elif isinstance(node, ast.ImportFrom):
+            if node.level:
+                base = package.split(".")[: len(package.split(".")) - node.level + 1]
+                source = ".".join(base + ([node.module] if node.module else []))
+            else:
+                source = node.module or ""
+            for alias in node.names:
+                full = f"{source}.{alias.name}"
+                found.append(Import(name, full if _is_module(root, full) else source, node.lineno))
+    return found
+
+
+def part_of(target: str) -> str | None:
+    """The layered part a module belongs to (``pvp.sim``, ``teleop``...), None if external."""
+    top = target.split(".")[0]
+    if top not in PACKAGES:
+        return None
+    if top != "pvp":
+        return top
+    return ".".join(target.split(".")[:2])
+
+
+def violation(imp: Import) -> str | None:
+    """Why an import runs upward or sideways, or None when it is allowed."""
+    source, target = part_of(imp.module), part_of(imp.target)
+    if source is None or target is None or source == target:
+        return None
+    where = f"{imp.module} (line {imp.line}) imports {imp.target}"
+    src_pkg, dst_pkg = source.split(".")[0], target.split(".")[0]
+    if src_pkg != dst_pkg:
+        if PACKAGE_RANK[dst_pkg] > PACKAGE_RANK[src_pkg]:
+            return f"{where}: {src_pkg} may not import {dst_pkg}"
+        return None
+    if src_pkg != "pvp":
+        return None
+    for part in (source, target):
+        if part not in PVP_RANK:
+            return f"{where}: give {part} a rank in PVP_RANK first"
+    if source == "pvp.policy":
+        if target not in POLICY_MAY_IMPORT:
+            return f"{where}: the policy may import only {sorted(POLICY_MAY_IMPORT)}"
+        return None
+    if PVP_RANK[target] >= PVP_RANK[source]:
+        return (
+            f"{where}: {target} (rank {PVP_RANK[target]}) is not below "
+            f"{source} (rank {PVP_RANK[source]})"
+        )
+    return None
+
+
+def layer_violations(root: Path) -> list[str]:
+    """Every import under ``root``'s packages that breaks the layers."""
+    out = []
+    for package in PACKAGES:
+        for path in sorted((root / package).rglob("*.py")) if (root / package).is_dir() else ():
+            out += [v for v in map(violation, imports_of(root, path)) if v is not None]
+    return out
+
+
+def test_imports_only_run_down() -> None:
+    assert layer_violations(ROOT) == []
+
+
+def test_every_pvp_part_has_a_rank() -> None:
+    parts = {
+        module_name(ROOT, p) if p.suffix == ".py" else f"pvp.{p.name}"
+        for p in (ROOT / "pvp").iterdir()
+        if (p.suffix == ".py" and p.name != "__init__.py") or (p / "__init__.py").is_file()
+    }
+    assert parts - set(PVP_RANK) == set()
+
+
+def _tree(tmp_path: Path, files: dict[str, str]) -> Path:
+    """A synthetic source tree: every package with an ``__init__.py``, and ``files``."""
+    for package in ("pvp", "pvp/sim", "pvp/grasping", "pvp/policy", *PACKAGES[1:]):
+        (tmp_path / package).mkdir(parents=True, exist_ok=True)
+        (tmp_path / package / "__init__.py").write_text("")
+    for rel, text in files.items():
+        (tmp_path / rel).write_text(text)
+    return tmp_path
+
+
+@pytest.mark.parametrize(
+    ("files", "message"),
+    [
+        (
+            {"pvp/grasping/g.py": "X = 1\n", "pvp/sim/s.py": "from pvp.grasping.g import X\n"},
+            "pvp.sim.s (line 1) imports pvp.grasping.g: pvp.grasping (rank 5) is not below",
+        ),
+        (
+            {
+                "pvp/grasping/g.py": "X = 1\n",
+                "pvp/sim/s.py": "def lazy():\n    from ..grasping import g\n",
+            },
+            "pvp.sim.s (line 2) imports pvp.grasping.g",
+        ),
+        (
+            {"pvp/sim/s.py": "X = 1\n", "pvp/policy/p.py": "import pvp.sim.s\n"},
+            "pvp.policy.p (line 1) imports pvp.sim.s: the policy may import only",
+        ),
+        (
+            {"pvp/placement.py": "X = 1\n", "pvp/grasping/g.py": "from pvp import placement\n"},
+            "pvp.grasping.g (line 1) imports pvp.placement",
+        ),
+        (
+            {"pvp/se3.py": "from pvp.sim import robot\n", "pvp/sim/robot.py": ""},
+            "pvp.se3 (line 1) imports pvp.sim.robot",
+        ),
+        ({"pvp/sim/s.py": "import teleop\n"}, "pvp.sim.s (line 1) imports teleop: pvp may not"),
+        (
+            {"teleop/t.py": "from workbench import cli\n"},
+            "teleop.t (line 1) imports workbench: teleop may not import workbench",
+        ),
+        (
+            {"analysis/a.py": "import workbench.x\n"},
+            "analysis may not import workbench",
+        ),
+        ({"pvp/newpart.py": "from pvp import se3\n"}, "give pvp.newpart a rank"),
+    ],
+)
+def test_an_upward_import_is_caught(tmp_path: Path, files: dict[str, str], message: str) -> None:
+    found = layer_violations(_tree(tmp_path, files))
+    assert len(found) == 1 and message in found[0], found
+
+
+def test_downward_imports_pass(tmp_path: Path) -> None:
+    files = {
+        "pvp/se3.py": "",
+        "pvp/dataset.py": "",
+        "pvp/sim/s.py": "from pvp import se3\nimport numpy\n",
+        "pvp/grasping/g.py": "from pvp.sim.s import X\nfrom . import h\n",
+        "pvp/grasping/h.py": "",
+        "pvp/policy/p.py": "from pvp.dataset import Episode\nfrom pvp.se3 import invert\n",
+        "teleop/t.py": "from pvp.grasping import g\n",
+        "workbench/w.py": "import teleop.t\nimport analysis\n",
+    }
+    assert layer_violations(_tree(tmp_path, files)) == []
