@@ -14,8 +14,7 @@ import numpy as np
 
 from pvp import se3
 from pvp.reversal import GRIPPER_CLOSED, GRIPPER_OPEN, action_to_transform
-from pvp.sim.robot import GRIPPER_CLOSED as FINGERS_CLOSED
-from pvp.sim.robot import GRIPPER_OPEN as FINGERS_OPEN
+from pvp.sim.panda import FINGER_CLOSED_TARGET, FINGER_OPEN_TARGET
 from pvp.sim.robot import SimRobot
 
 GRIPPER_THRESHOLD = 0.5 * (GRIPPER_OPEN + GRIPPER_CLOSED)
@@ -44,7 +43,7 @@ def apply_action(robot: SimRobot, action: np.ndarray, dt: float) -> None:
     steps = max(1, round(dt / robot.dt))
     start = controller_target(robot)
     goal = start @ action_to_transform(action)
-    robot.gripper_target = FINGERS_CLOSED if gripper_closed(action) else FINGERS_OPEN
+    robot.gripper_target = FINGER_CLOSED_TARGET if gripper_closed(action) else FINGER_OPEN_TARGET
     fractions = np.arange(1, steps + 1) / steps
     positions, quats = se3.PoseInterpolator(start, goal).pos_quats(fractions)
     for pos, quat in zip(positions, quats, strict=True):

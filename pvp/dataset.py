@@ -40,14 +40,14 @@ from typing import Any, Literal, Union
 import h5py
 import numpy as np
 
-from pvp.errors import DatasetError, OutputError
+from pvp.errors import ArrayError, DatasetError, OutputError
+from pvp.reversal import ACTION_DIM
 
 LOCK_WAIT_SECONDS = 30.0  # how long an append waits for a reader to let go of the file
 
 log = logging.getLogger(__name__)
 
 FORMAT = "pvp-workbench/1"
-ACTION_DIM = 7
 IMAGE_SHAPE = (128, 128, 3)
 REQUIRED_OBS = ("wrist_rgb", "ee_pose", "gripper")
 _OBS_WIDTH = {"ee_pose": (7,), "gripper": (1,), "wrist_rgb": IMAGE_SHAPE}
@@ -157,11 +157,11 @@ def stack_frames(frames: np.ndarray, t: int, n: int = 4) -> np.ndarray:
     """
     frames = np.asarray(frames)
     if frames.ndim != 4:
-        raise ValueError(f"frames must have shape (T, H, W, C), got {frames.shape}")
+        raise ArrayError(f"frames must have shape (T, H, W, C), got {frames.shape}")
     if not 0 <= t < frames.shape[0]:
-        raise ValueError(f"t must be in [0, {frames.shape[0] - 1}], got {t}")
+        raise ArrayError(f"t must be in [0, {frames.shape[0] - 1}], got {t}")
     if n < 1:
-        raise ValueError(f"n must be >= 1, got {n}")
+        raise ArrayError(f"n must be >= 1, got {n}")
     idx = [max(0, t - n + 1 + j) for j in range(n)]
     return np.concatenate([frames[i] for i in idx], axis=-1)
 

@@ -1,12 +1,14 @@
 """The project's one exception hierarchy.
 
-Every error a user can cause derives from :class:`PvpError`; the CLI turns it into a one-line
-message and exit code 2. Each message names the valid values or the fix.
+Every error the project raises derives from :class:`PvpError`; the CLI turns it into a
+one-line message and exit code 2. Each message names the valid values or the fix. Each also
+derives from the built-in error of its kind (``ValueError``, ``KeyError``...), so code that
+catches the built-in one keeps working.
 """
 
 
 class PvpError(Exception):
-    """Base class of every error the user can cause."""
+    """Base class of the project's errors."""
 
 
 class ConfigError(PvpError, ValueError):
@@ -18,6 +20,10 @@ class UnknownObjectError(PvpError, KeyError):
 
     def __str__(self) -> str:  # KeyError quotes its message; we want it plain.
         return str(self.args[0]) if self.args else ""
+
+
+class ArrayError(PvpError, ValueError):
+    """An array argument has the wrong shape, or holds values it may not (NaN, unsorted)."""
 
 
 class OutputError(PvpError, OSError):

@@ -19,7 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from pvp import se3
-from pvp.errors import ConfigError
+from pvp.errors import ArrayError, ConfigError
 
 # Below this angle (radians) the rotation axis is undefined and any unit axis will do.
 _MIN_ANGLE = 1e-9
@@ -93,7 +93,7 @@ def augment_poses(poses: np.ndarray, rng: np.random.Generator, cfg: NoiseConfig)
     """
     poses = np.asarray(poses, dtype=float)
     if poses.ndim != 3 or poses.shape[1:] != (4, 4):
-        raise ValueError(f"poses must have shape (K, 4, 4), got {poses.shape}")
+        raise ArrayError(f"poses must have shape (K, 4, 4), got {poses.shape}")
     out = poses.copy()
     for k in range(num_perturbed(poses.shape[0], cfg)):
         out[k, :3, 3] = poses[k, :3, 3] + rng.normal(0.0, cfg.sigma_t, size=3)

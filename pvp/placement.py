@@ -13,7 +13,8 @@ import mujoco
 import numpy as np
 
 from pvp.se3 import pregrasp_of
-from pvp.sim.robot import GRIPPER_OPEN, SimRobot
+from pvp.sim.panda import FINGER_OPEN_TARGET
+from pvp.sim.robot import SimRobot
 from pvp.sim.scene import Scene
 
 PLATE_MAX_TILT_DEG = 30.0  # from vertical; the rack holds plates at about 10 degrees
@@ -22,6 +23,7 @@ UPRIGHT_MAX_TILT_DEG = 20.0  # bowl and cup
 ON_TOP_MAX_GAP = 0.025  # vertical gap between a vessel's bottom and its support
 MAX_REST_SPEED = 0.02  # m/s: slower counts as resting
 TABLE_TARGETS = {"bowl": "dinner_plate", "cup": "coaster"}
+MIN_LIFT = 0.05  # m an object must rise with the hand to count as carried off
 
 
 @dataclass(frozen=True)
@@ -138,7 +140,7 @@ def check_placement(
     left), and time runs for ``stable_time`` seconds before the object is judged.
     """
     scene = robot.scene
-    robot.gripper_target = GRIPPER_OPEN
+    robot.gripper_target = FINGER_OPEN_TARGET
     robot.wait(0.2)
     if retreat > 0:
         away = pregrasp_of(scene.tcp_pose(), retreat)

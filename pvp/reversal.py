@@ -18,10 +18,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from pvp import se3
-from pvp.errors import ConfigError
+from pvp.errors import ArrayError, ConfigError
 
-ACTION_DIM = 7
-GRIPPER_CLOSED = 1.0
+ACTION_DIM = 7  # [dx, dy, dz, rx, ry, rz, gripper]
+GRIPPER_CLOSED = 1.0  # an action's gripper entry: the command, not a finger position
 GRIPPER_OPEN = 0.0
 
 # Slack (seconds) on ceil((t_M - t_0) / dt) and on nearest-timestamp ties: 0.6 / 0.2 is
@@ -58,9 +58,9 @@ class ReversalConfig:
 def _check_poses(poses: np.ndarray, name: str = "poses") -> np.ndarray:
     poses = np.asarray(poses, dtype=float)
     if poses.ndim != 3 or poses.shape[1:] != (4, 4):
-        raise ValueError(f"{name} must have shape (K, 4, 4), got {poses.shape}")
+        raise ArrayError(f"{name} must have shape (K, 4, 4), got {poses.shape}")
     if not np.all(np.isfinite(poses)):
-        raise ValueError(f"{name} contains non-finite values")
+        raise ArrayError(f"{name} contains non-finite values")
     return poses
 
 
@@ -82,27 +82,28 @@ def downsample_nearest(
         log, in which case it takes the final pose.
 
     Raises:
-        ValueError: Fewer than 2 samples, mismatched shapes, non-finite or non-increasing
-            timestamps, or a non-positive ``dt``.
+        ArrayError: Fewer than 2 samples, mismatched shapes, non-finite or non-increasing
+            timestamps.
+        ConfigError: A non-positive ``dt``.
     """
     times = np.asarray(times, dtype=float)
     poses = _check_poses(poses)
     if times.ndim != 1 or times.shape[0] != poses.shape[0]:
-        raise ValueError(
+        raise ArrayError(
             f"times must have shape ({poses.shape[0]},) to match poses, got {times.shape}"
         )
     if times.shape[0] < 2:
-        raise ValueError(f"need at least 2 timestamped poses, got {times.shape[0]}")
+        raise ArrayError(f"need at least 2 timestamped poses, got {times.shape[0]}")
     if not np.all(np.isfinite(times)):
-        raise ValueError("times contains non-finite values")
+        raise ArrayError("times contains non-finite values")
     if np.any(np.diff(times) <= 0.0):
         bad = int(np.argmax(np.diff(times) <= 0.0))
-        raise ValueError(
+        raise ArrayError(
             f"times must be strictly increasing; times[{bad + 1}] = {times[bad + 1]} "
             f"<= times[{bad}] = {times[bad]}"
         )
     if not (math.isfinite(dt) and dt > 0.0):
-        raise ValueError(f"dt must be > 0, got {dt}")
+        raise ConfigError(f"dt must be > 0, got {dt}")
 
     m_bar = max(math.ceil((times[-1] - times[0]) / dt - _TIME_TOL), 1)
     grid = np.arange(m_bar + 1) * dt
@@ -152,9 +153,9 @@ def action_vectors(relative: np.ndarray, gripper: np.ndarray) -> np.ndarray:
     relative = _check_poses(relative, "relative")
     gripper = np.asarray(gripper, dtype=float)
     if gripper.shape != (relative.shape[0],):
-        raise ValueError(f"gripper must have shape ({relative.shape[0]},), got {gripper.shape}")
+        raise ArrayError(f"gripper must have shape ({relative.shape[0]},), got {gripper.shape}")
     if not np.all((gripper == GRIPPER_OPEN) | (gripper == GRIPPER_CLOSED)):
-        raise ValueError("gripper commands must be 0 (open) or 1 (closed)")
+        raise ArrayError("gripper commands must be 0 (open) or 1 (closed)")
     out = np.empty((relative.shape[0], ACTION_DIM))
     for k, d in enumerate(relative):
         out[k, :3] = d[:3, 3]
@@ -167,7 +168,7 @@ def action_to_transform(row: np.ndarray) -> np.ndarray:
     """Decode one action row (7,) (or its first 6 entries) into its relative transform 4x4."""
     row = np.asarray(row, dtype=float)
     if row.shape not in ((ACTION_DIM,), (ACTION_DIM - 1,)):
-        raise ValueError(f"an action row has shape (7,), got {row.shape}")
+        raise ArrayError(f"an action row has shape (7,), got {row.shape}")
     return se3.pose_from_pos_rotvec(row[:3], row[3:6])
 
 
@@ -202,7 +203,7 @@ def compose_actions(start_pose: np.ndarray, actions: np.ndarray) -> np.ndarray:
     start_pose = _check_poses(np.asarray(start_pose)[None], "start_pose")[0]
     actions = np.asarray(actions, dtype=float)
     if actions.ndim != 2 or actions.shape[1] != ACTION_DIM:
-        raise ValueError(f"actions must have shape (K, 7), got {actions.shape}")
+        raise ArrayError(f"actions must have shape (K, 7), got {actions.shape}")
     out = np.empty((actions.shape[0] + 1, 4, 4))
     out[0] = start_pose
     for k, row in enumerate(actions):

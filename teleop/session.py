@@ -25,7 +25,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from pvp.dataset import DatasetWriter
-from pvp.errors import ConfigError
+from pvp.errors import ArrayError, ConfigError
 from pvp.reversal import GRIPPER_CLOSED, GRIPPER_OPEN, action_vectors, relative_actions
 from pvp.se3 import angle_between, interpolate, matrix_to_quat
 from pvp.sim.controller import STIFF, Stiffness
@@ -189,7 +189,7 @@ class TeachingSession:
         """Set the desired TCP pose (4, 4); the next control tick solves IK for it."""
         pose = np.asarray(pose, dtype=float)
         if pose.shape != (4, 4) or not np.all(np.isfinite(pose)):
-            raise ValueError(f"a target pose is a finite 4x4 matrix, got shape {pose.shape}")
+            raise ArrayError(f"a target pose is a finite 4x4 matrix, got shape {pose.shape}")
         self._target = pose.copy()
 
     def set_gripper(self, closed: bool) -> None:

@@ -1,8 +1,8 @@
 """The start of a placing demonstration: a plate already grasped, held at a clearance pose.
 
-As in PvP (DESIGN.md section 4, step 3): grasp the plate in its slot (here with the ground-truth
-rim grasp), move compliant in rotation to the pregrasp, then to a clearance pose = a fixed pose
-above the rack + N(0, 2.5 cm) per axis. None of this is recorded; the demonstration places the
+As PvP's retrieval does: grasp the plate in its slot (here with the ground-truth rim grasp),
+move compliant in rotation to the pregrasp, then to a clearance pose = a fixed pose above the
+rack + N(0, 2.5 cm) per axis. None of this is recorded; the demonstration places the
 plate from there. The grasp pose doubles as the place pose: putting the hand back where it
 grasped puts the plate back in its slot.
 
@@ -19,20 +19,47 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
+from pvp.collection.config import CLEARANCE_SIGMA
 from pvp.errors import ConfigError
-from pvp.placement import placement_status, plate_bottom
+from pvp.placement import MIN_LIFT, placement_status, plate_bottom
 from pvp.se3 import make_pose, pregrasp_of
 from pvp.sim.config import PREGRASP_OFFSET
 from pvp.sim.controller import MINIMAL, ROTATION_COMPLIANT, STIFF
 from pvp.sim.reference_grasps import plate_rim_grasp
 from pvp.sim.robot import SimRobot
 
-CLEARANCE_SIGMA = 0.025  # metres per axis (the paper's N(0, 2.5 cm))
-# Height by which the held plate's lowest point clears the tallest thing in the rack at the
-# noise-free clearance pose: two noise sigmas, so a draw 2 sigma low still clears it.
-CLEARANCE_MARGIN = 2 * CLEARANCE_SIGMA
-MIN_LIFT = 0.05  # metres the plate must rise with the hand for the start to count as held
-MIN_OPENING = 0.004  # metres between the pads: less means the fingers closed on nothing
+
+@dataclass(frozen=True)
+class StartConfig:
+    """How the arm reaches a demonstration's start (metres, m/s, seconds).
+
+    Attributes:
+        clearance_sigma: Standard deviation of the clearance noise per axis.
+        clearance_margin: Height by which the held plate's lowest point clears the tallest
+            thing in the rack at the noise-free clearance pose: two noise sigmas, so that a
+            draw 2 sigma low still clears it.
+        pre_open: Per-finger opening before the approach (the neighbouring plates are close).
+        open_wait: Time for the fingers to reach ``pre_open``.
+        approach_speed: TCP speed to the pregrasp.
+        grasp_speed: TCP speed from the pregrasp to the grasp.
+        withdraw_speed: TCP speed back to the pregrasp with the plate, compliant in rotation.
+        carry_speed: TCP speed up out of the rack and across to the clearance pose.
+        settle: Rest at the pregrasp, at the grasp and back at the pregrasp.
+        clearance_settle: Rest at the clearance pose before the grasp is checked.
+        min_opening: Distance between the pads below which the fingers closed on nothing.
+    """
+
+    clearance_sigma: float = CLEARANCE_SIGMA
+    clearance_margin: float = 2 * CLEARANCE_SIGMA
+    pre_open: float = 0.015
+    open_wait: float = 0.2
+    approach_speed: float = 0.15
+    grasp_speed: float = 0.08
+    withdraw_speed: float = 0.1
+    carry_speed: float = 0.06
+    settle: float = 0.1
+    clearance_settle: float = 0.4
+    min_opening: float = 0.004
 
 
 @dataclass(frozen=True)
@@ -81,7 +108,7 @@ def plate_top(scene, name: str) -> float:
 
 
 def fixed_clearance_pose(
-    robot: SimRobot, orientation: np.ndarray, plate: str, hang: float
+    robot: SimRobot, orientation: np.ndarray, plate: str, hang: float, margin: float
 ) -> np.ndarray:
     """The noise-free clearance pose: above the rack's centre, hand as when grasping.
 
@@ -90,9 +117,10 @@ def fixed_clearance_pose(
         orientation: Hand orientation (3, 3).
         plate: The held plate (left out of the obstacles).
         hang: How far the held plate's lowest point is below the TCP, metres.
+        margin: Height by which the plate's lowest point clears the rack's top, metres.
     """
     cx, cy = robot.scene.config.rack.center
-    height = rack_top(robot, plate) + hang + CLEARANCE_MARGIN
+    height = rack_top(robot, plate) + hang + margin
     return make_pose(np.array([cx, cy, height]), orientation)
 
 
@@ -144,11 +172,37 @@ def stand_in_slot(robot: SimRobot, plate: str, slot: str) -> None:
         raise TeachingError(f"{plate} did not settle in {slot} ({placed.reason or placed.target})")
 
 
+def _grasp_in_slot(robot: SimRobot, grasp: np.ndarray, cfg: StartConfig) -> None:
+    """Pre-open, approach, close compliantly (CCG) and withdraw to the pregrasp."""
+    pregrasp = pregrasp_of(grasp, PREGRASP_OFFSET)
+    robot.set_stiffness(STIFF)
+    robot.gripper_target = cfg.pre_open
+    robot.wait(cfg.open_wait)
+    robot.move_to(pregrasp, speed=cfg.approach_speed, settle=cfg.settle)
+    robot.move_to(grasp, speed=cfg.grasp_speed, settle=cfg.settle)
+    robot.set_stiffness(MINIMAL)  # CCG: compliant while the fingers close
+    robot.actuate_gripper(True)
+    robot.set_stiffness(ROTATION_COMPLIANT)
+    robot.hold_current_pose()
+    robot.move_to(pregrasp, speed=cfg.withdraw_speed, settle=cfg.settle)
+
+
+def _carry_to(robot: SimRobot, grasp: np.ndarray, clearance: np.ndarray, cfg: StartConfig) -> None:
+    """Stiffly up out of the rack first, then across at the clearance height."""
+    # Clear of the tines now: stiff again, so the carry does not swing the plate in the hand.
+    robot.set_stiffness(STIFF)
+    robot.hold_current_pose()
+    up = pregrasp_of(grasp, PREGRASP_OFFSET)
+    up[2, 3] = max(up[2, 3], clearance[2, 3])
+    robot.move_to(up, speed=cfg.carry_speed, settle=0.0)
+    robot.move_to(clearance, speed=cfg.carry_speed, settle=cfg.clearance_settle)
+
+
 def grasp_to_clearance(
     robot: SimRobot,
     plate: str,
     rng: np.random.Generator,
-    sigma: float = CLEARANCE_SIGMA,
+    cfg: StartConfig | None = None,
 ) -> HeldStart:
     """Grasp ``plate`` in its slot and carry it to a sampled clearance pose.
 
@@ -156,7 +210,7 @@ def grasp_to_clearance(
         robot: A robot whose scene has just been reset (the plate stands in a slot).
         plate: Plate name.
         rng: Source of the clearance noise.
-        sigma: Standard deviation of the clearance noise per axis, metres.
+        cfg: Speeds, rests and the clearance noise; the defaults when None.
 
     Returns:
         The start. The arm ends stiff, holding the clearance pose.
@@ -167,36 +221,19 @@ def grasp_to_clearance(
     """
     from teleop.errors import TeachingError
 
+    cfg = cfg or StartConfig()
     scene = robot.scene
     if scene.rack is None or scene.object(plate).category != "plate":
         raise ConfigError(f"{plate} is not a plate in a dish rack; choose one of the plates")
     slot = slot_of(robot, plate)
     goal = scene.object_pose(plate)
-    z0 = goal[2, 3]
     grasp = plate_rim_grasp(scene, plate)
     hang = float(grasp[2, 3] - plate_bottom(scene, plate)[2])
-    robot.set_stiffness(STIFF)
-    robot.gripper_target = 0.015
-    robot.wait(0.2)
-    robot.move_to(pregrasp_of(grasp, PREGRASP_OFFSET), settle=0.1)
-    robot.move_to(grasp, speed=0.08, settle=0.1)
-    robot.set_stiffness(MINIMAL)  # CCG: compliant while the fingers close
-    robot.actuate_gripper(True)
-    robot.set_stiffness(ROTATION_COMPLIANT)
-    robot.hold_current_pose()
-    robot.move_to(pregrasp_of(grasp, PREGRASP_OFFSET), speed=0.1, settle=0.1)
-    # Clear of the tines now: stiff again, so the carry does not swing the plate in the hand.
-    robot.set_stiffness(STIFF)
-    robot.hold_current_pose()
-    clearance = fixed_clearance_pose(robot, grasp[:3, :3], plate, hang)
-    clearance[:3, 3] += rng.normal(0.0, sigma, 3)
-    # Straight up out of the rack first, then across at the clearance height.
-    up = pregrasp_of(grasp, PREGRASP_OFFSET)
-    up[2, 3] = max(up[2, 3], clearance[2, 3])
-    robot.move_to(up, speed=0.06, settle=0.0)
-    robot.move_to(clearance, speed=0.06, settle=0.2)
-    robot.wait(0.2)
-    lifted = scene.object_pose(plate)[2, 3] - z0
-    if lifted < MIN_LIFT or scene.finger_opening() < MIN_OPENING:
+    _grasp_in_slot(robot, grasp, cfg)
+    clearance = fixed_clearance_pose(robot, grasp[:3, :3], plate, hang, cfg.clearance_margin)
+    clearance[:3, 3] += rng.normal(0.0, cfg.clearance_sigma, 3)
+    _carry_to(robot, grasp, clearance, cfg)
+    lifted = scene.object_pose(plate)[2, 3] - goal[2, 3]
+    if lifted < MIN_LIFT or scene.finger_opening() < cfg.min_opening:
         raise TeachingError(f"{plate} slipped out of the hand on the way to the clearance pose")
     return HeldStart(plate, slot, grasp, clearance, goal)

@@ -15,6 +15,8 @@ import numpy as np
 import trimesh
 import viser
 
+from pvp.errors import ArrayError
+
 logger = logging.getLogger(__name__)
 
 DEFAULT_GROUPS: frozenset[int] = frozenset({0, 1, 2})
@@ -187,12 +189,12 @@ class SceneMirror:
                 ``MjData.xquat``.
 
         Raises:
-            ValueError: If the arrays do not have the model's shapes.
+            ArrayError: If the arrays do not have the model's shapes.
         """
         xpos = np.asarray(xpos, dtype=float)
         xquat = np.asarray(xquat, dtype=float)
         if xpos.shape != (self._nbody, 3) or xquat.shape != (self._nbody, 4):
-            raise ValueError(
+            raise ArrayError(
                 f"expected xpos ({self._nbody}, 3) and xquat ({self._nbody}, 4), "
                 f"got {xpos.shape} and {xquat.shape}"
             )

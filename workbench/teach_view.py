@@ -17,7 +17,7 @@ import mujoco
 import numpy as np
 import viser
 
-from pvp.errors import ConfigError
+from pvp.errors import ArrayError, ConfigError
 from workbench.commands import (
     DiscardCmd,
     GripperCmd,
@@ -202,11 +202,11 @@ class TeachView:
             image: (128, 128, 3) uint8 RGB.
 
         Raises:
-            ValueError: If the image has another shape or dtype.
+            ArrayError: If the image has another shape or dtype.
         """
         image = np.asarray(image)
         if image.shape != WRIST_SHAPE or image.dtype != np.uint8:
-            raise ValueError(
+            raise ArrayError(
                 f"wrist image must be {WRIST_SHAPE} uint8, got {image.shape} {image.dtype}"
             )
         self._wrist.image = image

@@ -22,6 +22,36 @@ DEFAULT_PLANNERS = {"dishrack": PlannerConfig, "table": table_planner}
 # its rim, clears the rims of the plates standing in the rack by 3 sigma of clearance noise;
 # above the table setting at the height of its per-object clearance poses.
 DEFAULT_CLEARANCE_OFFSETS = {"dishrack": (-0.08, 0.0, 0.54), "table": (-0.08, 0.0, 0.45)}
+CLEARANCE_SIGMA = 0.025  # m per axis: the paper's N(0, 2.5 cm) around the clearance pose
+
+
+@dataclass(frozen=True)
+class SettleTimes:
+    """How long the cycle lets the arm or the fingers come to rest, in seconds.
+
+    Attributes:
+        scan: At the scan pose, before the scene camera captures.
+        pregrasp: At the pregrasp, before the slow approach.
+        contact: After each slow motion next to the object: reaching the grasp, a TR
+            correction, backing out of a grasp TR does not trust.
+        regrasp_open: For the fingers to open before a TR correction moves the hand.
+        let_go_open: For the fingers to open before the hand backs out of a distrusted grasp.
+        clearance: At the clearance pose, before the pose log stops.
+        drop: For the fingers to open fully around an object that did not come up.
+    """
+
+    scan: float = 0.2
+    pregrasp: float = 0.2
+    contact: float = 0.1
+    regrasp_open: float = 0.25
+    let_go_open: float = 0.3
+    clearance: float = 0.2
+    drop: float = 0.5
+
+    def __post_init__(self) -> None:
+        for f in dataclasses.fields(self):
+            if not 0.0 <= getattr(self, f.name) <= 5.0:
+                raise ConfigError(f"settle time {f.name} must be in [0, 5] s")
 
 
 @dataclass(frozen=True)
@@ -44,11 +74,17 @@ class CollectionConfig:
         approach_speed: TCP speed in free space: back to the scan pose and on to the pregrasp
             (m/s; well below the Panda's 1.7 m/s, and the stiff controller settles in 0.2 s).
         grasp_speed: TCP speed from pregrasp to grasp (m/s).
+        regrasp_speed: TCP speed of a TR correction (m/s): slow, the fingers are open around
+            the object.
         retrieve_speed: TCP speed while retrieving (m/s); with the clearance distance it sets
             the demonstration length.
         pose_log_hz: Rate of the retrieval pose log (120 Hz, the paper's encoder rate).
         max_regrasps: TR tries at most this many regrasps per grasp.
         open_margin: Per-finger opening beyond half the planned contact width (m).
+        scan_backoff: How far the hand backs out along its approach before it returns to
+            the scan pose (m), so that it leaves the object it let go of straight.
+        scan_tolerance: A TCP this close to the scan pose is already there (m).
+        settle: Rest times of the cycle's motions.
         planner: Grasp planner settings. None: the task's default (``DEFAULT_PLANNERS``: the
             table's bowl and cup are grasped on a flared or upright rim, see
             :func:`~pvp.grasping.planner.table_planner`).
@@ -64,13 +100,17 @@ class CollectionConfig:
     noise: bool = False
     seed: int = 0
     clearance_offset: tuple[float, float, float] | None = None
-    clearance_sigma: float = 0.025
+    clearance_sigma: float = CLEARANCE_SIGMA
     approach_speed: float = 0.4
     grasp_speed: float = 0.08
+    regrasp_speed: float = 0.04
     retrieve_speed: float = 0.08
     pose_log_hz: float = 120.0
     max_regrasps: int = 3
     open_margin: float = 0.008
+    scan_backoff: float = 0.08
+    scan_tolerance: float = 0.01
+    settle: SettleTimes = field(default_factory=SettleTimes)
     planner: PlannerConfig | None = None
     tactile: TactileConfig = field(default_factory=TactileConfig)
     reversal: ReversalConfig = field(default_factory=ReversalConfig)
@@ -101,13 +141,17 @@ class CollectionConfig:
             raise ConfigError(f"seed must be a non-negative integer, got {self.seed!r}")
         if not 0.0 <= self.clearance_sigma <= 0.1:
             raise ConfigError("clearance_sigma must be in [0, 0.1] m")
-        for name in ("approach_speed", "grasp_speed", "retrieve_speed"):
+        for name in ("approach_speed", "grasp_speed", "regrasp_speed", "retrieve_speed"):
             if not 0.005 <= getattr(self, name) <= 1.0:
                 raise ConfigError(f"{name} must be in [0.005, 1.0] m/s")
         if not 30.0 <= self.pose_log_hz <= 1000.0:
             raise ConfigError("pose_log_hz must be in [30, 1000] Hz")
         if not 0 <= self.max_regrasps <= 10:
             raise ConfigError("max_regrasps must be in [0, 10]")
+        if not (0.0 <= self.scan_backoff <= 0.3 and 0.001 <= self.scan_tolerance <= 0.1):
+            raise ConfigError(
+                "scan_backoff must be in [0, 0.3] m and scan_tolerance in [0.001, 0.1] m"
+            )
 
     @property
     def ccg(self) -> bool:

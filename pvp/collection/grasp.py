@@ -22,6 +22,7 @@ from pvp.grasping.antipodal import GraspPlan
 from pvp.grasping.tactile import GraspAssessment, assess_grasp
 from pvp.se3 import pregrasp_of
 from pvp.sim.controller import MINIMAL, ROTATION_COMPLIANT, STIFF
+from pvp.sim.panda import FINGER_TRAVEL
 from pvp.sim.reference_grasps import nearest_symmetric
 from pvp.sim.robot import SimRobot
 from pvp.sim.sensors import TactileSensor
@@ -61,7 +62,7 @@ def pre_open_width(plan: GraspPlan, cfg: CollectionConfig) -> float:
     the planner's ``"fit"`` opening (contact width + ``width_clearance``) requires.
     """
     clearance = cfg.planner.sampler.width_clearance
-    return float(min(0.04, (plan.width + clearance) / 2 + cfg.open_margin))
+    return float(min(FINGER_TRAVEL, (plan.width + clearance) / 2 + cfg.open_margin))
 
 
 def _close(robot: SimRobot, cfg: CollectionConfig) -> None:
@@ -87,8 +88,8 @@ def execute_grasp(
     robot.gripper_target = width
     grasp = nearest_symmetric(plan.grasp, robot.scene.tcp_pose())
     pregrasp = pregrasp_of(grasp, cfg.planner.sampler.pregrasp_offset)
-    robot.move_to(pregrasp, speed=cfg.approach_speed, settle=0.2)
-    robot.move_to(grasp, speed=cfg.grasp_speed, settle=0.1)
+    robot.move_to(pregrasp, speed=cfg.approach_speed, settle=cfg.settle.pregrasp)
+    robot.move_to(grasp, speed=cfg.grasp_speed, settle=cfg.settle.contact)
     _close(robot, cfg)
     regrasps = 0
     assessment = _assess(robot, sensor, cfg)
@@ -101,10 +102,10 @@ def execute_grasp(
             "TR regrasp %d: %s, taxels %s", regrasps, assessment.status, assessment.active_taxels
         )
         robot.gripper_target = width
-        robot.wait(0.25)
+        robot.wait(cfg.settle.regrasp_open)
         robot.set_stiffness(STIFF)
         robot.hold_current_pose()
-        robot.move_to(target, speed=cfg.grasp_speed / 2, settle=0.1)
+        robot.move_to(target, speed=cfg.regrasp_speed, settle=cfg.settle.contact)
         _close(robot, cfg)
         assessment = _assess(robot, sensor, cfg)
     return GraspOutcome(
@@ -120,8 +121,8 @@ def execute_grasp(
 def let_go(robot: SimRobot, plan: GraspPlan, cfg: CollectionConfig) -> None:
     """Open to the pre-grasp width and back out stiffly along the approach to the pregrasp."""
     robot.gripper_target = pre_open_width(plan, cfg)
-    robot.wait(0.3)
+    robot.wait(cfg.settle.let_go_open)
     robot.set_stiffness(STIFF)
     robot.hold_current_pose()
     back = pregrasp_of(robot.scene.tcp_pose(), cfg.planner.sampler.pregrasp_offset)
-    robot.move_to(back, speed=cfg.grasp_speed, settle=0.1)
+    robot.move_to(back, speed=cfg.grasp_speed, settle=cfg.settle.contact)

@@ -18,16 +18,15 @@ import numpy as np
 
 from pvp.grasping.antipodal import GraspPlan, NoGraspError
 from pvp.grasping.planner import plan_grasp
-from pvp.placement import TABLE_TARGETS, placement_status, touches_fingers
+from pvp.placement import MIN_LIFT, TABLE_TARGETS, placement_status, touches_fingers
 from pvp.se3 import pregrasp_of
 from pvp.sim.controller import ROTATION_COMPLIANT, STIFF
-from pvp.sim.robot import GRIPPER_OPEN, PoseLogger, SimRobot
+from pvp.sim.panda import FINGER_OPEN_TARGET
+from pvp.sim.robot import PoseLogger, SimRobot
 from pvp.sim.scene import Scene
 
 from .config import CollectionConfig
 from .grasp import GraspOutcome, execute_grasp, let_go
-
-MIN_LIFT = 0.05  # m the object must rise with the hand for a pick-up to count
 
 
 def clearance_anchor(scene: Scene) -> np.ndarray:
@@ -71,7 +70,7 @@ def retrieve(
     up[:2, 3] = pre[:2, 3]
     up[2, 3] = max(clearance[2, 3], pre[2, 3])
     robot.move_to(up, speed=cfg.retrieve_speed, settle=0.0)
-    robot.move_to(clearance, speed=cfg.retrieve_speed, settle=0.2)
+    robot.move_to(clearance, speed=cfg.retrieve_speed, settle=cfg.settle.clearance)
     return logger.stop()
 
 
@@ -121,9 +120,10 @@ def to_scan_pose(robot: SimRobot, home: np.ndarray, cfg: CollectionConfig) -> No
     """Back away along the approach and return to the pose the scene camera plans from."""
     robot.set_stiffness(STIFF)
     tcp = robot.scene.tcp_pose()
-    if np.linalg.norm(tcp[:3, 3] - home[:3, 3]) > 0.01:
-        robot.move_to(pregrasp_of(tcp, 0.08), speed=cfg.approach_speed, settle=0.0)
-        robot.move_to(home, speed=cfg.approach_speed, settle=0.2)
+    if np.linalg.norm(tcp[:3, 3] - home[:3, 3]) > cfg.scan_tolerance:
+        back = pregrasp_of(tcp, cfg.scan_backoff)
+        robot.move_to(back, speed=cfg.approach_speed, settle=0.0)
+        robot.move_to(home, speed=cfg.approach_speed, settle=cfg.settle.scan)
 
 
 def pick_up(collector, query: str, rng: np.random.Generator) -> PickUp | Unretrieved:
@@ -155,7 +155,7 @@ def pick_up(collector, query: str, rng: np.random.Generator) -> PickUp | Unretri
     times, poses = retrieve(robot, clearance, cfg)
     lifted = scene.object_pose(name)[2, 3] - start_height
     if lifted < MIN_LIFT or not touches_fingers(scene, name):
-        robot.gripper_target = GRIPPER_OPEN
-        robot.wait(0.5)
+        robot.gripper_target = FINGER_OPEN_TARGET
+        robot.wait(cfg.settle.drop)
         return Unretrieved(name, f"{name} not lifted ({lifted * 100:.1f} cm)", plan, grasp)
     return PickUp(name, home, plan, grasp, clearance, goal, times, poses)

@@ -29,7 +29,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from pvp import se3
-from pvp.errors import ConfigError, PvpError
+from pvp.errors import ArrayError, ConfigError, PvpError
 from pvp.grasping.pointcloud import CameraIntrinsics, project_points
 
 logger = logging.getLogger(__name__)
@@ -182,7 +182,7 @@ class GraspCandidates:
         }
         for name, (got, want) in shapes.items():
             if got != want:
-                raise ValueError(f"GraspCandidates.{name} has shape {got}, expected {want}")
+                raise ArrayError(f"GraspCandidates.{name} has shape {got}, expected {want}")
 
     def __len__(self) -> int:
         return len(self.poses)

@@ -36,7 +36,7 @@ from pvp.grasping.pointcloud import (
 from pvp.grasping.query import describe_scene, select_objects
 from pvp.se3 import pregrasp_of
 from pvp.sim.config import PREGRASP_OFFSET
-from pvp.sim.scene_objects import SceneObject
+from pvp.sim.labels import SceneObject
 
 logger = logging.getLogger(__name__)
 

@@ -2,7 +2,7 @@
 
 The paper asks an open-vocabulary detector for boxes matching phrases such as "green plate",
 "plates", "cup" or "objects". In simulation we know what every object is, so a query is matched
-against each :class:`~pvp.sim.scene_objects.SceneObject`'s colour, category and name.
+against each :class:`~pvp.sim.labels.SceneObject`'s colour, category and name.
 
 Grammar (case and whitespace insensitive; ``-`` and ``_`` count as spaces):
 
@@ -25,7 +25,7 @@ import re
 from collections.abc import Sequence
 
 from pvp.errors import UnknownObjectError
-from pvp.sim.scene_objects import SceneObject
+from pvp.sim.labels import SceneObject
 
 logger = logging.getLogger(__name__)
 

@@ -81,6 +81,8 @@ LINK_INERTIALS: tuple[tuple[float, tuple[float, ...], tuple[float, ...]], ...] =
 HAND_MASS = 0.73
 FINGER_MASS = 0.015
 FINGER_TRAVEL = 0.04  # metres per finger; the hand opens 0.08 m
+FINGER_OPEN_TARGET = FINGER_TRAVEL  # gripper drive set point (m per finger): fully open
+FINGER_CLOSED_TARGET = -0.01  # set point past closed, so the force saturates on an object
 # Each finger is driven through a spindle, so the drive's rotor inertia, reflected onto the
 # slide, outweighs the 15 g finger. It also bounds how far the 20 N drive throws a finger in
 # one 2 ms step when the solver lets a pad's contact go slack for that step: 0.2 mm with
@@ -383,7 +385,7 @@ def _add_hand(spec: mujoco.MjSpec, link7: mujoco.MjsBody, hand: HandGeometry) ->
         gainprm=[kp] + [0] * 9,
         biastype=mujoco.mjtBias.mjBIAS_AFFINE,
         biasprm=[0, -kp, -kv] + [0] * 7,
-        ctrlrange=[-0.01, FINGER_TRAVEL],
+        ctrlrange=[FINGER_CLOSED_TARGET, FINGER_OPEN_TARGET],
         ctrllimited=mujoco.mjtLimited.mjLIMITED_TRUE,
         forcerange=[-total_force, total_force],
         forcelimited=mujoco.mjtLimited.mjLIMITED_TRUE,

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from pvp.errors import ConfigError
 from pvp.se3 import angle_between, make_pose, pregrasp_of
 from pvp.sim.config import PREGRASP_OFFSET
 from pvp.sim.controller import MINIMAL, ROTATION_COMPLIANT
@@ -54,7 +55,7 @@ def plate_rim_grasp(
     """
     obj = scene.object(name)
     if obj.category != "plate" or scene.rack is None:
-        raise ValueError(f"{name} is not a plate standing in a rack")
+        raise ConfigError(f"{name} is not a plate standing in a rack; choose one of the plates")
     pose = scene.object_pose(name)
     centre, normal = pose[:3, 3], pose[:3, 2]
     up = np.array([0.0, 0.0, 1.0]) - np.dot([0.0, 0.0, 1.0], normal) * normal

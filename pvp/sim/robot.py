@@ -16,11 +16,8 @@ import numpy as np
 
 from pvp.se3 import PoseInterpolator, angle_between
 from pvp.sim.controller import CartesianImpedanceController, ControllerConfig, Stiffness
-from pvp.sim.panda import FINGER_TRAVEL
+from pvp.sim.panda import FINGER_CLOSED_TARGET, FINGER_OPEN_TARGET, FINGER_TRAVEL
 from pvp.sim.scene import Scene
-
-GRIPPER_OPEN = FINGER_TRAVEL
-GRIPPER_CLOSED = -0.01  # drive target past closed, so the force saturates on an object
 
 
 @dataclass(frozen=True)
@@ -89,7 +86,7 @@ class SimRobot:
         )
         self._hooks: list[_Periodic] = []
         self._gripper_actuator = scene.model.actuator("gripper").id
-        self.gripper_target = GRIPPER_OPEN
+        self.gripper_target = FINGER_OPEN_TARGET
         # The drive's set point slews toward the target at a finger speed, as a real gripper's
         # does: closing speed decides how hard the first finger strikes the object.
         self.gripper_speed = 0.05
@@ -212,7 +209,7 @@ class SimRobot:
 
     def set_gripper(self, closed: bool) -> None:
         """Command the gripper without waiting."""
-        self.gripper_target = GRIPPER_CLOSED if closed else GRIPPER_OPEN
+        self.gripper_target = FINGER_CLOSED_TARGET if closed else FINGER_OPEN_TARGET
 
     def actuate_gripper(self, closed: bool, timeout: float = 1.0) -> float:
         """Close or open the gripper and wait until the fingers stop; returns the opening."""

@@ -10,7 +10,15 @@ import numpy as np
 from pvp.errors import UnknownObjectError
 from pvp.se3 import matrix_to_quat, pose_from_pos_quat
 from pvp.sim.config import SceneConfig
-from pvp.sim.objects import (
+from pvp.sim.labels import SceneObject
+from pvp.sim.panda import (
+    FINGER_OPEN_TARGET,
+    FINGER_TRAVEL,
+    HOME_Q,
+    HandGeometry,
+    add_panda,
+)
+from pvp.sim.tableware import (
     RackGeometry,
     add_dish_rack,
     add_plate,
@@ -18,8 +26,6 @@ from pvp.sim.objects import (
     add_table_setting,
     plate_rest_height,
 )
-from pvp.sim.panda import HOME_Q, HandGeometry, add_panda
-from pvp.sim.scene_objects import SceneObject
 
 SETTLE_SECONDS = 1.5  # objects are dropped into place and settle before the scene is used
 PLATE_LEAN_DEG = 9.0  # initial lean; the physics decides the final one
@@ -117,7 +123,7 @@ class Scene:
             q = d.qpos[self.arm_qpos_adr]
             v = d.qvel[self.arm_dof_adr]
             d.ctrl[:7] = 400.0 * (target - q) - 40.0 * v + d.qfrc_bias[self.arm_dof_adr]
-            d.ctrl[7] = 0.04
+            d.ctrl[7] = FINGER_OPEN_TARGET
             mujoco.mj_step(m, d)
         d.qvel[:] = 0.0
         d.time = 0.0
@@ -289,7 +295,7 @@ def build_scene(config: SceneConfig | None = None) -> Scene:
     for i, q in enumerate(HOME_Q):
         key_q[model.jnt_qposadr[model.joint(f"joint{i + 1}").id]] = q
     for side in ("left", "right"):
-        key_q[model.jnt_qposadr[model.joint(f"finger_{side}").id]] = 0.04
+        key_q[model.jnt_qposadr[model.joint(f"finger_{side}").id]] = FINGER_TRAVEL
     model.key_qpos[0] = key_q
-    model.key_ctrl[0, 7] = 0.04
+    model.key_ctrl[0, 7] = FINGER_OPEN_TARGET
     return Scene(config, model, objects, slots, hand, rack)

@@ -12,6 +12,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
+from pvp.errors import ArrayError
 from pvp.se3 import make_pose, rotvec_to_matrix
 from pvp.sim.scene import Scene
 
@@ -191,7 +192,10 @@ class TactileSensor:
         for side in ("left", "right"):
             sid = m.sensor(f"tactile_{side}").id
             if m.sensor_dim[sid] != 3 * n:
-                raise RuntimeError(f"tactile_{side}: expected {3 * n} values per read")
+                raise ArrayError(
+                    f"tactile_{side} reads {m.sensor_dim[sid]} values, the hand's taxel grid "
+                    f"needs {3 * n}: build the scene with the same HandGeometry"
+                )
             self._adr[side] = int(m.sensor_adr[sid])
         self.n = n
 

@@ -18,6 +18,7 @@ from pvp.collection.place import PLACE_STIFFNESS, execute_actions
 from pvp.collection.run import collect
 from pvp.dataset import open_dataset
 from pvp.placement import check_placement
+from pvp.sim.panda import FINGER_CLOSED_TARGET
 from pvp.sim.robot import SimRobot
 from pvp.sim.scene import build_scene
 from workbench.cli import main
@@ -67,7 +68,7 @@ def test_replay_from_stored_start_state_reproduces_the_placement(one_episode: Pa
     start[:3, :3] = quat_to_matrix(q[3:])
     start[:3, 3] = q[:3]
     robot.set_target(start)
-    robot.gripper_target = -0.01
+    robot.gripper_target = FINGER_CLOSED_TARGET
     execute_actions(robot, np.array(ep.actions), 0.2, None)
     name = ep.attrs["object"]
     result = check_placement(robot, name)

@@ -6,7 +6,7 @@ import pytest
 
 from pvp.errors import PvpError, UnknownObjectError
 from pvp.grasping.query import select_objects
-from pvp.sim.scene_objects import SceneObject
+from pvp.sim.labels import SceneObject
 
 
 def _obj(name: str, category: str, colour: str, movable: bool = True) -> SceneObject:

@@ -7,9 +7,9 @@ import pytest
 from pvp.errors import ConfigError, UnknownObjectError
 from pvp.placement import placement_status
 from pvp.sim.config import DEFAULT_PLATES, DishRackConfig, PlateSpec, SceneConfig
-from pvp.sim.objects import PLATE_BAND_WIDTH
 from pvp.sim.robot import SimRobot
 from pvp.sim.scene import build_scene
+from pvp.sim.tableware import PLATE_BAND_WIDTH
 
 
 def _deepest_penetration(scene) -> float:

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from pvp.errors import OutputError
 from workbench.cli.collect import add_collection_arguments
 from workbench.output import check_writable_dir, write_files
 
@@ -73,7 +74,7 @@ def run(args: argparse.Namespace) -> int:
     details = "\n\n## Interventions\n\n" + format_failures(failures)
     ok, png = cv2.imencode(".png", bar_chart(rows)[..., ::-1])
     if not ok:
-        raise RuntimeError("could not encode the bar chart")
+        raise OutputError("could not encode the bar chart as PNG; check the OpenCV install")
     write_files(
         args.out,
         {

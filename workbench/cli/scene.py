@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
-from pvp.errors import ConfigError
+from pvp.errors import ConfigError, OutputError
 from pvp.sim.config import TASKS, DishRackConfig, SceneConfig
 from workbench.output import check_writable_dir, write_files
 
@@ -78,7 +78,7 @@ def run(args: argparse.Namespace) -> int:
     for name, img in images.items():
         ok, buf = cv2.imencode(".png", img[..., ::-1] if img.ndim == 3 else img)
         if not ok:
-            raise RuntimeError(f"could not encode {name}")
+            raise OutputError(f"could not encode {name} as PNG; check the OpenCV install")
         files[f"{name}.png"] = buf.tobytes()
     files["objects.json"] = (json.dumps(objects, indent=2) + "\n").encode()
     write_files(args.out, files)

@@ -1,9 +1,11 @@
-"""What a scene holds, in terms a text query can match: name, category, colour."""
+"""What each object in a scene is, in the words a text query matches: name, category, colour."""
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 from typing import Literal
+
+from pvp.errors import ConfigError
 
 Category = Literal["plate", "bowl", "cup", "coaster"]
 CATEGORIES: tuple[str, ...] = ("plate", "bowl", "cup", "coaster")
@@ -30,4 +32,4 @@ class SceneObject:
 
     def __post_init__(self) -> None:
         if self.category not in CATEGORIES:
-            raise ValueError(f"category {self.category!r} is not one of {', '.join(CATEGORIES)}")
+            raise ConfigError(f"category {self.category!r} is not one of {', '.join(CATEGORIES)}")

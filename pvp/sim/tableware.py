@@ -1,9 +1,10 @@
-"""Scene objects built from primitives: plates, a dish rack, a bowl, a cup, a coaster, a table.
+"""The tableware and furniture of the scenes, built from MuJoCo primitives: plates, a dish
+rack, a bowl, a cup, a coaster and the table.
 
-Why plates are made of many primitives (DESIGN.md section 10): a plain cylinder never settles
-in a slot (it rocks on the rails and balances on its flat edge). A rim of capsules gives a
-rounded edge that rolls into the slot, a band of boxes gives the finger pads a flat face with
-many contacts (and so a tactile patch), and a thin core closes the disc.
+Plates are made of many primitives because a plain cylinder never settles in a slot (it rocks
+on the rails and balances on its flat edge). A rim of capsules gives a rounded edge that rolls
+into the slot, a band of boxes gives the finger pads a flat face with many contacts (and so a
+tactile patch), and a thin core closes the disc.
 """
 
 from __future__ import annotations
