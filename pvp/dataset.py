@@ -31,7 +31,7 @@ import sys
 import tempfile
 import time
 from collections.abc import Iterable, Mapping
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, field, fields
 from importlib import metadata
 from pathlib import Path
 from types import MappingProxyType
@@ -116,6 +116,42 @@ class DatasetMeta:
     def config_json(self) -> str:
         """The config as canonical JSON (sorted keys)."""
         return json.dumps(self.config, sort_keys=True, allow_nan=False)
+
+
+@dataclass(frozen=True)
+class EpisodeData:
+    """One demonstration to write: its arrays and attributes, validated on construction.
+
+    :class:`Episode` is what a reader gives back: the same fields, plus the index the file
+    gave the demonstration.
+
+    Attributes:
+        actions: (T, 7), T >= 1, stored as float64.
+        states: (T, S) full simulator state per step, stored as float64.
+        obs: At least ``wrist_rgb`` (T, 128, 128, 3) uint8, ``ee_pose`` (T, 7) and
+            ``gripper`` (T, 1); extra arrays (T, ...) are stored as given.
+        attrs: Scalars (int, float, str, bool) stored as attributes of the demo group.
+
+    Raises:
+        DatasetError: A shape, dtype, name or attribute is invalid.
+    """
+
+    actions: np.ndarray
+    states: np.ndarray
+    obs: Mapping[str, np.ndarray]
+    attrs: Mapping[str, AttrValue] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        actions, states, obs = _validated_episode(self.actions, self.states, self.obs)
+        object.__setattr__(self, "actions", actions)
+        object.__setattr__(self, "states", states)
+        object.__setattr__(self, "obs", MappingProxyType(obs))
+        object.__setattr__(self, "attrs", _validated_attrs(self.attrs))
+
+    @property
+    def num_samples(self) -> int:
+        """Number of steps T."""
+        return int(self.actions.shape[0])
 
 
 @dataclass(frozen=True)
@@ -310,6 +346,10 @@ def _as_attr(key: str, value: Any) -> AttrValue:
     return value
 
 
+def _validated_attrs(attrs: Mapping[str, Any]) -> MappingProxyType[str, AttrValue]:
+    return MappingProxyType({k: _as_attr(k, v) for k, v in attrs.items()})
+
+
 def _validated_episode(
     actions: np.ndarray, states: np.ndarray, obs: Mapping[str, np.ndarray]
 ) -> tuple[np.ndarray, np.ndarray, dict[str, np.ndarray]]:
@@ -484,27 +524,21 @@ class DatasetWriter:
                 ) from None
 
     def add_episode(
-        self,
-        actions: np.ndarray,
-        states: np.ndarray,
-        obs: Mapping[str, np.ndarray],
-        episode_attrs: Mapping[str, AttrValue] | None = None,
+        self, episode: EpisodeData, extra_attrs: Mapping[str, AttrValue] | None = None
     ) -> int:
-        """Validate, write and close one episode; returns its index.
+        """Write and close one episode; returns its index.
 
         Args:
-            actions: (T, 7).
-            states: (T, S) full simulator state per step.
-            obs: At least ``wrist_rgb`` (T, 128, 128, 3) uint8, ``ee_pose`` (T, 7) and
-                ``gripper`` (T, 1); extra arrays (T, ...) are stored as given.
-            episode_attrs: Scalars stored as attributes of the demo group.
+            episode: The demonstration.
+            extra_attrs: More scalars for the demo group (e.g. the run's seed), written after
+                the episode's own; one of the same name replaces it.
 
         Raises:
-            DatasetError: Shapes or attributes are invalid; the file is not touched.
+            DatasetError: An extra attribute is invalid; the file is not touched.
             OutputError: The write itself failed (the partial demo is removed).
         """
-        actions, states, arrays = _validated_episode(actions, states, obs)
-        attrs = {k: _as_attr(k, v) for k, v in (episode_attrs or {}).items()}
+        attrs = {**episode.attrs, **_validated_attrs(extra_attrs or {})}
+        actions, states, arrays = episode.actions, episode.states, episode.obs
         index = self._episodes
         name = f"demo_{index}"
         with self._open_append() as f:

@@ -119,6 +119,11 @@ def pose_to_pos_rotvec(pose: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return pose[:3, 3].copy(), matrix_to_rotvec(pose[:3, :3])
 
 
+def pose_vector(pose: np.ndarray) -> np.ndarray:
+    """(7,) position + quaternion (w, x, y, z) of a 4x4 pose: a dataset's ``ee_pose`` row."""
+    return np.concatenate([pose[:3, 3], matrix_to_quat(pose[:3, :3])])
+
+
 def invert(pose: np.ndarray) -> np.ndarray:
     """Inverse of a rigid transform, without a general matrix inverse."""
     out = np.eye(4)

@@ -13,7 +13,7 @@ cannot reach leaves the controller at the last good pose and says so in :attr:`s
 
 Recording samples at 5 Hz in sim time: wrist RGB frame, TCP pose, gripper command, finger
 opening and full sim state. :func:`recording_to_episode` turns the samples into the dataset's
-arrays with the same action definition as PvP (:mod:`pvp.reversal`).
+episode with the same action definition as PvP (:mod:`pvp.reversal`).
 """
 
 from __future__ import annotations
@@ -24,10 +24,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from pvp.dataset import DatasetWriter
+from pvp.dataset import AttrValue, DatasetWriter, EpisodeData
 from pvp.errors import ArrayError, ConfigError
 from pvp.reversal import GRIPPER_CLOSED, GRIPPER_OPEN, action_vectors, relative_actions
-from pvp.se3 import angle_between, interpolate, matrix_to_quat
+from pvp.se3 import angle_between, interpolate, pose_vector
 from pvp.sim.controller import STIFF, Stiffness
 from pvp.sim.panda import HOME_Q
 from pvp.sim.robot import SimRobot
@@ -97,18 +97,22 @@ class Recording:
 
 
 def recording_to_episode(
-    rec: Recording,
-) -> tuple[np.ndarray, np.ndarray, dict[str, np.ndarray]]:
-    """The dataset arrays of a recording: T = N - 1 steps.
+    rec: Recording, attrs: Mapping[str, AttrValue] | None = None
+) -> EpisodeData:
+    """The episode of a recording: T = N - 1 steps.
 
     Step k observes sample k and acts ``a_k = [t, rotvec](P_k^-1 P_{k+1})`` with the gripper
     command in force at sample k+1, so ``compose_actions(P_0, actions)`` gives back the
     recorded poses (as PvP's ``T_{k+1} = T_k dT_k``).
 
+    Args:
+        rec: The samples.
+        attrs: The episode's attributes.
+
     Returns:
-        ``actions`` (T, 7), ``states`` (T, S), ``obs`` with ``wrist_rgb`` (T, 128, 128, 3),
-        ``ee_pose`` (T, 7) position + quaternion wxyz, ``gripper`` (T, 1) and
-        ``finger_opening`` (T, 1).
+        ``actions`` (T, 7), ``states`` (T, S), and ``obs`` with ``wrist_rgb``
+        (T, 128, 128, 3), ``ee_pose`` (T, 7) position + quaternion wxyz, ``gripper`` (T, 1)
+        and ``finger_opening`` (T, 1).
 
     Raises:
         TeachingError: Fewer than two samples (nothing to learn from).
@@ -118,14 +122,14 @@ def recording_to_episode(
             "the demonstration is shorter than one 0.2 s step; record a little longer"
         )
     actions = action_vectors(relative_actions(rec.poses), rec.gripper[1:])
-    ee = np.array([np.concatenate([p[:3, 3], matrix_to_quat(p[:3, :3])]) for p in rec.poses])
+    ee = np.array([pose_vector(p) for p in rec.poses])
     obs = {
         "wrist_rgb": rec.frames[:-1],
         "ee_pose": ee[:-1],
         "gripper": rec.gripper[:-1, None].astype(float),
         "finger_opening": rec.finger_opening[:-1, None],
     }
-    return actions, rec.states[:-1], obs
+    return EpisodeData(actions, rec.states[:-1], obs, attrs or {})
 
 
 class TeachingSession:
@@ -347,17 +351,21 @@ class TeachingSession:
         self,
         writer: DatasetWriter,
         rec: Recording,
-        episode_attrs: Mapping[str, int | float | str | bool] | None = None,
+        episode_attrs: Mapping[str, AttrValue] | None = None,
     ) -> int:
         """Write a recording as one episode; returns its index.
+
+        Args:
+            writer: The dataset.
+            rec: The samples.
+            episode_attrs: More scalars for the episode, after its ``teach_rate_hz``.
 
         Raises:
             TeachingError: The recording is too short.
         """
-        actions, states, obs = recording_to_episode(rec)
-        attrs = {"teach_rate_hz": float(self.config.record_rate_hz)}
+        attrs: dict[str, AttrValue] = {"teach_rate_hz": float(self.config.record_rate_hz)}
         attrs.update(episode_attrs or {})
-        return writer.add_episode(actions, states, obs, attrs)
+        return writer.add_episode(recording_to_episode(rec, attrs))
 
     def close(self) -> None:
         """Detach from the robot (removes hooks, closes a camera the session made)."""

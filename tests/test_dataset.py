@@ -18,6 +18,7 @@ from pvp.dataset import (
     FORMAT,
     DatasetMeta,
     DatasetWriter,
+    EpisodeData,
     format_summary,
     open_dataset,
     stack_frames,
@@ -57,6 +58,11 @@ def episode_arrays(i: int, extra: bool = False) -> tuple[np.ndarray, np.ndarray,
     return actions, states, obs
 
 
+def episode(i: int, extra: bool = False, attrs: dict | None = None) -> EpisodeData:
+    """Episode i of :func:`episode_arrays`, ready to write."""
+    return EpisodeData(*episode_arrays(i, extra), attrs or {})
+
+
 def check_episode(reader, i: int, extra: bool = False) -> None:
     actions, states, obs = episode_arrays(i, extra)
     ep = reader.episode(i)
@@ -71,8 +77,7 @@ def check_episode(reader, i: int, extra: bool = False) -> None:
 def write(path: Path, n: int, meta: DatasetMeta | None = None, extra: bool = False):
     w = DatasetWriter(path, meta or make_meta())
     for i in range(n):
-        actions, states, obs = episode_arrays(i, extra)
-        assert w.add_episode(actions, states, obs, {"success": True, "attempt": i}) == i
+        assert w.add_episode(episode(i, extra, {"success": True, "attempt": i})) == i
     return w
 
 
@@ -108,6 +113,16 @@ def test_round_trip(tmp_path: Path) -> None:
         r.episode(3)
 
 
+def test_extra_attributes_join_the_episode_own(tmp_path: Path) -> None:
+    path = tmp_path / "d.hdf5"
+    w = DatasetWriter(path, make_meta())
+    w.add_episode(episode(0, attrs={"object": "red_plate", "checked": False}), {"checked": True})
+    w.add_episode(episode(1), {"seed": 7})
+    r = open_dataset(path)
+    assert r.episode(0).attrs == {"object": "red_plate", "checked": True}
+    assert r.episode(1).attrs == {"seed": 7}
+
+
 def test_an_append_waits_for_a_reader_that_holds_the_file(tmp_path: Path) -> None:
     # `pvp-workbench info` on a file a collection is writing holds HDF5's lock for a moment;
     # the collection must wait for it, not fail.
@@ -126,7 +141,7 @@ def test_an_append_waits_for_a_reader_that_holds_the_file(tmp_path: Path) -> Non
     assert reader.stdout.readline().strip() == "open"
     with pytest.raises(OSError, match="unable to lock file"):
         h5py.File(path, "a")  # the lock is real
-    w.add_episode(*episode_arrays(1))
+    w.add_episode(episode(1))
     reader.wait()
     assert open_dataset(path).num_episodes == 2
 
@@ -146,8 +161,7 @@ def test_resume_appends_and_keeps_counters(tmp_path: Path) -> None:
     w2 = DatasetWriter(path, make_meta(), resume=True)
     assert w2.episodes == 2
     assert w2.interventions == 1
-    actions, states, obs = episode_arrays(2)
-    assert w2.add_episode(actions, states, obs, {}) == 2
+    assert w2.add_episode(episode(2)) == 2
     assert w2.add_intervention() == 2
     r = open_dataset(path)
     assert r.num_episodes == 3
@@ -268,6 +282,7 @@ def test_unwritable_location_raises_output_error_and_creates_nothing(tmp_path: P
 def _bad_episode(kind: str):
     actions, states, obs = episode_arrays(0)
     attrs: dict = {}
+    extra_attrs: dict = {}
     if kind == "action_width":
         actions = actions[:, :6]
     elif kind == "states_steps":
@@ -289,7 +304,11 @@ def _bad_episode(kind: str):
         attrs = {"complete": True}
     elif kind == "attr_type":
         attrs = {"poses": [1, 2]}
-    return actions, states, obs, attrs
+    elif kind == "extra_attr_type":
+        extra_attrs = {"seed": np.zeros(3)}
+    elif kind == "extra_reserved_attr":
+        extra_attrs = {"num_samples": 3}
+    return actions, states, obs, attrs, extra_attrs
 
 
 @pytest.mark.parametrize(
@@ -305,6 +324,8 @@ def _bad_episode(kind: str):
         "nan_action",
         "reserved_attr",
         "attr_type",
+        "extra_attr_type",
+        "extra_reserved_attr",
     ],
 )
 def test_invalid_episode_leaves_file_untouched(tmp_path: Path, kind: str) -> None:
@@ -312,9 +333,9 @@ def test_invalid_episode_leaves_file_untouched(tmp_path: Path, kind: str) -> Non
     w = write(path, 1)
     before = path.read_bytes()
     mtime = path.stat().st_mtime_ns
-    actions, states, obs, attrs = _bad_episode(kind)
+    actions, states, obs, attrs, extra_attrs = _bad_episode(kind)
     with pytest.raises(DatasetError):
-        w.add_episode(actions, states, obs, attrs)
+        w.add_episode(EpisodeData(actions, states, obs, attrs), extra_attrs)
     assert path.read_bytes() == before
     assert path.stat().st_mtime_ns == mtime
     assert w.episodes == 1
@@ -331,8 +352,7 @@ def test_incomplete_demo_is_ignored_then_deleted_on_resume(tmp_path: Path) -> No
     assert r.num_episodes == 2
     w = DatasetWriter(path, make_meta(), resume=True)
     assert w.episodes == 2
-    actions, states, obs = episode_arrays(2)
-    w.add_episode(actions, states, obs)
+    w.add_episode(episode(2))
     r = open_dataset(path)
     assert r.lengths == (3, 4, 5)
     check_episode(r, 2)
@@ -357,7 +377,7 @@ def test_stack_frames_pads_with_first_frame() -> None:
 def write_placed(path: Path, placed: tuple[bool, ...]) -> DatasetWriter:
     w = DatasetWriter(path, make_meta())
     for i, ok in enumerate(placed):
-        w.add_episode(*episode_arrays(i), {"placed": ok, "placed_in": "slot_3" if ok else ""})
+        w.add_episode(episode(i, attrs={"placed": ok, "placed_in": "slot_3" if ok else ""}))
     return w
 
 
@@ -401,7 +421,7 @@ def test_older_files_count_a_demo_with_a_recorded_target_as_placed(tmp_path: Pat
     )
     w = DatasetWriter(path, make_meta())
     for i, a in enumerate(attrs):
-        w.add_episode(*episode_arrays(i), a)
+        w.add_episode(episode(i, attrs=a))
     r = open_dataset(path)
     assert r.placed == (True, False, True, False, False)
     assert r.placed_indices() == (0, 2)
@@ -435,7 +455,7 @@ CHILD = textwrap.dedent(
     """
     import sys, time
     sys.path.insert(0, {tests!r})
-    from test_dataset import episode_arrays, make_meta
+    from test_dataset import episode, make_meta
     from pvp.dataset import DatasetWriter
     import h5py, numpy as np
 
@@ -450,8 +470,7 @@ CHILD = textwrap.dedent(
                 f.flush()
                 print("partial", flush=True)
                 time.sleep(60)
-        actions, states, obs = episode_arrays(i)
-        w.add_episode(actions, states, obs, {{"attempt": i}})
+        w.add_episode(episode(i, attrs={{"attempt": i}}))
         print(i, flush=True)
         time.sleep(0.3)
     """
@@ -495,8 +514,7 @@ def test_sigkill_between_episodes_then_resume(tmp_path: Path) -> None:
         assert r.episode(i).attrs["attempt"] == i
     w = DatasetWriter(path, make_meta(), resume=True)
     for i in range(w.episodes, 6):
-        actions, states, obs = episode_arrays(i)
-        w.add_episode(actions, states, obs, {"attempt": i})
+        w.add_episode(episode(i, attrs={"attempt": i}))
     r = open_dataset(path)
     assert r.num_episodes == 6
     for i in range(6):
@@ -514,8 +532,7 @@ def test_sigkill_mid_episode_then_resume(tmp_path: Path) -> None:
     w = DatasetWriter(path, make_meta(), resume=True)
     assert w.episodes == 2
     for i in range(2, 4):
-        actions, states, obs = episode_arrays(i)
-        w.add_episode(actions, states, obs, {"attempt": i})
+        w.add_episode(episode(i, attrs={"attempt": i}))
     r = open_dataset(path)
     assert r.num_episodes == 4
     for i in range(4):

@@ -13,7 +13,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from .config import ABLATIONS, CollectionConfig
-from .cycle import Collector, CycleResult
+from .cycle import Collector
+from .result import CycleResult
 from .run import RunStats, check_episodes
 
 
@@ -117,9 +118,7 @@ def format_failures(failures: list[tuple[str, CycleResult]]) -> str:
     lines = ["| ablation | cycle | object | why |", "|---|---|---|---|"]
     for ablation, result in failures:
         why = result.reason.replace("|", "/")
-        lines.append(
-            f"| {ablation} | {result.attrs.get('cycle', '')} | {result.object_name} | {why} |"
-        )
+        lines.append(f"| {ablation} | {result.cycle} | {result.object_name} | {why} |")
     return "\n".join(lines)
 
 

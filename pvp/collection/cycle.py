@@ -10,15 +10,13 @@ still in order.
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 import time
 from collections.abc import Iterator
-from dataclasses import dataclass, field
-from typing import Literal
 
 import numpy as np
 
-from pvp.grasping.antipodal import GraspPlan
 from pvp.grasping.query import select_objects
 from pvp.placement import check_placement, placement_status
 from pvp.sim.controller import STIFF
@@ -27,36 +25,11 @@ from pvp.sim.scene import Scene, build_scene
 from pvp.sim.sensors import SceneCamera, TactileSensor, WristCamera
 
 from .config import CollectionConfig
-from .grasp import GraspOutcome
-from .place import PLACE_STIFFNESS, Rollout, execute_actions, place_actions
-from .start import Unretrieved, pick_up
+from .place import PLACE_STIFFNESS, execute_actions, place_actions
+from .result import CycleResult, Outcome
+from .start import PoseLog, Unretrieved, pick_up
 
 logger = logging.getLogger(__name__)
-
-Outcome = Literal["success", "intervention", "miss"]
-
-
-@dataclass
-class CycleResult:
-    """One cycle: the demo (on success) and what happened.
-
-    Attributes:
-        outcome: ``"success"``, ``"intervention"`` or ``"miss"``.
-        reason: Why it failed (empty on success).
-        object_name: The object grasped.
-        actions: (T, 7) the place actions (on success and intervention).
-        rollout: The recording.
-        attrs: Scalars for the dataset's episode attributes.
-        seconds: Wall time of the cycle.
-    """
-
-    outcome: Outcome
-    reason: str
-    object_name: str
-    actions: np.ndarray | None = None
-    rollout: Rollout | None = None
-    attrs: dict = field(default_factory=dict)
-    seconds: float = 0.0
 
 
 class Collector:
@@ -108,70 +81,12 @@ class Collector:
                 return False, f"{name}: {status.reason}"
         return True, ""
 
-    def _grasp_attrs(self, plan: GraspPlan, grasp: GraspOutcome) -> dict:
-        return {
-            "object": plan.object_name,
-            "num_candidates": plan.num_candidates,
-            "num_pruned": plan.num_pruned,
-            "regrasps": grasp.regrasps,
-            "tactile_status": grasp.status,
-            "taxels_left": grasp.active_taxels[0],
-            "taxels_right": grasp.active_taxels[1],
-            "cycle": self.cycles,
-        }
-
-    def _unretrieved(self, name: str, reason: str, attrs: dict, t0: float) -> CycleResult:
-        """The object was not carried off: a miss if the scene is in order, else an intervention."""
-        ok, why = self._all_placed()
-        outcome: Outcome = "miss" if ok else "intervention"
-        if not ok:
-            reason = f"{reason}; {why}"
-            self.reset_scene()
-        return CycleResult(outcome, reason, name, attrs=attrs, seconds=time.perf_counter() - t0)
-
     def run_cycle(self) -> CycleResult:
         """One full cycle from the scan pose; leaves the scene ready for the next."""
         t0 = time.perf_counter()
-        cfg, robot, scene = self.cfg, self.robot, self.scene
         self.cycles += 1
-        picked = pick_up(self, cfg.query, self.rng)
-        if isinstance(picked, Unretrieved) and picked.plan is None:
-            logger.warning("cycle %d: %s; resetting", self.cycles, picked.reason)
-            self.reset_scene()
-            return CycleResult("intervention", picked.reason, "", seconds=time.perf_counter() - t0)
-        attrs = self._grasp_attrs(picked.plan, picked.grasp)
-        name = picked.object_name
-        if isinstance(picked, Unretrieved):
-            return self._unretrieved(name, picked.reason, attrs, t0)
-        times, poses, clearance = picked.times, picked.poses, picked.clearance
-        attrs["retrieval_seconds"] = float(times[-1] - times[0])
-        attrs["retrieval_samples"] = len(times)
-        actions = place_actions(times, poses, cfg, self.rng)
-        robot.set_stiffness(PLACE_STIFFNESS)
-        robot.set_target(clearance)
-        rollout = execute_actions(robot, actions, cfg.reversal.dt, self.wrist)
-        result = check_placement(robot, name)
-        ok, why = self._all_placed()
-        final = scene.object_pose(name)[:3, 3]
-        attrs.update(
-            {
-                "placed": result.success,
-                "placed_target": result.target or "",
-                "placed_x": float(final[0]),
-                "placed_y": float(final[1]),
-                "placed_z": float(final[2]),
-            }
-        )
-        if result.success and ok:
-            return CycleResult(
-                "success", "", name, actions, rollout, attrs, time.perf_counter() - t0
-            )
-        reason = result.reason or why
-        logger.info("cycle %d: %s misplaced: %s", self.cycles, name, reason)
-        self.reset_scene()
-        return CycleResult(
-            "intervention", reason, name, actions, rollout, attrs, time.perf_counter() - t0
-        )
+        result = self._attempt(CycleResult("success", "", self.cycles))
+        return dataclasses.replace(result, seconds=time.perf_counter() - t0)
 
     def cycles_until(self, successes: int) -> Iterator[CycleResult]:
         """Yield cycle results until ``successes`` of them succeeded."""
@@ -180,3 +95,51 @@ class Collector:
             result = self.run_cycle()
             done += result.outcome == "success"
             yield result
+
+    # ----- the phases of a cycle ---------------------------------------------------------------
+    def _attempt(self, result: CycleResult) -> CycleResult:
+        """Pick an object up (plan, grasp, retrieve), then place it by the reversed retrieval."""
+        picked = pick_up(self, self.cfg.query, self.rng)
+        result = dataclasses.replace(
+            result, object_name=picked.object_name, plan=picked.plan, grasp=picked.grasp
+        )
+        if isinstance(picked, Unretrieved):
+            if picked.plan is None:
+                logger.warning("cycle %d: %s; resetting", result.cycle, picked.reason)
+                self.reset_scene()
+                return dataclasses.replace(result, outcome="intervention", reason=picked.reason)
+            return self._unretrieved(result, picked.reason)
+        result = dataclasses.replace(result, retrieval=picked.retrieval)
+        return self._place(result, picked.clearance, picked.retrieval)
+
+    def _place(self, result: CycleResult, clearance: np.ndarray, log: PoseLog) -> CycleResult:
+        """Reverse the log into place actions, roll them out from the clearance pose, judge."""
+        cfg, robot, name = self.cfg, self.robot, result.object_name
+        actions = place_actions(log, cfg, self.rng)
+        robot.set_stiffness(PLACE_STIFFNESS)
+        robot.set_target(clearance)
+        rollout = execute_actions(robot, actions, cfg.reversal.dt, self.wrist)
+        placement = check_placement(robot, name)
+        ok, why = self._all_placed()
+        result = dataclasses.replace(
+            result,
+            actions=actions,
+            rollout=rollout,
+            placement=placement,
+            final_position=self.scene.object_pose(name)[:3, 3],
+        )
+        if placement.success and ok:
+            return result
+        reason = placement.reason or why
+        logger.info("cycle %d: %s misplaced: %s", result.cycle, name, reason)
+        self.reset_scene()
+        return dataclasses.replace(result, outcome="intervention", reason=reason)
+
+    def _unretrieved(self, result: CycleResult, reason: str) -> CycleResult:
+        """The object was not carried off: a miss if the scene is in order, else an intervention."""
+        ok, why = self._all_placed()
+        outcome: Outcome = "miss" if ok else "intervention"
+        if not ok:
+            reason = f"{reason}; {why}"
+            self.reset_scene()
+        return dataclasses.replace(result, outcome=outcome, reason=reason)

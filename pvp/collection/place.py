@@ -22,25 +22,19 @@ from pvp.sim.robot import SimRobot
 from pvp.sim.sensors import WristCamera
 
 from .config import CollectionConfig
+from .start import PoseLog
 
 PLACE_STIFFNESS = STIFF  # the reversed poses must be followed: a swinging plate misses the slot
 
 
-def place_actions(
-    times: np.ndarray, poses: np.ndarray, cfg: CollectionConfig, rng: np.random.Generator
-) -> np.ndarray:
+def place_actions(log: PoseLog, cfg: CollectionConfig, rng: np.random.Generator) -> np.ndarray:
     """Downsample the log (dt), optionally perturb the leading place poses, build actions."""
-    _, poses_bar = downsample_nearest(times, poses, cfg.reversal.dt)
+    _, poses_bar = downsample_nearest(log.times, log.poses, cfg.reversal.dt)
     if cfg.noise:
         # augment_poses works on place order (clearance first): reverse, perturb, reverse back.
         place = augment_poses(poses_bar[::-1], rng, cfg.noise_config)
         poses_bar = place[::-1].copy()
     return build_place_actions(poses_bar, cfg.reversal)
-
-
-def pose_vector(pose: np.ndarray) -> np.ndarray:
-    """(7,) position + quaternion (w, x, y, z) of a 4x4 pose."""
-    return np.concatenate([pose[:3, 3], se3.matrix_to_quat(pose[:3, :3])])
 
 
 @dataclass(frozen=True)
@@ -79,9 +73,9 @@ def execute_actions(
         if wrist is not None:
             frames.append(wrist.rgb())
         states.append(scene.get_state())
-        ee.append(pose_vector(scene.tcp_pose()))
+        ee.append(se3.pose_vector(scene.tcp_pose()))
         grip.append([scene.finger_opening()])
-        targets.append(pose_vector(controller_target(robot)))
+        targets.append(se3.pose_vector(controller_target(robot)))
         apply_action(robot, row, dt)
     empty = np.zeros((0, 1, 1, 3), dtype=np.uint8)
     return Rollout(

@@ -11,10 +11,10 @@ import numpy as np
 
 from pvp.dataset import DatasetMeta, DatasetWriter
 from pvp.errors import ConfigError
-from pvp.reversal import GRIPPER_CLOSED
 
 from .config import CollectionConfig
-from .cycle import Collector, CycleResult
+from .cycle import Collector
+from .result import CycleResult
 
 logger = logging.getLogger(__name__)
 
@@ -53,11 +53,11 @@ class RunStats:
     def add(self, result: CycleResult) -> None:
         """Account for one cycle (the dataset counts are set by the caller)."""
         self.cycles += 1
-        self.regrasps += int(result.attrs.get("regrasps", 0))
+        self.regrasps += result.regrasps
         self.misses += result.outcome == "miss"
-        if "num_candidates" in result.attrs:
-            self.num_candidates.append(int(result.attrs["num_candidates"]))
-            self.num_pruned.append(int(result.attrs["num_pruned"]))
+        if result.plan is not None:
+            self.num_candidates.append(result.plan.num_candidates)
+            self.num_pruned.append(result.plan.num_pruned)
         if result.outcome == "success" and result.actions is not None:
             self.lengths.append(len(result.actions))
 
@@ -81,22 +81,6 @@ def dataset_meta(cfg: CollectionConfig) -> DatasetMeta:
         seed=cfg.seed,
         config=cfg.to_json_dict(),
     )
-
-
-def episode_arrays(result: CycleResult) -> tuple[np.ndarray, np.ndarray, dict[str, np.ndarray]]:
-    """(actions, states, obs) of a successful cycle, in the dataset's layout."""
-    r = result.rollout
-    # obs/gripper is the gripper *command* in force when the frame was taken (1 closed,
-    # 0 open), as kinesthetic demos store it; the measured opening is obs/finger_opening.
-    command = np.concatenate([[GRIPPER_CLOSED], result.actions[:-1, 6]])[:, None]
-    obs = {
-        "wrist_rgb": r.frames,
-        "ee_pose": r.ee_pose,
-        "gripper": command.astype(float),
-        "finger_opening": r.gripper,
-        "target_pose": r.target_pose,
-    }
-    return result.actions, r.states, obs
 
 
 def collect(
@@ -135,10 +119,7 @@ def collect(
         while stats.episodes < episodes:
             result = collector.run_cycle()
             if result.outcome == "success":
-                actions, states, obs = episode_arrays(result)
-                attrs = dict(result.attrs)
-                attrs["seed"] = cfg.seed
-                writer.add_episode(actions, states, obs, attrs)
+                writer.add_episode(result.episode(), {"seed": cfg.seed})
                 stats.episodes = writer.episodes
             elif result.outcome == "intervention":
                 stats.interventions = writer.add_intervention()

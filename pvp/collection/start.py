@@ -53,14 +53,32 @@ def sample_clearance(
     return pose
 
 
-def retrieve(
-    robot: SimRobot, clearance: np.ndarray, cfg: CollectionConfig
-) -> tuple[np.ndarray, np.ndarray]:
-    """Carry the grasped object to ``clearance``: back to the pregrasp, up, across.
+@dataclass(frozen=True)
+class PoseLog:
+    """The TCP poses logged during a retrieval, the grasp (T_0) first, the clearance (T_M) last.
 
-    Returns:
-        The pose log: times (M+1,) and TCP poses (M+1, 4, 4), grasp first.
+    Attributes:
+        times: (M+1,) sim-time stamps, seconds.
+        poses: (M+1, 4, 4) TCP poses.
     """
+
+    times: np.ndarray
+    poses: np.ndarray
+
+    @property
+    def seconds(self) -> float:
+        """How long the retrieval took in sim time."""
+        return float(self.times[-1] - self.times[0])
+
+    @property
+    def samples(self) -> int:
+        """Number of logged poses, M+1."""
+        return len(self.times)
+
+
+def retrieve(robot: SimRobot, clearance: np.ndarray, cfg: CollectionConfig) -> PoseLog:
+    """Carry the grasped object to ``clearance``: back to the pregrasp, up, across; returns the
+    pose log."""
     robot.set_stiffness(ROTATION_COMPLIANT)
     logger = PoseLogger(robot, cfg.pose_log_hz)
     logger.start()
@@ -71,7 +89,7 @@ def retrieve(
     up[2, 3] = max(clearance[2, 3], pre[2, 3])
     robot.move_to(up, speed=cfg.retrieve_speed, settle=0.0)
     robot.move_to(clearance, speed=cfg.retrieve_speed, settle=cfg.settle.clearance)
-    return logger.stop()
+    return PoseLog(*logger.stop())
 
 
 @dataclass(frozen=True)
@@ -85,8 +103,7 @@ class PickUp:
         grasp: How the grasping phase ended.
         clearance: The commanded clearance pose (4, 4): the controller's target now.
         object_goal: The object's pose (4, 4) where it stood before the grasp.
-        times: Retrieval log timestamps (M+1,).
-        poses: Retrieval log TCP poses (M+1, 4, 4), grasp first, clearance last.
+        retrieval: The retrieval's pose log.
     """
 
     object_name: str
@@ -95,8 +112,7 @@ class PickUp:
     grasp: GraspOutcome
     clearance: np.ndarray
     object_goal: np.ndarray
-    times: np.ndarray
-    poses: np.ndarray
+    retrieval: PoseLog
 
 
 @dataclass(frozen=True)
@@ -152,10 +168,10 @@ def pick_up(collector, query: str, rng: np.random.Generator) -> PickUp | Unretri
     fixed = fixed_clearance_position(scene, cfg)
     clearance = sample_clearance(grasp.grasp_pose, fixed, rng, cfg.clearance_sigma)
     start_height = scene.object_pose(name)[2, 3]
-    times, poses = retrieve(robot, clearance, cfg)
+    log = retrieve(robot, clearance, cfg)
     lifted = scene.object_pose(name)[2, 3] - start_height
     if lifted < MIN_LIFT or not touches_fingers(scene, name):
         robot.gripper_target = FINGER_OPEN_TARGET
         robot.wait(cfg.settle.drop)
         return Unretrieved(name, f"{name} not lifted ({lifted * 100:.1f} cm)", plan, grasp)
-    return PickUp(name, home, plan, grasp, clearance, goal, times, poses)
+    return PickUp(name, home, plan, grasp, clearance, goal, log)

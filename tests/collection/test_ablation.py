@@ -5,7 +5,7 @@ from __future__ import annotations
 import cv2
 
 from pvp.collection.ablation import AblationRow, format_failures, format_table
-from pvp.collection.cycle import CycleResult
+from pvp.collection.result import CycleResult
 from workbench.cli import main
 
 
@@ -22,8 +22,7 @@ def test_ablate_robustness_writes_table_reasons_and_chart(tmp_path, capsys) -> N
 
 
 def test_failure_list_names_each_intervention() -> None:
-    result = CycleResult("intervention", "plate tilted 40 deg | from upright", "red_plate")
-    result.attrs["cycle"] = 7
+    result = CycleResult("intervention", "plate tilted 40 deg | from upright", 7, "red_plate")
     text = format_failures([("naive", result)])
     assert "| naive | 7 | red_plate | plate tilted 40 deg / from upright |" in text
     assert format_failures([]) == "No intervention was needed."

@@ -78,7 +78,8 @@ def test_table_cycle_collects_and_places_back(query: str) -> None:
                 break
         assert result.outcome == "success", outcomes
         assert result.object_name == name
-        assert result.attrs["placed_target"] == TABLE_TARGETS[name]
+        assert result.placement is not None and result.placement.target == TABLE_TARGETS[name]
+        assert result.episode_attrs()["placed_target"] == TABLE_TARGETS[name]
         assert result.actions is not None and len(result.actions) > 20
         # It truly rests on its support: upright, at its resting height, near where it was.
         final = scene.object_pose(name)

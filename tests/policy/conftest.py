@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from pvp.dataset import DatasetMeta, DatasetWriter
+from pvp.dataset import DatasetMeta, DatasetWriter, EpisodeData
 
 STATE_DIM = 5
 
@@ -42,7 +42,7 @@ def write_demos(
             "gripper": np.ones((t, 1)),
         }
         attrs = {"placed": True if placed is None else bool(placed[i])}
-        writer.add_episode(actions, np.zeros((t, STATE_DIM)), obs, attrs)
+        writer.add_episode(EpisodeData(actions, np.zeros((t, STATE_DIM)), obs, attrs))
     return path
 
 

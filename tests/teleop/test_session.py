@@ -135,7 +135,8 @@ def saved_demo(robot, tmp_path_factory):
 
 def test_recorded_demo_composes_back_to_its_poses_and_round_trips(saved_demo) -> None:
     rec, _, _, path = saved_demo
-    actions, states, obs = recording_to_episode(rec)
+    recorded = recording_to_episode(rec)
+    actions, states, obs = recorded.actions, recorded.states, recorded.obs
     T = actions.shape[0]
     assert len(rec.times) - 1 == T and states.shape[0] == T
     assert obs["wrist_rgb"].shape == (T, 128, 128, 3)
