@@ -35,6 +35,7 @@ from pvp.errors import ConfigError
 from pvp.placement import check_placement
 from pvp.se3 import interpolate, pregrasp_of
 from pvp.sim.robot import SimRobot
+from pvp.sim.scene import Scene
 from teleop.errors import TeachingError
 from teleop.session import Recording, TeachingSession
 from teleop.start import HeldStart, grasp_to_clearance
@@ -193,19 +194,31 @@ class SimulatedTeacher:
     # ----- one demonstration --------------------------------------------------------------------
     def demonstrate(self, session: TeachingSession, start: HeldStart) -> Recording:
         """Record one placing demonstration from the held start; returns the samples."""
-        p, rng = self.params, self.rng
         scene = session.scene
         place = start.place_pose_now(scene.tcp_pose(), scene.object_pose(start.plate))
         here = scene.tcp_pose()
         session.start_recording()
-        self._wait(session, self._u(p.start_pause))
+        self._wait(session, self._u(self.params.start_pause))
+        above, aim = self._transport(session, place, here)
+        place, near = self._descend(session, start, place, above, aim)
+        last = self._release(session, place, near)
+        # Pull the hand away and press Stop.
+        away = pregrasp_of(last, self._u(self.params.retreat_distance))
+        self._drag(session, last, away, self._speed(self.params.retreat_speed))
+        self._wait(session, self._u(self.params.stop_reaction))
+        return session.stop_recording()
 
-        # Transport: carry the plate across at the height it is held (over the plates
-        # standing in the rack), bowing through a via point, and arrive over the slot past
-        # the target; then lower it toward the slot, the aiming error still there.
-        assert scene.rack is not None
-        tines = scene.rack.tine_top - scene.rack.rail_height  # tine tops above the place pose
-        above = pregrasp_of(place, tines + p.approach_height)
+    def _transport(
+        self, session: TeachingSession, place: np.ndarray, here: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Carry the plate across and lower it toward the slot, the aiming error still there.
+
+        It goes at the height it is held (over the plates standing in the rack), bows through
+        a via point, and arrives over the slot past the target. Returns the pose above the
+        tine tops that lines the plate up with the slot, and where the hand is aimed instead.
+        """
+        p, rng = self.params, self.rng
+        above = pregrasp_of(place, _tine_height(session.scene) + p.approach_height)
         over = above.copy()
         over[2, 3] = max(above[2, 3], here[2, 3])
         travel = over[:3, 3] - here[:3, 3]
@@ -224,11 +237,25 @@ class SimulatedTeacher:
         aim = above.copy()
         aim[:3, 3] += error
         self._drag(session, aim_over, aim, self._speed(p.transport_speed))
+        return above, aim
 
-        # Descend to just above the tine tops; the aiming error is still there, then corrected.
-        gap = pregrasp_of(place, tines + self._u(p.contact_height))
+    def _descend(
+        self,
+        session: TeachingSession,
+        start: HeldStart,
+        place: np.ndarray,
+        above: np.ndarray,
+        aim: np.ndarray,
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Down to just above the tine tops, correct the aim there, and on toward the rails.
+
+        Returns the place pose as re-aimed (for the plate as it sits in the hand now) and the
+        pose a little above it where the last, slow descent starts.
+        """
+        p, scene = self.params, session.scene
+        gap = pregrasp_of(place, _tine_height(scene) + self._u(p.contact_height))
         gap_off = gap.copy()
-        gap_off[:3, 3] += (aim[:3, 3] - above[:3, 3]) * rng.uniform(0.3, 0.7)
+        gap_off[:3, 3] += (aim[:3, 3] - above[:3, 3]) * self.rng.uniform(0.3, 0.7)
         self._drag(session, aim, gap_off, self._speed(p.descent_speed))
         self._wait(session, self._u(p.contact_pause))
         # Looking at the gap: re-aim at where the plate must go, as it sits in the hand now.
@@ -238,11 +265,14 @@ class SimulatedTeacher:
         # Lower it between the tines toward the rails.
         near = pregrasp_of(place, self._u(p.slow_height))
         self._drag(session, gap, near, self._speed(p.descent_speed))
+        return place, near
 
-        # Final descent and release, early or late.
+    def _release(self, session: TeachingSession, place: np.ndarray, near: np.ndarray) -> np.ndarray:
+        """The final descent and the release, early or late; returns where the hand let go."""
+        p = self.params
         final = pregrasp_of(place, -self._u(p.press_depth))
         slow = self._speed(p.descent_speed) * 0.6
-        if rng.random() < p.early_release_prob:
+        if self.rng.random() < p.early_release_prob:
             release_at = pregrasp_of(place, self._u(p.early_release_height))
             self._drag(session, near, release_at, slow)
             session.set_gripper(False)
@@ -253,12 +283,13 @@ class SimulatedTeacher:
             session.set_gripper(False)
             last = final
         self._wait(session, self._u(p.release_wait))
+        return last
 
-        # Pull the hand away and press Stop.
-        away = pregrasp_of(last, self._u(p.retreat_distance))
-        self._drag(session, last, away, self._speed(p.retreat_speed))
-        self._wait(session, self._u(p.stop_reaction))
-        return session.stop_recording()
+
+def _tine_height(scene: Scene) -> float:
+    """How far the rack's tine tops stand above the rails, where a plate rests when placed."""
+    assert scene.rack is not None
+    return scene.rack.tine_top - scene.rack.rail_height
 
 
 @dataclass(frozen=True)
@@ -310,68 +341,115 @@ def collect_simulated(
     Raises:
         TeachingError: Too many failed attempts.
     """
-    scene = robot.scene
-    names = plates or tuple(n for n, o in scene.objects.items() if o.category == "plate")
+    names = plates or tuple(n for n, o in robot.scene.objects.items() if o.category == "plate")
     rng = np.random.default_rng(seed)
-    teacher = SimulatedTeacher(params, rng)
-    session = TeachingSession(robot)
-    saved = failed = setup = attempts = 0
-    lengths: list[int] = []
+    run = _TeachingRun(robot, writer, SimulatedTeacher(params, rng), rng, _PlateTurns(names))
     limit = max_attempts if max_attempts is not None else 3 * episodes + 5
-    cycle = list(names)
-    setup_streak = dict.fromkeys(names, 0)
-    turn = 0
     try:
-        while saved < episodes:
-            if not cycle or setup > 10 * episodes + 10:
-                raise TeachingError(
-                    "no plate could be grasped for a start; check the scene configuration"
-                )
-            if attempts >= limit:
-                raise TeachingError(
-                    f"the simulated teacher placed {saved} of {episodes} plates in {attempts} "
-                    "attempts; check the scene configuration"
-                )
-            plate = cycle[turn % len(cycle)]
-            turn += 1
-            session.release_arm()
-            robot.reset()
-            try:
-                start = grasp_to_clearance(robot, plate, rng)
-            except TeachingError as exc:
-                # Not a demonstration: the start (the reference grasp) failed. A plate whose
-                # start fails three times running is dropped from the cycle.
-                setup += 1
-                setup_streak[plate] += 1
-                log.info("start %d: %s; retrying", setup, exc)
-                if setup_streak[plate] >= 3:
-                    log.warning("%s cannot be grasped for a start; leaving it out", plate)
-                    cycle.remove(plate)
+        while run.saved < episodes:
+            run.check_progress(episodes, limit)
+            plate = run.turns.next()
+            start = run.held_start(plate)
+            if start is None:
                 continue
-            setup_streak[plate] = 0
-            attempts += 1
-            session.sync_to_arm()
-            rec = teacher.demonstrate(session, start)
-            result = check_placement(robot, plate)
-            if result.success:
-                session.save(
-                    writer,
-                    rec,
-                    {
-                        "plate": plate,
-                        "slot": start.slot,
-                        "placed": True,
-                        "placed_in": str(result.target),
-                    },
-                )
-                saved += 1
-                lengths.append(rec.num_steps)
-            else:
-                log.info("attempt %d failed (%s); discarded", attempts, result.reason)
-                writer.add_intervention()
-                failed += 1
+            run.demonstrate(plate, start)
             if on_attempt is not None:
-                on_attempt(saved, failed, episodes)
+                on_attempt(run.saved, run.failed, episodes)
     finally:
-        session.close()
-    return CollectionStats(saved, failed, setup, tuple(lengths))
+        run.session.close()
+    return CollectionStats(run.saved, run.failed, run.setup_failures, tuple(run.lengths))
+
+
+class _PlateTurns:
+    """The plates in turn; one whose start fails three times running leaves the cycle."""
+
+    def __init__(self, names: tuple[str, ...]) -> None:
+        self.cycle = list(names)
+        self.streak = dict.fromkeys(names, 0)
+        self.turn = 0
+
+    def next(self) -> str:
+        """The plate whose turn it is."""
+        plate = self.cycle[self.turn % len(self.cycle)]
+        self.turn += 1
+        return plate
+
+    def start_held(self, plate: str) -> None:
+        """The plate's start succeeded: its streak of failures ends."""
+        self.streak[plate] = 0
+
+    def start_failed(self, plate: str) -> None:
+        """The plate's start failed; after three in a row it is left out."""
+        self.streak[plate] += 1
+        if self.streak[plate] >= 3:
+            log.warning("%s cannot be grasped for a start; leaving it out", plate)
+            self.cycle.remove(plate)
+
+
+class _TeachingRun:
+    """The state of one :func:`collect_simulated` run: session, teacher, turns and counts."""
+
+    def __init__(
+        self,
+        robot: SimRobot,
+        writer: DatasetWriter,
+        teacher: SimulatedTeacher,
+        rng: np.random.Generator,
+        turns: _PlateTurns,
+    ) -> None:
+        self.robot = robot
+        self.writer = writer
+        self.teacher = teacher
+        self.rng = rng
+        self.turns = turns
+        self.session = TeachingSession(robot)
+        self.saved = self.failed = self.setup_failures = self.attempts = 0
+        self.lengths: list[int] = []
+
+    def check_progress(self, episodes: int, limit: int) -> None:
+        """Give up when no plate can be grasped for a start, or after ``limit`` attempts."""
+        if not self.turns.cycle or self.setup_failures > 10 * episodes + 10:
+            raise TeachingError(
+                "no plate could be grasped for a start; check the scene configuration"
+            )
+        if self.attempts >= limit:
+            raise TeachingError(
+                f"the simulated teacher placed {self.saved} of {episodes} plates in "
+                f"{self.attempts} attempts; check the scene configuration"
+            )
+
+    def held_start(self, plate: str) -> HeldStart | None:
+        """Reset the scene and carry ``plate`` to a clearance pose; None if it slipped."""
+        self.session.release_arm()
+        self.robot.reset()
+        try:
+            start = grasp_to_clearance(self.robot, plate, self.rng)
+        except TeachingError as exc:
+            # Not a demonstration: the start (the reference grasp) failed.
+            self.setup_failures += 1
+            log.info("start %d: %s; retrying", self.setup_failures, exc)
+            self.turns.start_failed(plate)
+            return None
+        self.turns.start_held(plate)
+        return start
+
+    def demonstrate(self, plate: str, start: HeldStart) -> None:
+        """Record one demonstration from ``start``; keep it if it placed, else count it."""
+        self.attempts += 1
+        self.session.sync_to_arm()
+        rec = self.teacher.demonstrate(self.session, start)
+        result = check_placement(self.robot, plate)
+        if result.success:
+            attrs = {
+                "plate": plate,
+                "slot": start.slot,
+                "placed": True,
+                "placed_in": str(result.target),
+            }
+            self.session.save(self.writer, rec, attrs)
+            self.saved += 1
+            self.lengths.append(rec.num_steps)
+        else:
+            log.info("attempt %d failed (%s); discarded", self.attempts, result.reason)
+            self.writer.add_intervention()
+            self.failed += 1

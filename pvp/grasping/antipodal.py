@@ -335,17 +335,29 @@ class _Sampler:
             spreads: (B,) standard-normal draws that turn each approach about its closing axis.
             depths: (B,) TCP distance past the outline, one per seed.
         """
-        cfg = self.cfg
         finite = np.isfinite(self.normals[seeds]).all(axis=1)
         seeds, spreads, depths = seeds[finite], spreads[finite], depths[finite]
+        exits, cos_exit, unseen = self._exits(seeds)
+        width, y, z, cos_app, alive = self._approaches(seeds, exits, spreads, unseen)
+        if self._depth_probe > 0.0:  # the exhaustive reference skips the bound
+            alive &= self._within_depth_bound(seeds, exits, width, y, z, depths, alive)
+        a = alive
+        return _Early(seeds[a], exits[a], cos_exit[a], y[a], z[a], cos_app[a], depths[a])
+
+    def _exits(self, seeds: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Step 1, the exit: the nearest point along -n, near the ray, antipodal with the seed.
+
+        Returns:
+            ``(exits, cos_exit, unseen)``: (S, 3) exit points (NaN where none), (S,) cosine
+            between the closing line and the exit's normal, (S,) bool: no exit found.
+        """
+        cfg = self.cfg
         p, n = self.points[seeds], self.normals[seeds]
         # Candidate exits lie in a thin cylinder along -n: cover it with small balls strung
         # along the ray, far fewer points than one ball of the whole reach.
         near, row = self._pairs(p[:, None, :] - self._ray_steps[None, :, None] * n[:, None, :])
         same = self.ids[near] == self.ids[seeds][row]
         near, row = near[same], row[same]
-
-        # 1. The exit: the nearest point along -n, near the ray, antipodal with the seed.
         v = self.points[near] - p[row]
         s = -_rows_dot(v, n[row])  # distance along -n
         perp = np.linalg.norm(v + s[:, None] * n[row], axis=1)
@@ -368,42 +380,66 @@ class _Sampler:
             exits[unseen] = p[unseen] - cfg.occluded_thickness * n[unseen]
             cos_exit[unseen] = self.cos_cone
             unseen[:] = False
+        return exits, cos_exit, unseen
 
-        # 2. The approach: the preferred direction made perpendicular to y, spread about y.
+    def _approaches(
+        self, seeds: np.ndarray, exits: np.ndarray, spreads: np.ndarray, unseen: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Step 2, the approach: the preferred direction made perpendicular to y, spread about y.
+
+        Returns:
+            ``(width, y, z, cos_app, alive)``: contact width, closing axis, approach, its
+            cosine with the preferred direction, and which seeds are still candidates.
+        """
+        p = self.points[seeds]
         with np.errstate(invalid="ignore", divide="ignore"):  # rows without an exit are NaN
             width = np.linalg.norm(p - exits, axis=1)
             y = (p - exits) / width[:, None]
             z0 = self.pref - (y @ self.pref)[:, None] * y
             z0_norm = np.linalg.norm(z0, axis=1)
             z0 = z0 / z0_norm[:, None]
-            angle = np.deg2rad(cfg.approach_spread_deg) * spreads
+            angle = np.deg2rad(self.cfg.approach_spread_deg) * spreads
             # z0 is perpendicular to y, so turning it about y is a rotation in their plane.
             z = z0 * np.cos(angle)[:, None] + np.cross(y, z0) * np.sin(angle)[:, None]
             z /= np.linalg.norm(z, axis=1, keepdims=True)
             cos_app = z @ self.pref
             alive = ~unseen & (z0_norm >= 1e-6) & (cos_app >= self.cos_max_approach)
+        return width, y, z, cos_app, alive
 
-        # 3. Depth, bounded: a point of the object in the hand's slab more than
-        # pad_length / 2 + depth before the contacts along +z means the TCP cannot reach them.
-        # Looking only near the first point where that is so can miss such points (finish()
-        # then rejects the seed), never invent one. The exhaustive reference skips it.
-        if self._depth_probe > 0.0:
-            centre = 0.5 * (p + exits)
-            limit = cfg.pad_length / 2 + depths
-            live = np.flatnonzero(alive)
-            watch = centre[live] - (limit[live] + self._depth_probe)[:, None] * z[live]
-            near, row = self._pairs(watch[:, None, :], self._depth_probe)
-            row = live[row]
-            keep = self.ids[near] == self.ids[seeds][row]
-            near, row = near[keep], row[keep]
-            rel = self.points[near] - centre[row]
-            half = self._opening(width) / 2 + cfg.finger_thickness
-            slab = np.abs(_rows_dot(rel, np.cross(y[row], z[row]))) <= cfg.pad_width / 2
-            slab &= np.abs(_rows_dot(rel, y[row])) <= half[row]
-            too_high = slab & (_rows_dot(rel, z[row]) < -limit[row])
-            alive[row[too_high]] = False
-        a = alive
-        return _Early(seeds[a], exits[a], cos_exit[a], y[a], z[a], cos_app[a], depths[a])
+    def _within_depth_bound(
+        self,
+        seeds: np.ndarray,
+        exits: np.ndarray,
+        width: np.ndarray,
+        y: np.ndarray,
+        z: np.ndarray,
+        depths: np.ndarray,
+        alive: np.ndarray,
+    ) -> np.ndarray:
+        """Step 3, depth, bounded: False for the live seeds whose contacts the TCP cannot reach.
+
+        A point of the object in the hand's slab more than ``pad_length / 2 + depth`` before
+        the contacts along +z means the TCP cannot reach them. Looking only near the first
+        point where that is so can miss such points (:meth:`finish` then rejects the seed),
+        never invent one.
+        """
+        cfg = self.cfg
+        reachable = np.ones(len(seeds), dtype=bool)
+        centre = 0.5 * (self.points[seeds] + exits)
+        limit = cfg.pad_length / 2 + depths
+        live = np.flatnonzero(alive)
+        watch = centre[live] - (limit[live] + self._depth_probe)[:, None] * z[live]
+        near, row = self._pairs(watch[:, None, :], self._depth_probe)
+        row = live[row]
+        keep = self.ids[near] == self.ids[seeds][row]
+        near, row = near[keep], row[keep]
+        rel = self.points[near] - centre[row]
+        half = self._opening(width) / 2 + cfg.finger_thickness
+        slab = np.abs(_rows_dot(rel, np.cross(y[row], z[row]))) <= cfg.pad_width / 2
+        slab &= np.abs(_rows_dot(rel, y[row])) <= half[row]
+        too_high = slab & (_rows_dot(rel, z[row]) < -limit[row])
+        reachable[row[too_high]] = False
+        return reachable
 
     def pad_fill(self, rel: np.ndarray, tcp_z: float) -> float:
         """Fraction of a 4 x 4 grid over the pad (x by z) holding points of the object."""
@@ -503,6 +539,22 @@ def sample_grasps(
         Up to ``cfg.num_candidates`` candidates, sorted by descending score.
     """
     cfg = cfg or GraspSamplerConfig()
+    pts, nrm, ids = _checked_cloud(points, normals, object_ids_per_point)
+    seeds = _promising_seeds(pts, nrm, ids, seed_mask, cfg)
+    if len(seeds) == 0:
+        return GraspCandidates.empty()
+    attempts = cfg.max_attempts
+    order = rng.choice(seeds, size=attempts, replace=len(seeds) < attempts)
+    spreads = rng.standard_normal(attempts)  # one approach spread and one depth per attempt
+    depths = rng.uniform(*cfg.grasp_depth, size=attempts)
+    found = _search(_Sampler(pts, nrm, ids, cfg), order, spreads, depths)
+    return _by_score(found)
+
+
+def _checked_cloud(
+    points: np.ndarray, normals: np.ndarray, object_ids_per_point: np.ndarray | None
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Points, normals and object ids as float64 / int64 arrays of matching lengths."""
     pts = np.asarray(points, dtype=np.float64)
     nrm = np.asarray(normals, dtype=np.float64)
     if pts.ndim != 2 or pts.shape[1] != 3 or nrm.shape != pts.shape:
@@ -514,9 +566,23 @@ def sample_grasps(
     )
     if ids.shape != (len(pts),):
         raise ConfigError(f"object_ids_per_point must be ({len(pts)},), got {ids.shape}")
+    return pts, nrm, ids
+
+
+def _promising_seeds(
+    pts: np.ndarray,
+    nrm: np.ndarray,
+    ids: np.ndarray,
+    seed_mask: np.ndarray | None,
+    cfg: GraspSamplerConfig,
+) -> np.ndarray:
+    """The seed points worth trying: allowed, near their object's outline, not too steep.
+
+    A filter that would leave no seed at all is skipped, so that the sampler still tries.
+    """
     seeds = np.arange(len(pts)) if seed_mask is None else np.flatnonzero(seed_mask)
     if len(seeds) == 0:
-        return GraspCandidates.empty()
+        return seeds
     near = _near_outline(pts, ids, seeds, cfg)
     seeds = near if len(near) else seeds
     # A necessary condition: the closing axis lies within the friction cone of the seed's
@@ -528,14 +594,18 @@ def sample_grasps(
     if limit < np.pi / 2:
         steep = np.abs(nrm[seeds] @ pref) > np.sin(limit) + 1e-9
         seeds = seeds[~steep] if (~steep).any() else seeds
-    sampler = _Sampler(pts, nrm, ids, cfg)
-    attempts = cfg.max_attempts
-    order = rng.choice(seeds, size=attempts, replace=len(seeds) < attempts)
-    spreads = rng.standard_normal(attempts)  # one approach spread and one depth per attempt
-    depths = rng.uniform(*cfg.grasp_depth, size=attempts)
+    return seeds
+
+
+def _search(
+    sampler: _Sampler, order: np.ndarray, spreads: np.ndarray, depths: np.ndarray
+) -> list[tuple]:
+    """Check the drawn attempts batch by batch until L candidates are found or none are left."""
+    wanted = sampler.cfg.num_candidates
+    attempts = len(order)
     found: list[tuple] = []
     tried = 0
-    while tried < attempts and len(found) < cfg.num_candidates:
+    while tried < attempts and len(found) < wanted:
         batch = slice(tried, tried + _BATCH)
         early = sampler.first_stage(order[batch], spreads[batch], depths[batch])
         tried = min(attempts, tried + _BATCH)
@@ -543,9 +613,14 @@ def sample_grasps(
             cand = sampler.finish(early, k)
             if cand is not None:
                 found.append(cand)
-                if len(found) == cfg.num_candidates:
+                if len(found) == wanted:
                     break
     logger.debug("antipodal sampler: %d candidates from %d seeds", len(found), tried)
+    return found
+
+
+def _by_score(found: list[tuple]) -> GraspCandidates:
+    """The candidates :meth:`_Sampler.finish` returned, sorted by descending score."""
     if not found:
         return GraspCandidates.empty()
     poses, widths, scores, contacts, oids, openings = zip(*found, strict=True)

@@ -80,6 +80,7 @@ LINK_INERTIALS: tuple[tuple[float, tuple[float, ...], tuple[float, ...]], ...] =
 )
 HAND_MASS = 0.73
 FINGER_MASS = 0.015
+FINGER_BASE_Z = 0.0584  # where each finger's body sits on the hand, along the approach axis
 FINGER_TRAVEL = 0.04  # metres per finger; the hand opens 0.08 m
 FINGER_OPEN_TARGET = FINGER_TRAVEL  # gripper drive set point (m per finger): fully open
 FINGER_CLOSED_TARGET = -0.01  # set point past closed, so the force saturates on an object
@@ -186,6 +187,23 @@ def add_panda(
         The hand body, to which cameras can be attached.
     """
     hand = hand or HandGeometry()
+    _add_links(spec, base_pos)
+    _add_link_geoms(spec)
+    link7 = spec.body("link7")
+    link7.add_site(name="flange", pos=[0, 0, FLANGE_DH[1]])
+    body = _add_hand_body(link7)
+    spec.add_mesh(name="taxels", uservert=_taxel_vertices(hand))
+    for side, sign in (("left", 1.0), ("right", -1.0)):
+        finger = _add_finger(body, hand, side, sign)
+        _add_sensing_pad(spec, finger, hand, side, sign)
+    _couple_fingers(spec)
+    _add_arm_motors(spec)
+    _add_gripper_drive(spec, hand)
+    return body
+
+
+def _add_links(spec: mujoco.MjSpec, base_pos: tuple[float, float, float]) -> None:
+    """The base and the seven links from the DH table, with inertials and joints."""
     base = spec.worldbody.add_body(name="link0", pos=list(base_pos))
     _arm_geom(
         base,
@@ -216,8 +234,12 @@ def add_panda(
         )
         parent = body
 
-    # Each link gets a capsule from its joint to the next joint's origin (in this link's frame),
-    # plus a short capsule along its own joint axis: a compact, collision-ready silhouette.
+
+def _add_link_geoms(spec: mujoco.MjSpec) -> None:
+    """Each link's capsule to the next joint's origin and a short one along its own axis.
+
+    A compact, collision-ready silhouette, in each link's own frame.
+    """
     chain = [*DH_TABLE[1:], FLANGE_DH]
     for i, (a, d, alpha) in enumerate(chain):
         body = spec.body(f"link{i + 1}")
@@ -239,12 +261,10 @@ def add_panda(
             size=[radius * 1.02, radius * 0.9, 0],
             rgba=list(DARK_RGBA if i % 2 else ARM_RGBA),
         )
-    link7 = spec.body("link7")
-    link7.add_site(name="flange", pos=[0, 0, FLANGE_DH[1]])
-    return _add_hand(spec, link7, hand)
 
 
-def _add_hand(spec: mujoco.MjSpec, link7: mujoco.MjsBody, hand: HandGeometry) -> mujoco.MjsBody:
+def _add_hand_body(link7: mujoco.MjsBody) -> mujoco.MjsBody:
+    """The hand on the flange: its inertial, housing, mount and the TCP site."""
     body = link7.add_body(name="hand", pos=[0, 0, FLANGE_DH[1]], quat=_quat_rz(HAND_YAW))
     body.mass = HAND_MASS
     body.ipos = [-0.01, 0.0, 0.03]
@@ -269,11 +289,16 @@ def _add_hand(spec: mujoco.MjSpec, link7: mujoco.MjsBody, hand: HandGeometry) ->
         rgba=list(DARK_RGBA),
     )
     body.add_site(name="tcp", pos=[0, 0, TCP_OFFSET], size=[0.004, 0, 0], rgba=[1, 0, 0, 0.6])
+    return body
 
-    # Taxel positions, shared by both pads: a grid in the pad geom's y-z plane, with a small
-    # alternating relief in x because MuJoCo rejects perfectly coplanar convex hulls. The grid is
-    # elongated in z and thin in x so that the mesh's principal frame (which the compiler moves
-    # vertices into) is the identity: the taxels then stay where we put them.
+
+def _taxel_vertices(hand: HandGeometry) -> list[float]:
+    """Taxel positions shared by both pads, flattened: a grid in the pad geom's y-z plane.
+
+    A small alternating relief in x keeps MuJoCo from rejecting a perfectly coplanar convex
+    hull. The grid is elongated in z and thin in x so that the mesh's principal frame (which
+    the compiler moves vertices into) is the identity: the taxels then stay where they are put.
+    """
     pitch = hand.taxel_pitch
     verts = []
     for r in range(hand.taxel_rows):
@@ -282,74 +307,93 @@ def _add_hand(spec: mujoco.MjSpec, link7: mujoco.MjsBody, hand: HandGeometry) ->
             z = (r - (hand.taxel_rows - 1) / 2) * pitch
             y = (c - (hand.taxel_cols - 1) / 2) * (hand.pad_width / hand.taxel_cols)
             verts += [relief, y, z]
-    spec.add_mesh(name="taxels", uservert=verts)
+    return verts
 
-    pad_z = TCP_OFFSET  # pads centred on the TCP along the approach axis
-    for side, sign in (("left", 1.0), ("right", -1.0)):
-        finger = body.add_body(name=f"{side}_finger", pos=[0, 0, 0.0584])
-        finger.mass = FINGER_MASS
-        finger.inertia = [2.4e-6, 2.4e-6, 1.0e-6]
-        finger.ipos = [0, sign * 0.01, 0.03]
-        finger.explicitinertial = True
-        slide = finger.add_joint(
-            name=f"finger_{side}",
-            type=mujoco.mjtJoint.mjJNT_SLIDE,
-            axis=[0, sign, 0],
-            range=[0.0, FINGER_TRAVEL],
-            limited=mujoco.mjtLimited.mjLIMITED_TRUE,
-            damping=5.0,
-            armature=FINGER_ARMATURE,
-        )
-        slide.solref_limit = [0.004, 1.0]  # the default limit lets 40 N push 7 mm past it
-        body_geom = _arm_geom(
-            finger,
-            name=f"{side}_finger_geom",
-            type=mujoco.mjtGeom.mjGEOM_BOX,
-            size=[0.011, 0.006, 0.018],
-            pos=[0, sign * 0.009, 0.018],  # recessed 3 mm: only the pads touch the object
-            rgba=list(DARK_RGBA),
-        )
-        _stiff_finger_contact(body_geom)
-        # The fingertip carries the contact: a box whose inner face is the finger's origin
-        # plane, high friction and a stiff contact so the grip neither creeps nor sinks in.
-        tip = _arm_geom(
-            finger,
-            name=f"{side}_tip_geom",
-            type=mujoco.mjtGeom.mjGEOM_BOX,
-            size=[hand.pad_width / 2 + 0.001, 0.004, hand.pad_length / 2],
-            pos=[0, sign * 0.004, pad_z - 0.0584],
-            rgba=list(PAD_RGBA),
-        )
-        tip.friction = [1.5, 0.01, 0.001]
-        tip.condim = 4
-        _stiff_finger_contact(tip)
-        # The sensing pad: a thin, non-colliding box whose mid-plane (where the taxels sit)
-        # is ``taxel_offset`` in front of the tip's face, so a taxel reads once the object's
-        # surface comes within the membrane's depth, and the reading grows as it nears. Its local
-        # x is the pad normal (see the taxel comment above): rotate 90 degrees about z.
-        pad = finger.add_geom(
-            name=f"pad_{side}",
-            type=mujoco.mjtGeom.mjGEOM_BOX,
-            size=[hand.pad_thickness, hand.pad_width / 2, hand.pad_length / 2],
-            pos=[0, -sign * hand.taxel_offset, pad_z - 0.0584],
-            quat=_quat_rz(np.pi / 2),
-            rgba=[0.1, 0.8, 0.9, 0.0],
-        )
-        pad.contype = 0
-        pad.conaffinity = 0
-        pad.group = 3
-        spec.add_sensor(
-            name=f"tactile_{side}",
-            type=mujoco.mjtSensor.mjSENS_TACTILE,
-            objtype=mujoco.mjtObj.mjOBJ_MESH,
-            objname="taxels",
-            reftype=mujoco.mjtObj.mjOBJ_GEOM,
-            refname=f"pad_{side}",
-        )
 
-    # The two fingers are coupled, as in the real hand's rack-and-pinion: a stiff equality,
-    # and the drive acts on a tendon that splits its force equally between both fingers (a
-    # drive on one finger alone lets it run ahead and push the object out of the grasp).
+def _add_finger(
+    hand_body: mujoco.MjsBody, hand: HandGeometry, side: str, sign: float
+) -> mujoco.MjsBody:
+    """One finger: its slide joint, a recessed body geom and the fingertip that carries the
+    contact."""
+    finger = hand_body.add_body(name=f"{side}_finger", pos=[0, 0, FINGER_BASE_Z])
+    finger.mass = FINGER_MASS
+    finger.inertia = [2.4e-6, 2.4e-6, 1.0e-6]
+    finger.ipos = [0, sign * 0.01, 0.03]
+    finger.explicitinertial = True
+    slide = finger.add_joint(
+        name=f"finger_{side}",
+        type=mujoco.mjtJoint.mjJNT_SLIDE,
+        axis=[0, sign, 0],
+        range=[0.0, FINGER_TRAVEL],
+        limited=mujoco.mjtLimited.mjLIMITED_TRUE,
+        damping=5.0,
+        armature=FINGER_ARMATURE,
+    )
+    slide.solref_limit = [0.004, 1.0]  # the default limit lets 40 N push 7 mm past it
+    body_geom = _arm_geom(
+        finger,
+        name=f"{side}_finger_geom",
+        type=mujoco.mjtGeom.mjGEOM_BOX,
+        size=[0.011, 0.006, 0.018],
+        pos=[0, sign * 0.009, 0.018],  # recessed 3 mm: only the pads touch the object
+        rgba=list(DARK_RGBA),
+    )
+    _stiff_finger_contact(body_geom)
+    # The fingertip carries the contact: a box whose inner face is the finger's origin
+    # plane, high friction and a stiff contact so the grip neither creeps nor sinks in.
+    tip = _arm_geom(
+        finger,
+        name=f"{side}_tip_geom",
+        type=mujoco.mjtGeom.mjGEOM_BOX,
+        size=[hand.pad_width / 2 + 0.001, 0.004, hand.pad_length / 2],
+        pos=[0, sign * 0.004, TCP_OFFSET - FINGER_BASE_Z],
+        rgba=list(PAD_RGBA),
+    )
+    tip.friction = [1.5, 0.01, 0.001]
+    tip.condim = 4
+    _stiff_finger_contact(tip)
+    return finger
+
+
+def _add_sensing_pad(
+    spec: mujoco.MjSpec, finger: mujoco.MjsBody, hand: HandGeometry, side: str, sign: float
+) -> None:
+    """A finger's tactile sensor: a thin, non-colliding box and the taxel mesh read on it.
+
+    The box's mid-plane (where the taxels sit) is ``taxel_offset`` in front of the tip's face,
+    so a taxel reads once the object's surface comes within the membrane's depth, and the
+    reading grows as it nears. Its local x is the pad normal (the taxel grid lies in the
+    mesh's y-z plane): rotated 90 degrees about z. The pad is centred on the TCP along the
+    approach axis.
+    """
+    pad = finger.add_geom(
+        name=f"pad_{side}",
+        type=mujoco.mjtGeom.mjGEOM_BOX,
+        size=[hand.pad_thickness, hand.pad_width / 2, hand.pad_length / 2],
+        pos=[0, -sign * hand.taxel_offset, TCP_OFFSET - FINGER_BASE_Z],
+        quat=_quat_rz(np.pi / 2),
+        rgba=[0.1, 0.8, 0.9, 0.0],
+    )
+    pad.contype = 0
+    pad.conaffinity = 0
+    pad.group = 3
+    spec.add_sensor(
+        name=f"tactile_{side}",
+        type=mujoco.mjtSensor.mjSENS_TACTILE,
+        objtype=mujoco.mjtObj.mjOBJ_MESH,
+        objname="taxels",
+        reftype=mujoco.mjtObj.mjOBJ_GEOM,
+        refname=f"pad_{side}",
+    )
+
+
+def _couple_fingers(spec: mujoco.MjSpec) -> None:
+    """Couple the fingers as the real hand's rack-and-pinion does.
+
+    A stiff equality ties them together, and the drive acts on a tendon that splits its force
+    equally between both (a drive on one finger alone lets it run ahead and push the object
+    out of the grasp).
+    """
     spec.add_equality(
         type=mujoco.mjtEq.mjEQ_JOINT,
         name1="finger_right",
@@ -363,6 +407,9 @@ def _add_hand(spec: mujoco.MjSpec, link7: mujoco.MjsBody, hand: HandGeometry) ->
     split.wrap_joint("finger_right", 0.5)
     spec.add_exclude(bodyname1="left_finger", bodyname2="right_finger")
 
+
+def _add_arm_motors(spec: mujoco.MjSpec) -> None:
+    """A torque motor on each arm joint, limited to Franka's published torques."""
     for i, limit in enumerate(TORQUE_LIMITS):
         spec.add_actuator(
             name=f"torque{i + 1}",
@@ -373,8 +420,14 @@ def _add_hand(spec: mujoco.MjSpec, link7: mujoco.MjsBody, hand: HandGeometry) ->
             forcerange=[-limit, limit],
             forcelimited=mujoco.mjtLimited.mjLIMITED_TRUE,
         )
-    # Gripper: a stiff position drive on the tendon (the mean finger position), saturated so
-    # each finger presses with at most ``finger_force``; the set point is slewed by SimRobot.
+
+
+def _add_gripper_drive(spec: mujoco.MjSpec, hand: HandGeometry) -> None:
+    """A stiff position drive on the finger tendon (the mean finger position).
+
+    It saturates so that each finger presses with at most ``finger_force``; SimRobot slews
+    its set point.
+    """
     kp, kv = 8000.0, 300.0
     total_force = 2.0 * hand.finger_force  # the tendon halves it onto each finger
     spec.add_actuator(
@@ -390,7 +443,6 @@ def _add_hand(spec: mujoco.MjSpec, link7: mujoco.MjsBody, hand: HandGeometry) ->
         forcerange=[-total_force, total_force],
         forcelimited=mujoco.mjtLimited.mjLIMITED_TRUE,
     )
-    return body
 
 
 def forward_kinematics_dh(q: np.ndarray) -> np.ndarray:

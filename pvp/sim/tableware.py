@@ -22,7 +22,8 @@ RACK_RGBA = (0.62, 0.64, 0.68, 1.0)
 TABLE_RGBA = (0.55, 0.42, 0.3, 1.0)
 RIM_SEGMENTS = 24
 PLATE_BAND_WIDTH = 0.028  # radial width of the flat band the finger pads grip, metres
-VESSEL_SEGMENTS = 32  # sides of a bowl's or cup's polygonal wall (see add_vessel)
+VESSEL_SEGMENTS = 32  # sides of a bowl's or cup's polygonal wall (see _Vessel)
+VESSEL_BOTTOM_HALF = 0.004  # half the thickness of a vessel's bottom disc, metres
 
 
 def _object_geom(body: mujoco.MjsBody, friction: float, **kwargs) -> mujoco.MjsGeom:
@@ -237,80 +238,120 @@ def add_vessel(
 
     ``flare`` tilts the walls outward (radians): a bowl flares, a cup does not. The body's
     origin is the bottom centre; the lip is at ``height``, ``diameter`` is the lip's outer
-    diameter and ``wall`` the wall's thickness normal to its faces.
-
-    The wall is ``segments`` boxes, the sides of a regular polygonal frustum, each as wide as
-    its side is at the lip, so the outer faces meet there without gaps. (A flared side narrows
-    downwards; there neighbouring boxes overlap and stand proud of each other by up to
-    ``(r_top - r) * tan(pi / n) * sin(2 pi / n)``, 0.2 mm on the bowl 1 cm below the lip with
-    32 sides.) A finger pad (18 mm wide) bridging two sides sits at most
-    ``9 mm * tan(pi / n)`` off the surface, 0.9 mm with 32 sides: inside the tactile
-    membrane's depth, as on a round vessel; with 16 it read one or two columns. Boxes rather
-    than convex meshes, because MuJoCo's tactile sensor ignores mesh geoms. The wall stands
-    on the bottom disc, which alone touches the support (walls reaching down to z = 0 rested
-    on 16 edges at once: 60 contacts, and a physics step four times as costly).
+    diameter and ``wall`` the wall's thickness normal to its faces. See :class:`_Vessel` for
+    how the wall is built.
     """
     body = spec.worldbody.add_body(name=name, pos=list(pos))
     body.add_freejoint(name=f"{name}_free")
-    r_top = diameter / 2
-    bottom_half = 0.004  # the bottom disc's half thickness
-    foot = bottom_half  # the wall starts inside the bottom disc
-    half_t = wall / (2 * np.cos(flare))  # half the wall's horizontal thickness
-    ring = r_top - half_t  # mid-surface at the lip (tangent distance of the polygon's sides)
-
-    def mid(z: float) -> float:
-        return ring - (height - z) * np.tan(flare)
-
-    tan_half = np.tan(np.pi / segments)
-    step = 2 * np.pi / segments
-    z_c = (foot + height) / 2
+    shape = _Vessel(diameter / 2, height, wall, flare, segments)
     for k in range(segments):
-        phi = k * step
-        # Rotate about z by phi, then tilt the wall outward about the tangent (local y) axis:
-        # a positive turn about y takes the box's long axis from +z towards +x (radially out).
-        quat = _quat_mul(
-            np.array(_quat_z(phi)), np.array([np.cos(flare / 2), 0.0, np.sin(flare / 2), 0.0])
-        )
-        _object_geom(
-            body,
-            0.6,
-            name=f"{name}_wall{k}",
-            type=mujoco.mjtGeom.mjGEOM_BOX,
-            size=[wall / 2, r_top * tan_half + 0.0002, (height - foot) / (2 * np.cos(flare))],
-            pos=[mid(z_c) * np.cos(phi), mid(z_c) * np.sin(phi), z_c],
-            quat=quat.tolist(),
-            rgba=list(rgba),
-        )
-        # The lip runs along the box's top edge (a side of the polygon at distance ``ring``
-        # from the axis), flush with both faces of the wall. A chord between the polygon's
-        # corners instead would stand proud of the inner face by ring * (1 - cos(step / 2))
-        # mid-facet (1.4 mm on a 16-sided bowl): a pad lying on that face touched only the lip.
-        centre = ring * np.array([np.cos(phi), np.sin(phi)])
-        along = ring * tan_half * np.array([-np.sin(phi), np.cos(phi)])
-        _object_geom(
-            body,
-            0.6,
-            name=f"{name}_lip{k}",
-            type=mujoco.mjtGeom.mjGEOM_CAPSULE,
-            size=[wall / 2, 0, 0],
-            fromto=[*(centre - along), height, *(centre + along), height],
-            rgba=list(rgba),
-        )
+        _add_wall_side(body, name, rgba, shape, k)
+        _add_lip_segment(body, name, rgba, shape, k)
     _object_geom(
         body,
         0.6,
         name=f"{name}_bottom",
         type=mujoco.mjtGeom.mjGEOM_CYLINDER,
-        size=[mid(0.0) + half_t, bottom_half, 0],
-        pos=[0, 0, bottom_half],
+        size=[shape.mid(0.0) + shape.half_t, VESSEL_BOTTOM_HALF, 0],
+        pos=[0, 0, VESSEL_BOTTOM_HALF],
         rgba=list(rgba),
     )
     body.mass = mass
     body.ipos = [0.0, 0.0, height * 0.4]
-    i_xx = mass * (r_top**2 / 2 + height**2 / 6)
-    body.inertia = [i_xx, i_xx, mass * r_top**2 * 0.8]
+    i_xx = mass * (shape.r_top**2 / 2 + height**2 / 6)
+    body.inertia = [i_xx, i_xx, mass * shape.r_top**2 * 0.8]
     body.explicitinertial = True
     return body
+
+
+@dataclass(frozen=True)
+class _Vessel:
+    """The wall of a vessel: ``segments`` boxes, the sides of a regular polygonal frustum.
+
+    Each box is as wide as its side is at the lip, so the outer faces meet there without
+    gaps. A flared side narrows downwards, where neighbouring boxes overlap and stand proud of
+    each other by up to ``(r_top - r) * tan(pi / n) * sin(2 pi / n)``. A finger pad (18 mm
+    wide) bridging two sides sits at most ``9 mm * tan(pi / n)`` off the surface: with 32
+    sides, inside the tactile membrane's depth, as on a round vessel. Boxes rather than convex
+    meshes, because MuJoCo's tactile sensor ignores mesh geoms. The wall stands on the bottom
+    disc, which alone touches the support: a wall reaching down to it would rest on many
+    edges at once, each a contact the solver pays for.
+    """
+
+    r_top: float  # outer radius at the lip
+    height: float
+    wall: float
+    flare: float
+    segments: int
+
+    @property
+    def half_t(self) -> float:
+        """Half the wall's horizontal thickness."""
+        return self.wall / (2 * np.cos(self.flare))
+
+    @property
+    def ring(self) -> float:
+        """Radius of the wall's mid-surface at the lip (tangent distance of the sides)."""
+        return self.r_top - self.half_t
+
+    @property
+    def foot(self) -> float:
+        """Height where the wall starts: inside the bottom disc."""
+        return VESSEL_BOTTOM_HALF
+
+    def mid(self, z: float) -> float:
+        """Radius of the wall's mid-surface at height ``z``."""
+        return self.ring - (self.height - z) * np.tan(self.flare)
+
+
+def _add_wall_side(body: mujoco.MjsBody, name: str, rgba: tuple, shape: _Vessel, k: int) -> None:
+    """The k-th side of the wall: a box turned to its place and tilted outward by the flare."""
+    tan_half = np.tan(np.pi / shape.segments)
+    phi = k * (2 * np.pi / shape.segments)
+    z_c = (shape.foot + shape.height) / 2
+    # Rotate about z by phi, then tilt the wall outward about the tangent (local y) axis:
+    # a positive turn about y takes the box's long axis from +z towards +x (radially out).
+    flare = shape.flare
+    quat = _quat_mul(
+        np.array(_quat_z(phi)), np.array([np.cos(flare / 2), 0.0, np.sin(flare / 2), 0.0])
+    )
+    _object_geom(
+        body,
+        0.6,
+        name=f"{name}_wall{k}",
+        type=mujoco.mjtGeom.mjGEOM_BOX,
+        size=[
+            shape.wall / 2,
+            shape.r_top * tan_half + 0.0002,
+            (shape.height - shape.foot) / (2 * np.cos(flare)),
+        ],
+        pos=[shape.mid(z_c) * np.cos(phi), shape.mid(z_c) * np.sin(phi), z_c],
+        quat=quat.tolist(),
+        rgba=list(rgba),
+    )
+
+
+def _add_lip_segment(body: mujoco.MjsBody, name: str, rgba: tuple, shape: _Vessel, k: int) -> None:
+    """The lip along the k-th side's top edge, flush with both faces of the wall.
+
+    A chord between the polygon's corners instead would stand proud of the inner face by
+    ``ring * (1 - cos(pi / n))`` mid-side, and a pad lying on that face would touch only
+    the lip.
+    """
+    ring = shape.ring
+    tan_half = np.tan(np.pi / shape.segments)
+    phi = k * (2 * np.pi / shape.segments)
+    centre = ring * np.array([np.cos(phi), np.sin(phi)])
+    along = ring * tan_half * np.array([-np.sin(phi), np.cos(phi)])
+    _object_geom(
+        body,
+        0.6,
+        name=f"{name}_lip{k}",
+        type=mujoco.mjtGeom.mjGEOM_CAPSULE,
+        size=[shape.wall / 2, 0, 0],
+        fromto=[*(centre - along), shape.height, *(centre + along), shape.height],
+        rgba=list(rgba),
+    )
 
 
 def _quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
