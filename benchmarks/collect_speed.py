@@ -20,7 +20,6 @@ import time
 os.environ.setdefault("MUJOCO_GL", "egl")
 
 import mujoco  # noqa: E402
-import numpy as np  # noqa: E402
 
 import pvp.collection.cycle as cycle_mod  # noqa: E402
 from pvp.collection.config import CollectionConfig  # noqa: E402
@@ -65,7 +64,7 @@ def main() -> None:
     t0 = time.perf_counter()
     cpu0 = time.process_time()
     episodes = cycles = 0
-    with Collector(cfg, np.random.default_rng([args.seed, 0, 0])) as c:
+    with Collector(cfg) as c:
         while episodes < args.episodes:
             r = c.run_cycle()
             cycles += 1

@@ -158,9 +158,10 @@ class TeacherParams:
 class SimulatedTeacher:
     """Produces one placing demonstration per :meth:`demonstrate` call."""
 
-    def __init__(self, params: TeacherParams | None = None, rng: np.random.Generator | None = None):
+    def __init__(self, rng: np.random.Generator, params: TeacherParams | None = None) -> None:
+        """A teacher drawing its choices from ``rng``, with ``params`` (the defaults if None)."""
         self.params = params or TeacherParams()
-        self.rng = rng if rng is not None else np.random.default_rng(0)
+        self.rng = rng
 
     def _u(self, lo_hi: tuple[float, float]) -> float:
         return float(self.rng.uniform(*lo_hi))
@@ -313,7 +314,7 @@ def collect_simulated(
     robot: SimRobot,
     writer: DatasetWriter,
     episodes: int,
-    seed: int,
+    rng: np.random.Generator,
     params: TeacherParams | None = None,
     plates: tuple[str, ...] | None = None,
     on_attempt: Callable[[int, int, int], None] | None = None,
@@ -329,7 +330,8 @@ def collect_simulated(
         robot: The simulation (its scene must be a dish rack).
         writer: Where demos go (source ``kinesthetic``, teacher ``simulated``).
         episodes: Successful demos wanted.
-        seed: Seeds clearance noise and every teacher choice.
+        rng: Source of the clearance noise and of every teacher choice: the run's teaching
+            stream (:meth:`pvp.seeding.SeedTree.teaching`).
         params: Teacher parameters.
         plates: Plates to cycle through (default: every plate of the scene).
         on_attempt: Called after each attempt with (saved, failed, episodes).
@@ -342,8 +344,7 @@ def collect_simulated(
         TeachingError: Too many failed attempts.
     """
     names = plates or tuple(n for n, o in robot.scene.objects.items() if o.category == "plate")
-    rng = np.random.default_rng(seed)
-    run = _TeachingRun(robot, writer, SimulatedTeacher(params, rng), rng, _PlateTurns(names))
+    run = _TeachingRun(robot, writer, SimulatedTeacher(rng, params), rng, _PlateTurns(names))
     limit = max_attempts if max_attempts is not None else 3 * episodes + 5
     try:
         while run.saved < episodes:

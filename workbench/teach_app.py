@@ -25,6 +25,7 @@ from pvp.dataset import DatasetMeta, DatasetWriter
 from pvp.errors import PvpError
 from pvp.placement import PlacementResult, placement_now
 from pvp.se3 import matrix_to_quat, pose_from_pos_quat
+from pvp.seeding import SeedTree
 from pvp.sim.robot import SimRobot
 from pvp.sim.scene import Scene
 from teleop.session import Recording, TeachingSession
@@ -53,7 +54,8 @@ class TeachApp:
         out: Dataset file; created on the first save (appended to when ``resume``).
         meta: Dataset settings (source ``kinesthetic``, teacher ``human``).
         resume: Append to an existing file.
-        seed: Seeds the clearance-pose noise of resets.
+        rng: Source of the clearance-pose noise of resets: the run's teaching stream
+            (:meth:`pvp.seeding.SeedTree.teaching`); seed 0's for a new file when None.
     """
 
     mirror_hz = 25.0
@@ -68,14 +70,14 @@ class TeachApp:
         out: Path,
         meta: DatasetMeta,
         resume: bool = False,
-        seed: int = 0,
+        rng: np.random.Generator | None = None,
     ) -> None:
         self.scene = scene
         self.view = view
         self.out = Path(out)
         self.meta = meta
         self.resume = resume
-        self.rng = np.random.default_rng(seed)
+        self.rng = rng if rng is not None else SeedTree(0).teaching()
         self.robot = SimRobot(scene)
         self.session: TeachingSession | None = None
         self.start: HeldStart | None = None

@@ -56,7 +56,7 @@ def run_variant(
     """Collect ``episodes`` episodes in memory (nothing written) and count the failures."""
     check_episodes(episodes)
     stats = RunStats()
-    with Collector(cfg, np.random.default_rng([cfg.seed, 0, 0])) as collector:
+    with Collector(cfg) as collector:  # the streams of a new collection run with cfg.seed
         while stats.episodes < episodes:
             result = collector.run_cycle()
             stats.episodes += result.outcome == "success"

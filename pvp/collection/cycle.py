@@ -19,6 +19,7 @@ import numpy as np
 
 from pvp.grasping.query import select_objects
 from pvp.placement import check_placement, placement_status
+from pvp.seeding import CollectionStreams, SeedTree
 from pvp.sim.controller import STIFF
 from pvp.sim.robot import SimRobot
 from pvp.sim.scene import Scene, build_scene
@@ -32,26 +33,45 @@ from .start import PoseLog, Unretrieved, pick_up
 logger = logging.getLogger(__name__)
 
 
+def collection_scene(cfg: CollectionConfig) -> Scene:
+    """Build the run's scene and check that its query names something in it.
+
+    Raises:
+        UnknownObjectError: The query names nothing in the scene (the message lists it).
+    """
+    scene = build_scene(cfg.scene)
+    select_objects(cfg.query, list(scene.objects.values()))
+    return scene
+
+
 class Collector:
     """Runs PvP cycles on one simulated scene. Use as a context manager (it owns renderers)."""
 
-    def __init__(self, cfg: CollectionConfig, rng: np.random.Generator | None = None) -> None:
-        """Build the scene and sensors.
+    def __init__(
+        self,
+        cfg: CollectionConfig,
+        streams: CollectionStreams | None = None,
+        scene: Scene | None = None,
+    ) -> None:
+        """Build the scene (unless given) and the sensors.
 
         Args:
             cfg: The run's settings.
-            rng: Source of the per-cycle randomness (default: seeded by ``cfg.seed``). The
-                camera's calibration error depends on ``cfg.seed`` alone, so a resumed run
-                sees the same miscalibrated camera.
+            streams: Where the randomness comes from; a new run's
+                (``SeedTree(cfg.seed).collection()``) when None. The camera's calibration
+                depends on the seed alone, so a resumed run sees the same miscalibrated camera.
+            scene: A freshly built scene from :func:`collection_scene`, or None to build one.
+
+        Raises:
+            UnknownObjectError: The query names nothing in the scene.
         """
+        streams = streams if streams is not None else SeedTree(cfg.seed).collection()
         self.cfg = cfg
-        self.rng = rng if rng is not None else np.random.default_rng(cfg.seed)
-        self.scene: Scene = build_scene(cfg.scene)
-        select_objects(cfg.query, list(self.scene.objects.values()))  # bad queries fail now
+        self.rng = streams.cycles
+        self.scene: Scene = scene if scene is not None else collection_scene(cfg)
         self.robot = SimRobot(self.scene)
         self.home = self.scene.tcp_pose()
-        # The calibration error is drawn once, as a real calibration is done once.
-        self.camera = SceneCamera(self.scene, np.random.default_rng([cfg.seed, 0xCA11B]))
+        self.camera = SceneCamera(self.scene, streams.calibration, streams.depth_noise)
         self.wrist = WristCamera(self.scene)
         self.tactile = TactileSensor(self.scene)
         self.cycles = 0

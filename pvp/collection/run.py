@@ -7,13 +7,12 @@ import os
 from collections.abc import Callable
 from dataclasses import dataclass
 
-import numpy as np
-
 from pvp.dataset import DatasetMeta, DatasetWriter
 from pvp.errors import ConfigError
+from pvp.seeding import SeedTree
 
 from .config import CollectionConfig
-from .cycle import Collector
+from .cycle import Collector, collection_scene
 from .result import CycleResult
 
 logger = logging.getLogger(__name__)
@@ -107,13 +106,12 @@ def collect(
     """
     check_episodes(episodes)
     meta = dataset_meta(cfg)
-    # Build the scene (and validate the query) before creating any file.
-    collector = Collector(cfg, rng=None)
-    try:
-        writer = DatasetWriter(out, meta, resume=resume)
-        stats = RunStats(episodes=writer.episodes, interventions=writer.interventions)
-        # A resumed run continues with fresh randomness derived from where it stopped.
-        collector.rng = np.random.default_rng([cfg.seed, writer.episodes, writer.interventions])
+    scene = collection_scene(cfg)  # a bad query fails before any file is created
+    writer = DatasetWriter(out, meta, resume=resume)
+    stats = RunStats(episodes=writer.episodes, interventions=writer.interventions)
+    # A resumed run continues with fresh randomness derived from where it stopped.
+    streams = SeedTree(cfg.seed).collection(writer.episodes, writer.interventions)
+    with Collector(cfg, streams, scene) as collector:
         if on_start is not None:
             on_start(collector)
         while stats.episodes < episodes:
@@ -126,6 +124,4 @@ def collect(
             stats.add(result)
             if on_cycle is not None:
                 on_cycle(result, stats)
-    finally:
-        collector.close()
     return stats

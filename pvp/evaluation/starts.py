@@ -6,11 +6,12 @@ sampled clearance pose (:func:`pvp.collection.start.pick_up`). A pick-up that fa
 regrasping gave up, the object slipped) is retried from a reset scene with the next draw;
 that is a property of the start, not of the policy, and is not counted against it.
 
-The draws of start ``i``, attempt ``j`` come from ``numpy.random.default_rng([EVAL_STREAM,
-seed, i, j])``. Collection seeds its cycles with one integer (``default_rng(seed)``) or three
-(``[seed, episodes, interventions]`` on resume), never four beginning with ``EVAL_STREAM``, so
-no evaluation start shares a random stream with any collected demo. Every policy evaluated on
-the same ``(task, count, seed)`` faces the same starts: comparisons are paired.
+The draws of start ``i``, attempt ``j``, the policy's seed at start ``i`` and the scene
+camera's depth noise all come from the seed tree's evaluation branch
+(:meth:`pvp.seeding.SeedTree.evaluation_start` and its neighbours), which no collection of any
+seed draws from, so no evaluation start shares a random stream with any collected demo. The
+camera is calibrated as the task's default collection sees it. Every policy evaluated on the
+same ``(task, count, seed)`` faces the same starts: comparisons are paired.
 """
 
 from __future__ import annotations
@@ -28,10 +29,10 @@ from pvp.collection.start import PickUp, pick_up
 from pvp.errors import ConfigError, DatasetError, OutputError
 from pvp.evaluation.rollout import EvalStart
 from pvp.placement import placement_status
+from pvp.seeding import SeedTree
 
 log = logging.getLogger(__name__)
 
-EVAL_STREAM = 0xE7A1  # the first entropy word of every evaluation start's generator
 MAX_ATTEMPTS = 10  # pick-up attempts per start before the scene is declared unusable
 
 
@@ -53,7 +54,7 @@ def _taken(collector: Collector, held: str) -> tuple[str, ...]:
 
 def policy_seed(seed: int, index: int) -> int:
     """The seed a policy is reset with at start ``index`` (its own mixture draws)."""
-    return int(np.random.SeedSequence([EVAL_STREAM, seed, index]).generate_state(1)[0])
+    return SeedTree(seed).evaluation_policy_seed(index)
 
 
 def _snapshot(collector: Collector, picked: PickUp, index: int, seed: int) -> EvalStart:
@@ -77,10 +78,10 @@ def draw_start(collector: Collector, index: int, seed: int) -> EvalStart:
     """
     objects = start_objects(collector)
     name = objects[index % len(objects)]
+    tree = SeedTree(seed)
     for attempt in range(MAX_ATTEMPTS):
         collector.reset_scene()
-        rng = np.random.default_rng([EVAL_STREAM, seed, index, attempt])
-        picked = pick_up(collector, name, rng)
+        picked = pick_up(collector, name, tree.evaluation_start(index, attempt))
         if isinstance(picked, PickUp):
             return _snapshot(collector, picked, index, seed)
         log.info("start %d attempt %d: %s; drawing again", index, attempt, picked.reason)
@@ -103,7 +104,8 @@ def make_starts(
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
         raise ConfigError(f"--seed must be a non-negative integer, got {seed!r}")
     starts = []
-    with Collector(CollectionConfig(task=task)) as collector:
+    cfg = CollectionConfig(task=task)
+    with Collector(cfg, SeedTree(seed).evaluation_streams(cfg.seed)) as collector:
         for i in range(count):
             starts.append(draw_start(collector, i, seed))
             if on_start is not None:

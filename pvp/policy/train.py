@@ -34,11 +34,11 @@ from pvp.policy.checkpoint import (
 from pvp.policy.data import ActionStats, DemoSet, load_demo_set, select_demos
 from pvp.policy.network import PolicyNetwork, decay_groups, frames_to_tensor
 from pvp.policy.plots import write_loss_curve
+from pvp.seeding import SeedTree
 
 log = logging.getLogger(__name__)
 
 LOSS_CURVE_FILE = "loss.png"
-_TRAIN_STREAM = 0x7EA1  # the batch generator's stream, apart from every collection stream
 _VAL_CHUNK = 256
 
 
@@ -144,7 +144,7 @@ def _torch_settings(threads: int) -> Iterator[None]:
 
 def _build(spec: RunSpec, device: torch.device) -> tuple[PolicyNetwork, torch.optim.AdamW]:
     with torch.random.fork_rng(devices=[]):
-        torch.manual_seed(spec.train.seed)
+        torch.manual_seed(SeedTree(spec.train.seed).policy_weights_seed())
         net = PolicyNetwork(spec.network)
     net.to(device)
     groups = decay_groups(net, spec.train.weight_decay)
@@ -182,7 +182,7 @@ def _start(spec: RunSpec, folder: Path, data: _Data, device) -> tuple:
     """Network, optimizer, batch generator and meta: fresh, or from the last checkpoint."""
     existing = _existing_run(folder, spec, data.info.sha256)
     net, optimizer = _build(spec, device)
-    rng = np.random.default_rng([spec.train.seed, _TRAIN_STREAM])
+    rng = SeedTree(spec.train.seed).policy_batches()
     if existing is None:
         meta = CheckpointMeta(spec=spec, step=0, stats=data.stats, dataset=data.info)
         return net, optimizer, rng, meta

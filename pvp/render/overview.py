@@ -6,6 +6,7 @@ import numpy as np
 
 from pvp.render.images import depth_image, segmentation_image, tactile_image
 from pvp.se3 import matrix_to_quat
+from pvp.seeding import SeedTree
 from pvp.sim.reference_grasps import hold_reference_grasp
 from pvp.sim.robot import SimRobot
 from pvp.sim.scene import Scene
@@ -20,7 +21,8 @@ def render_overview(
     Args:
         scene: A freshly built scene.
         grasp_object: Plate to hold (dishrack only; default the first plate).
-        seed: Seed of the scene camera's calibration error and depth noise.
+        seed: The seed whose collection streams (:mod:`pvp.seeding`) give the scene camera's
+            calibration error and depth noise, as a collection run with that seed draws them.
         grasp: Whether to hold a plate (False: the arm stays at home).
 
     Returns:
@@ -36,7 +38,8 @@ def render_overview(
     images["tactile_right"] = tactile_image(reading.right)
     with WristCamera(scene) as wrist:
         images["wrist"] = wrist.rgb()
-    with SceneCamera(scene, np.random.default_rng(seed)) as cam:
+    streams = SeedTree(seed).collection()
+    with SceneCamera(scene, streams.calibration, streams.depth_noise) as cam:
         frame = cam.capture()
     images["scene_rgb"] = frame.rgb
     images["scene_depth"] = depth_image(frame.depth)

@@ -115,15 +115,26 @@ class SceneCamera(_Camera):
 
     The calibration error is drawn once per camera (as a real calibration is done once), from
     the scene's :class:`~pvp.sim.config.CameraConfig`; depth noise is drawn per capture.
+
+    Args:
+        scene: The scene it looks at.
+        calibration: Source of the calibration error.
+        depth_noise: Source of the depth noise; the calibration's generator, after the
+            calibration, when None.
     """
 
-    def __init__(self, scene: Scene, rng: np.random.Generator) -> None:
+    def __init__(
+        self,
+        scene: Scene,
+        calibration: np.random.Generator,
+        depth_noise: np.random.Generator | None = None,
+    ) -> None:
         cfg = scene.config.camera
         super().__init__(scene, "scene", cfg.width, cfg.height)
-        self.rng = rng
         self.config = cfg
-        dt = rng.normal(0.0, cfg.extrinsic_translation_error, 3)
-        dr = rng.normal(0.0, np.deg2rad(cfg.extrinsic_rotation_error_deg), 3)
+        dt = calibration.normal(0.0, cfg.extrinsic_translation_error, 3)
+        dr = calibration.normal(0.0, np.deg2rad(cfg.extrinsic_rotation_error_deg), 3)
+        self._depth_noise = calibration if depth_noise is None else depth_noise
         self.calibration_error = make_pose(dt, rotvec_to_matrix(dr))
         self.object_names = tuple(scene.objects)
 
@@ -151,9 +162,8 @@ class SceneCamera(_Camera):
         r.disable_depth_rendering()
         segmentation = self.segmentation()
         if self.config.depth_noise > 0:
-            depth = depth + self.rng.normal(0.0, self.config.depth_noise, depth.shape).astype(
-                np.float32
-            )
+            noise = self._depth_noise.normal(0.0, self.config.depth_noise, depth.shape)
+            depth = depth + noise.astype(np.float32)
         return RGBDFrame(
             colour,
             depth,

@@ -9,6 +9,7 @@ import sys
 import time
 from pathlib import Path
 
+import h5py
 import numpy as np
 import pytest
 
@@ -32,6 +33,28 @@ def one_episode(tmp_path_factory) -> Path:
     out = tmp_path_factory.mktemp("collect") / "pvp.hdf5"
     collect(CollectionConfig(seed=0), 1, out)
     return out
+
+
+def _content(path: Path) -> dict[str, object]:
+    """Every array and attribute of a dataset file, but the package versions it records."""
+    out: dict[str, object] = {}
+
+    def visit(name: str, item) -> None:
+        for key, value in item.attrs.items():
+            if key != "versions_json":
+                out[f"{name}@{key}"] = value.item() if isinstance(value, np.generic) else value
+        if isinstance(item, h5py.Dataset):
+            out[name] = (item.dtype.str, item.shape, item[()].tobytes())
+
+    with h5py.File(path, "r") as f:
+        f.visititems(visit)
+    return out
+
+
+def test_the_same_command_and_seed_write_the_same_content(one_episode: Path, tmp_path) -> None:
+    again = tmp_path / "again.hdf5"
+    collect(CollectionConfig(seed=0), 1, again)
+    assert _content(again) == _content(one_episode)
 
 
 def test_episode_layout(one_episode: Path) -> None:

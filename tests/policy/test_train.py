@@ -23,6 +23,7 @@ from pvp.policy.config import preset
 from pvp.policy.data import ActionStats, DemoSelection, load_demo_set
 from pvp.policy.network import PolicyNetwork, frames_to_tensor
 from pvp.policy.train import train_policy
+from pvp.seeding import SeedTree
 
 from .conftest import write_demos
 
@@ -56,7 +57,7 @@ def test_a_tiny_run_overfits_a_handful_of_samples(tmp_path):
     )
     demo_set, _ = load_demo_set(open_dataset(data), (0, 1), 32, 4, 0)
     with torch.random.fork_rng():
-        torch.manual_seed(spec.train.seed)
+        torch.manual_seed(SeedTree(spec.train.seed).policy_weights_seed())
         fresh = PolicyNetwork(spec.network).eval()
     before, targets, nll_before = _predictions(fresh, demo_set)
     result = train_policy(spec, tmp_path / "run", device="cpu")

@@ -7,6 +7,7 @@ import pytest
 
 from pvp.dataset import DatasetMeta, DatasetWriter, open_dataset, summarize
 from pvp.errors import ConfigError
+from pvp.seeding import SeedTree
 from teleop.simulated_teacher import TeacherParams, collect_simulated
 
 
@@ -22,7 +23,7 @@ def test_collection_lengths_vary_and_failures_are_counted(robot, tmp_path) -> No
     meta = DatasetMeta("kinesthetic", "simulated", "dishrack", False, 7, {})
     writer = DatasetWriter(path, meta)
     stats = collect_simulated(
-        robot, writer, episodes=2, seed=7, plates=("wheat_straw_plate", "blue_plate")
+        robot, writer, 2, SeedTree(7).teaching(), plates=("wheat_straw_plate", "blue_plate")
     )
     assert stats.saved == 2
     summary = summarize(path)

@@ -44,6 +44,20 @@ def _check_out(args: argparse.Namespace) -> None:
         raise DatasetError(f"--out {out} is a folder; pass a file path such as data/human.hdf5")
 
 
+def _written_so_far(out: Path, resume: bool) -> tuple[int, int]:
+    """(demos, discarded attempts) already in a file this run appends to; (0, 0) otherwise.
+
+    Raises:
+        DatasetError: ``out`` is to be resumed but is not a dataset.
+    """
+    if not (resume and out.exists()):
+        return 0, 0
+    from pvp.dataset import open_dataset
+
+    reader = open_dataset(out)
+    return reader.num_episodes, reader.interventions
+
+
 def _config(args: argparse.Namespace, teacher: str) -> dict:
     return {"task": args.task, "teacher": teacher, "seed": args.seed, "rate_hz": 5.0}
 
@@ -60,6 +74,7 @@ def _run_simulated(args: argparse.Namespace) -> int:
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
     from pvp.dataset import DatasetMeta, DatasetWriter, format_summary, summarize
+    from pvp.seeding import SeedTree
     from pvp.sim.robot import SimRobot
     from pvp.sim.scene import build_scene
     from teleop.simulated_teacher import collect_simulated
@@ -88,9 +103,9 @@ def _run_simulated(args: argparse.Namespace) -> int:
         def on_attempt(saved: int, failed: int, _total: int) -> None:
             progress.update(task, completed=saved, failed=failed)
 
-        stats = collect_simulated(
-            robot, writer, wanted, args.seed + writer.episodes, on_attempt=on_attempt
-        )
+        # A resumed file continues with fresh randomness derived from where it stopped.
+        rng = SeedTree(args.seed).teaching(writer.episodes, writer.interventions)
+        stats = collect_simulated(robot, writer, wanted, rng, on_attempt=on_attempt)
     print(
         f"saved {stats.saved} demos, {stats.failed} failed placements discarded "
         f"(teacher: simulated)"
@@ -101,11 +116,14 @@ def _run_simulated(args: argparse.Namespace) -> int:
 
 def _run_interactive(args: argparse.Namespace) -> int:
     from pvp.dataset import DatasetMeta
+    from pvp.seeding import SeedTree
     from pvp.sim.scene import build_scene
     from workbench.server import server_on_loopback, stop_server
     from workbench.teach_app import TeachApp
     from workbench.teach_view import TeachView
 
+    # A resumed file continues with fresh randomness derived from where it stopped.
+    rng = SeedTree(args.seed).teaching(*_written_so_far(args.out, args.resume))
     scene = build_scene()
     plates = [n for n, o in scene.objects.items() if o.category == "plate"]
     server = server_on_loopback(args.host, args.port)  # PortInUseError: one line, exit 2
@@ -118,7 +136,7 @@ def _run_interactive(args: argparse.Namespace) -> int:
         meta = DatasetMeta(
             "kinesthetic", "human", args.task, False, args.seed, _config(args, "human")
         )
-        app = TeachApp(scene, view, args.out, meta, resume=args.resume, seed=args.seed)
+        app = TeachApp(scene, view, args.out, meta, resume=args.resume, rng=rng)
         thread = threading.Thread(target=app.run, args=(stop,), name="sim", daemon=True)
         thread.start()
         print(f"teach view: http://{args.host}:{server.get_port()}  (Ctrl-C to quit)")
