@@ -1,1 +1,1 @@
-"""analysis: see DESIGN.md section 2."""
+"""Studies over collected data and trained policies: sweeps, statistics and plots."""

@@ -7,8 +7,8 @@ printed ratio is loop time per physics step over ``mj_step`` time per step.
 
     python benchmarks/collect_speed.py --episodes 48
 
-Fewer episodes are not representative: TR's misses come in runs (4 in this run's first 20
-cycles, 6 in the 134 cycles of the seed-0 robustness ablation).
+Fewer episodes are not representative: TR's misses come in runs, which a short run may catch
+or miss entirely.
 """
 
 from __future__ import annotations

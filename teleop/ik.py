@@ -1,7 +1,7 @@
 """Inverse kinematics of the Panda's TCP with mink, on an arm-only model.
 
 The scene model carries the plates' free joints; solving on it would put every free DOF into
-the QP (DESIGN.md section 9). :class:`ArmIK` therefore compiles its own model holding only the
+the QP. :class:`ArmIK` therefore compiles its own model holding only the
 arm and hand, built by the same :func:`pvp.sim.panda.add_panda` at the same base position, so
 its ``tcp`` site matches the scene's exactly.
 

@@ -45,7 +45,7 @@ class SessionConfig:
 
     Attributes:
         control_rate_hz: IK ticks per simulated second. 50 Hz is faster than a hand moves a
-            mouse and costs ~1 ms of IK per tick.
+            mouse.
         record_rate_hz: Sampling rate of the recorder (the paper's 5 Hz).
         stiffness: Impedance of the arm while teaching.
         max_speed: The controller target moves toward a new IK pose at most this fast, m/s;

@@ -56,15 +56,12 @@ class TeacherParams:
             drag event per mouse move, 30-60 per second; 50 Hz sits in that range.
         start_pause: Time between Record and the first motion: the person presses Record,
             takes hold of the arm and finds the slot (0.3-1.3 s: reaction time plus getting a
-            grip). An earlier calibration raised it to 0.8-2.0 s, but those lengths were
-            measured while every attempt after the first ran with the IK tick paused (the
-            hook bug fixed in ``SimRobot.reset``), so it is back at its reasoned range.
+            grip).
         transport_speed: Mean hand speed carrying the plate from clearance over the rack and
             down above the slot. People guiding a 7-DOF arm by a handle move 5-15 cm/s when
-            carrying a fragile object; 10-16 cm/s is the confident end, chosen because the
-            transport now also carries the plate over the standing plates and down (about
-            12 cm more path): with 8-14 cm/s, 8 demos measured 46.8 +- 4.9 steps, with
-            10-16 cm/s 44.3 +- 4.0 (paper: 41.66 +- 5.69).
+            carrying a fragile object; 10-16 cm/s is the confident end, as the transport
+            carries the plate over the standing plates and down into the rack, a longer path
+            than the straight line.
         speed_jitter: Relative per-segment speed change (lognormal sigma): no two strokes of
             a hand run at the same pace.
         wobble: Relative amplitude of the within-segment speed wobble (hand tremor and

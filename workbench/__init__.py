@@ -1,1 +1,1 @@
-"""workbench: see DESIGN.md section 2."""
+"""The user-facing workbench: the ``pvp-workbench`` command line and the browser views."""

@@ -96,10 +96,9 @@ def table_planner() -> PlannerConfig:
     The closing axis follows the estimated normal at the seed, so normal errors become a tilt
     of the pads against the wall, and a tilt of more than about 3 degrees leaves one pad's
     far end off the wall (beyond the 1 mm membrane). Two things bias those normals on a
-    vessel: noise (a smooth 6 cm wall affords 32 neighbours, which halves the median error
-    on the bowl's wall from 7.5 to 4 degrees) and the rounded lip, which pulls the normals of
-    seeds near it upward (on the cup, 14 degrees median within 8 mm of the lip, 3 below
-    14 mm). The rack's grasp depth (8-12 mm past the outline, for a plate's 28 mm band)
+    vessel: noise (a smooth 6 cm wall affords 32 neighbours, which average more of it out)
+    and the rounded lip, which pulls the normals of seeds within a centimetre or so of it
+    upward. The rack's grasp depth (8-12 mm past the outline, for a plate's 28 mm band)
     puts half the cup's contacts in that band; a vessel's wall is tall, so its pads go
     14-18 mm past the lip, where the wall is flat and the pads lie on it.
     """

@@ -18,9 +18,9 @@ angle a about TCP z puts the left patch at +x and the right one at -x; a tilt ab
 b puts the left patch towards the palm (-z) and the right one at the fingertip. Turning the
 hand about the axis ``(-dz, 0, dx)`` (dx, dz: left centroid minus right centroid) lines the
 pads up with the faces. With both pads ``w`` apart and the patches ``D`` apart along them, the
-tilt is at most about ``atan(D / w)``; the regrasp turns by half that (the full angle
-overshot in collection runs, where part of the offset comes from the rim's curve, not the
-tilt), at most ``max_rotation_step_deg`` at a time.
+tilt is at most about ``atan(D / w)``; the regrasp turns by half that (part of the offset
+comes from the rim's curve, not the tilt, so the full angle would overshoot), at most
+``max_rotation_step_deg`` at a time.
 """
 
 from __future__ import annotations

@@ -146,7 +146,13 @@ class CameraConfig:
 
 @dataclass(frozen=True)
 class PhysicsConfig:
-    """Solver settings; see DESIGN.md section 10 for why each is what it is."""
+    """Solver settings (``docs/physics.md`` gives the reason for each).
+
+    Attributes:
+        timestep: Physics step, seconds (500 Hz or faster).
+        iterations: Newton solver iterations per step.
+        noslip_iterations: No-slip iterations per step (without them a grasp creeps).
+    """
 
     timestep: float = 0.002
     iterations: int = 100

@@ -46,7 +46,7 @@ class Stiffness:
 
 
 STIFF = Stiffness()
-MINIMAL = Stiffness.uniform(20.0, 2.0)  # CCG: the values of DESIGN.md section 10
+MINIMAL = Stiffness.uniform(20.0, 2.0)  # CCG: the contacts, not the arm, place the closing hand
 ROTATION_COMPLIANT = Stiffness((1000.0, 1000.0, 1000.0), (15.0, 15.0, 15.0))  # retrieval
 
 

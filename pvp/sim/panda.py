@@ -84,11 +84,9 @@ FINGER_BASE_Z = 0.0584  # where each finger's body sits on the hand, along the a
 FINGER_TRAVEL = 0.04  # metres per finger; the hand opens 0.08 m
 FINGER_OPEN_TARGET = FINGER_TRAVEL  # gripper drive set point (m per finger): fully open
 FINGER_CLOSED_TARGET = -0.01  # set point past closed, so the force saturates on an object
-# Each finger is driven through a spindle, so the drive's rotor inertia, reflected onto the
-# slide, outweighs the 15 g finger. It also bounds how far the 20 N drive throws a finger in
-# one 2 ms step when the solver lets a pad's contact go slack for that step: 0.2 mm with
-# 0.15 kg, 1.8 mm with 0.02 kg (tests/sim/test_gripper.py), deep enough that the stiff
-# contacts then jammed the pad inside the plate.
+# The drive's rotor inertia, reflected onto the slide through the spindle, outweighs the 15 g
+# finger; it also keeps the 20 N drive from throwing a finger into the object in a step where
+# the pad's contact goes slack (tests/sim/test_gripper.py).
 FINGER_ARMATURE = 0.15
 
 ARM_RGBA = (0.92, 0.92, 0.95, 1.0)
@@ -156,11 +154,9 @@ def _arm_geom(body: mujoco.MjsBody, **kwargs) -> mujoco.MjsGeom:
     return geom
 
 
-# Finger contacts use their own solver parameters (priority over the object's): a 5 ms time
-# constant and an impedance rising to 0.99 within 1 mm. With MuJoCo's defaults mixed with the
-# objects', the light fingers pressed by 20 N sank up to 1.5 mm into a plate and, while the
-# hand carried it, could slip through it within a few steps (the fingers closed on nothing
-# and the plate fell, or wedged so that it stayed on the open fingers).
+# Finger contacts use their own solver parameters (priority over the object's), a 5 ms time
+# constant and an impedance rising to 0.99 within 1 mm, so that the light fingers pressed by
+# 20 N neither sink into a plate nor slip through it while the hand carries it.
 FINGER_CONTACT_SOLREF = (0.005, 1.0)
 FINGER_CONTACT_SOLIMP = (0.95, 0.99, 0.001, 0.5, 2.0)
 

@@ -46,7 +46,8 @@ def plate_rim_grasp(
         scene: The scene (its current state is used).
         name: The plate.
         depth: How far the plate's top edge reaches between the pads, measured from the
-            fingertips, metres (DESIGN.md section 10: 3 mm never lifts, 18 mm holds).
+            fingertips, metres: the default holds a plate, a few millimetres pinch only the
+            rim's crown.
         lateral: Offset along the closing axis (toward a tine), metres.
         reference: Pose whose orientation picks the reachable twin (default: the TCP's).
 

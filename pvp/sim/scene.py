@@ -196,11 +196,10 @@ def _configure(spec: mujoco.MjSpec, config: SceneConfig) -> None:
     opt.iterations = config.physics.iterations
     opt.noslip_iterations = config.physics.noslip_iterations
     vis = spec.visual
-    vis.quality.offsamples = 0  # multisampling costs 10-20x per frame on llvmpipe
+    vis.quality.offsamples = 0  # multisampling multiplies a frame's cost on a software renderer
     vis.quality.shadowsize = 0
-    # Coarser tessellation of capsules and cylinders: the ~300 primitives of a rack with
-    # plates render 3x faster on llvmpipe (17 -> 6 ms per 128x128 wrist frame), and at the
-    # policy's resolution the facets do not show.
+    # Coarser tessellation of capsules and cylinders: the rack's hundreds of primitives render
+    # faster on a software renderer, and at the policy's resolution the facets do not show.
     vis.quality.numslices = 12
     vis.quality.numstacks = 6
     vis.headlight.ambient = [0.45, 0.45, 0.45]

@@ -26,7 +26,7 @@ class _Camera:
         self.camera_id = scene.model.camera(camera).id
         self.width, self.height = width, height
         self._renderer = mujoco.Renderer(scene.model, height=height, width=width)
-        # Headless settings: no shadows, reflections or skybox (10-20x cheaper on llvmpipe).
+        # Headless settings: no shadows, reflections or skybox (benchmarks/sim_speed.py).
         flags = self._renderer.scene.flags
         flags[mujoco.mjtRndFlag.mjRND_SHADOW] = 0
         flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = 0

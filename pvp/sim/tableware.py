@@ -73,12 +73,9 @@ def add_plate(
             rgba=rgba,
         )
         # Each band box is as wide as its sector at the band's outer edge, so neighbours
-        # overlap towards the centre and close the band's face. Boxes as wide as the sector at
-        # mid-band left notches up to 2.7 mm wide through the plate at the outer edge, beside
-        # the rounded rim: a fingertip that slid into one jammed there with ~700 N.
-        # The band is a hair thinner than the rim: its crown stands 0.035 mm proud of the
-        # band's faces, so a pinch on the crown touches the band as well. At 0.14 mm proud, the
-        # pads of a deep grasp rested on the crown alone and read a 3-row strip, not the band.
+        # overlap towards the centre and leave no notch beside the rim for a fingertip to jam
+        # in. The band is a hair thinner than the rim, so a pinch on the rim's crown touches
+        # the band as well and the tactile patch covers both.
         r_mid = ring - band / 2
         _object_geom(
             body,

@@ -158,6 +158,6 @@ def test_recorded_demo_replays_to_the_same_placement(robot, saved_demo) -> None:
     assert result.placement.target == placed.target
     # Replay tolerance: the plate's lowest rim point (what the slot holds; the plate may lean
     # the other way against the tines) ends within 1.5 cm of where the demo left it, in the
-    # same slot. Measured on simulated demos of every plate: under 1 mm (docs/teleop.md).
+    # same slot.
     replayed = plate_bottom(robot.scene, "green_plate")
     assert np.linalg.norm(replayed - final_bottom) < 0.015
