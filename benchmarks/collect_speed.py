@@ -21,12 +21,12 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 
 import mujoco  # noqa: E402
 
-import pvp.collection.cycle as cycle_mod  # noqa: E402
+import pvp.collection.start as start_mod  # noqa: E402
 from pvp.collection.config import CollectionConfig  # noqa: E402
 from pvp.collection.cycle import Collector  # noqa: E402
 from pvp.sim import sensors  # noqa: E402
 
-TARGET_PER_MINUTE = 128 / 5.0  # the target: 128 episodes in under 5 minutes
+TARGET_PER_MINUTE = 128 / 5.0  # the collection target: 128 episodes in under 5 minutes
 
 
 class Timer:
@@ -57,8 +57,8 @@ def main() -> None:
     sensors._Camera.rgb = lambda self: render(self)
     capture = Timer(sensors.SceneCamera.capture)
     sensors.SceneCamera.capture = lambda self, *a, **k: capture(self, *a, **k)
-    plan = Timer(cycle_mod.plan_grasp)
-    cycle_mod.plan_grasp = plan
+    plan = Timer(start_mod.plan_grasp)
+    start_mod.plan_grasp = plan  # the pick-up looks it up on its module at call time
 
     cfg = CollectionConfig(ablation=args.ablation, seed=args.seed)
     t0 = time.perf_counter()
