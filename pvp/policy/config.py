@@ -60,7 +60,7 @@ class NetworkConfig:
     mlp: tuple[int, ...] = (256, 256)
     head: HeadKind = "gmm"
     modes: int = 5
-    min_std: float = 1e-4
+    min_std: float = 0.05
     action_dim: int = 7
 
     def __post_init__(self) -> None:
