@@ -9,8 +9,10 @@ that position in its key::
     |     |-- 0 cycles: grasp choice, clearance noise, place-pose noise
     |     `-- 1 depth noise: the scene camera's noise, drawn per capture
     |-- 1 camera calibration: drawn once, the same after every resume
-    |-- 2 teaching, at (episodes, interventions): clearance noise of the starts and the
-    |     simulated teacher's choices
+    |-- 2 teaching, at (episodes, interventions) already in the file
+    |     |-- 0 starts: the pick-up's grasp choice and clearance noise
+    |     |-- 1 depth noise: the scene camera's noise while starts are picked up
+    |     `-- 2 the simulated teacher's choices
     |-- 3 policy training
     |     |-- 0 batches: which samples, and their augmentation
     |     `-- 1 weights: the network's initial weights
@@ -46,6 +48,7 @@ BRANCHES = {
     "evaluation": 4,
 }
 _CYCLES, _DEPTH_NOISE = 0, 1
+_TEACH_STARTS, _TEACH_DEPTH_NOISE, _TEACHER = 0, 1, 2
 _BATCHES, _WEIGHTS = 0, 1
 _STARTS, _POLICY_SEEDS, _EVAL_DEPTH_NOISE, _EVAL_CYCLES = 0, 1, 2, 3
 
@@ -69,6 +72,19 @@ class CollectionStreams:
     cycles: np.random.Generator
     depth_noise: np.random.Generator
     calibration: np.random.Generator
+
+
+@dataclass(frozen=True)
+class TeachingStreams:
+    """The generators a teaching run draws from.
+
+    Attributes:
+        pick_up: The collector's streams for the starts (the same pick-up PvP collects with).
+        teacher: The simulated teacher's own choices.
+    """
+
+    pick_up: CollectionStreams
+    teacher: np.random.Generator
 
 
 class SeedTree:
@@ -112,10 +128,18 @@ class SeedTree:
         """The scene camera's calibration error: the same for every run with this seed."""
         return self._generator("camera_calibration")
 
-    def teaching(self, episodes: int = 0, interventions: int = 0) -> np.random.Generator:
+    def teaching(self, episodes: int = 0, interventions: int = 0) -> TeachingStreams:
         """Teaching starts and the simulated teacher, for a file already holding
         ``episodes`` demos and ``interventions`` discarded attempts."""
-        return self._generator("teaching", episodes, interventions)
+        at = (episodes, interventions)
+        return TeachingStreams(
+            pick_up=CollectionStreams(
+                cycles=self._generator("teaching", *at, _TEACH_STARTS),
+                depth_noise=self._generator("teaching", *at, _TEACH_DEPTH_NOISE),
+                calibration=self.camera_calibration(),
+            ),
+            teacher=self._generator("teaching", *at, _TEACHER),
+        )
 
     def policy_batches(self) -> np.random.Generator:
         """Policy training: which samples each batch takes, and their augmentation."""

@@ -171,7 +171,9 @@ class TeachingSession:
 
     # ----- commands ------------------------------------------------------------------------------
     def sync_to_arm(self) -> None:
-        """Take the arm's current pose as the target (after a reset or a scripted motion)."""
+        """Take the arm's current pose as the target, at the session's stiffness (after a
+        reset or a scripted motion such as a start's pick-up)."""
+        self.robot.set_stiffness(self.config.stiffness)
         pose = self.scene.tcp_pose()
         self._target = pose.copy()
         self._last_good = pose.copy()

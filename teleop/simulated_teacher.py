@@ -30,15 +30,16 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from pvp.collection.cycle import Collector
+from pvp.collection.start import PickUp, Unretrieved, pick_up
 from pvp.dataset import DatasetWriter
 from pvp.errors import ConfigError
 from pvp.placement import check_placement
 from pvp.se3 import interpolate, pregrasp_of
-from pvp.sim.robot import SimRobot
 from pvp.sim.scene import Scene
 from teleop.errors import TeachingError
 from teleop.session import Recording, TeachingSession
-from teleop.start import HeldStart, grasp_to_clearance
+from teleop.start import place_pose_now
 
 log = logging.getLogger(__name__)
 
@@ -190,10 +191,10 @@ class SimulatedTeacher:
             session.advance(period)
 
     # ----- one demonstration --------------------------------------------------------------------
-    def demonstrate(self, session: TeachingSession, start: HeldStart) -> Recording:
+    def demonstrate(self, session: TeachingSession, start: PickUp) -> Recording:
         """Record one placing demonstration from the held start; returns the samples."""
         scene = session.scene
-        place = start.place_pose_now(scene.tcp_pose(), scene.object_pose(start.plate))
+        place = place_pose_now(start, scene.tcp_pose(), scene.object_pose(start.object_name))
         here = scene.tcp_pose()
         session.start_recording()
         self._wait(session, self._u(self.params.start_pause))
@@ -240,7 +241,7 @@ class SimulatedTeacher:
     def _descend(
         self,
         session: TeachingSession,
-        start: HeldStart,
+        start: PickUp,
         place: np.ndarray,
         above: np.ndarray,
         aim: np.ndarray,
@@ -257,7 +258,7 @@ class SimulatedTeacher:
         self._drag(session, aim, gap_off, self._speed(p.descent_speed))
         self._wait(session, self._u(p.contact_pause))
         # Looking at the gap: re-aim at where the plate must go, as it sits in the hand now.
-        place = start.place_pose_now(scene.tcp_pose(), scene.object_pose(start.plate))
+        place = place_pose_now(start, scene.tcp_pose(), scene.object_pose(start.object_name))
         gap = pregrasp_of(place, float(np.dot(gap[:3, 3] - place[:3, 3], -place[:3, 2])))
         self._drag(session, gap_off, gap, self._speed(p.descent_speed))
         # Lower it between the tines toward the rails.
@@ -308,10 +309,10 @@ class CollectionStats:
 
 
 def collect_simulated(
-    robot: SimRobot,
+    collector: Collector,
     writer: DatasetWriter,
     episodes: int,
-    rng: np.random.Generator,
+    teacher_rng: np.random.Generator,
     params: TeacherParams | None = None,
     plates: tuple[str, ...] | None = None,
     on_attempt: Callable[[int, int, int], None] | None = None,
@@ -324,11 +325,12 @@ def collect_simulated(
     discarded and counted with ``writer.add_intervention()``, as a person would redo them.
 
     Args:
-        robot: The simulation (its scene must be a dish rack).
+        collector: The scene, robot and sensors the starts are picked up with (a dish rack;
+            its cycle generator draws the pick-ups: the run's teaching streams,
+            :meth:`pvp.seeding.SeedTree.teaching`).
         writer: Where demos go (source ``kinesthetic``, teacher ``simulated``).
         episodes: Successful demos wanted.
-        rng: Source of the clearance noise and of every teacher choice: the run's teaching
-            stream (:meth:`pvp.seeding.SeedTree.teaching`).
+        teacher_rng: Source of every teacher choice (the teaching streams' ``teacher``).
         params: Teacher parameters.
         plates: Plates to cycle through (default: every plate of the scene).
         on_attempt: Called after each attempt with (saved, failed, episodes).
@@ -340,8 +342,10 @@ def collect_simulated(
     Raises:
         TeachingError: Too many failed attempts.
     """
-    names = plates or tuple(n for n, o in robot.scene.objects.items() if o.category == "plate")
-    run = _TeachingRun(robot, writer, SimulatedTeacher(rng, params), rng, _PlateTurns(names))
+    scene = collector.scene
+    names = plates or tuple(n for n, o in scene.objects.items() if o.category == "plate")
+    teacher = SimulatedTeacher(teacher_rng, params)
+    run = _TeachingRun(collector, writer, teacher, _PlateTurns(names))
     limit = max_attempts if max_attempts is not None else 3 * episodes + 5
     try:
         while run.saved < episodes:
@@ -389,18 +393,17 @@ class _TeachingRun:
 
     def __init__(
         self,
-        robot: SimRobot,
+        collector: Collector,
         writer: DatasetWriter,
         teacher: SimulatedTeacher,
-        rng: np.random.Generator,
         turns: _PlateTurns,
     ) -> None:
-        self.robot = robot
+        self.collector = collector
+        self.robot = collector.robot
         self.writer = writer
         self.teacher = teacher
-        self.rng = rng
         self.turns = turns
-        self.session = TeachingSession(robot)
+        self.session = TeachingSession(collector.robot)
         self.saved = self.failed = self.setup_failures = self.attempts = 0
         self.lengths: list[int] = []
 
@@ -416,22 +419,21 @@ class _TeachingRun:
                 f"{self.attempts} attempts; check the scene configuration"
             )
 
-    def held_start(self, plate: str) -> HeldStart | None:
-        """Reset the scene and carry ``plate`` to a clearance pose; None if it slipped."""
+    def held_start(self, plate: str) -> PickUp | None:
+        """Reset the scene and pick ``plate`` up to a clearance pose; None if that failed."""
         self.session.release_arm()
-        self.robot.reset()
-        try:
-            start = grasp_to_clearance(self.robot, plate, self.rng)
-        except TeachingError as exc:
-            # Not a demonstration: the start (the reference grasp) failed.
+        self.collector.reset_scene()
+        start = pick_up(self.collector, plate, self.collector.rng)
+        if isinstance(start, Unretrieved):
+            # Not a demonstration: the start (PvP's pick-up) failed.
             self.setup_failures += 1
-            log.info("start %d: %s; retrying", self.setup_failures, exc)
+            log.info("start %d: %s; retrying", self.setup_failures, start.reason)
             self.turns.start_failed(plate)
             return None
         self.turns.start_held(plate)
         return start
 
-    def demonstrate(self, plate: str, start: HeldStart) -> None:
+    def demonstrate(self, plate: str, start: PickUp) -> None:
         """Record one demonstration from ``start``; keep it if it placed, else count it."""
         self.attempts += 1
         self.session.sync_to_arm()
@@ -440,7 +442,7 @@ class _TeachingRun:
         if result.success:
             attrs = {
                 "plate": plate,
-                "slot": start.slot,
+                "slot": start.home,
                 "placed": True,
                 "placed_in": str(result.target),
             }

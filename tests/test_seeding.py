@@ -19,7 +19,9 @@ def _every_stream(tree: SeedTree, episodes: int = 0, interventions: int = 0) -> 
         "cycles": _draws(streams.cycles),
         "depth_noise": _draws(streams.depth_noise),
         "calibration": _draws(streams.calibration),
-        "teaching": _draws(tree.teaching(episodes, interventions)),
+        "teaching": _draws(tree.teaching(episodes, interventions).teacher),
+        "teaching_starts": _draws(tree.teaching(episodes, interventions).pick_up.cycles),
+        "teaching_depth": _draws(tree.teaching(episodes, interventions).pick_up.depth_noise),
         "policy_batches": _draws(tree.policy_batches()),
         "policy_weights": (tree.policy_weights_seed(),),
         "evaluation_start": _draws(tree.evaluation_start(0, 0)),
@@ -39,7 +41,7 @@ def test_the_same_seed_gives_the_same_streams_and_each_stream_is_its_own() -> No
 def test_a_resumed_run_gets_fresh_streams_and_the_same_calibration() -> None:
     tree = SeedTree(3)
     fresh, resumed = _every_stream(tree), _every_stream(tree, episodes=5, interventions=2)
-    for name in ("cycles", "depth_noise", "teaching"):
+    for name in ("cycles", "depth_noise", "teaching", "teaching_starts", "teaching_depth"):
         assert fresh[name] != resumed[name]
     assert _every_stream(tree, 5, 1)["cycles"] != resumed["cycles"]
     for name in ("calibration", "policy_batches", "policy_weights", "evaluation_start"):

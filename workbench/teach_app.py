@@ -21,15 +21,18 @@ from pathlib import Path
 
 import numpy as np
 
+from pvp.collection.config import CollectionConfig
+from pvp.collection.cycle import Collector
+from pvp.collection.start import PickUp, pick_up
 from pvp.dataset import DatasetMeta, DatasetWriter
 from pvp.errors import PvpError
 from pvp.placement import PlacementResult, placement_now
 from pvp.se3 import matrix_to_quat, pose_from_pos_quat
-from pvp.seeding import SeedTree
+from pvp.seeding import SeedTree, TeachingStreams
 from pvp.sim.robot import SimRobot
 from pvp.sim.scene import Scene
 from teleop.session import Recording, TeachingSession
-from teleop.start import HeldStart, grasp_to_clearance, stand_in_slot
+from teleop.start import stand_in_slot
 from workbench.commands import (
     DiscardCmd,
     GripperCmd,
@@ -54,7 +57,7 @@ class TeachApp:
         out: Dataset file; created on the first save (appended to when ``resume``).
         meta: Dataset settings (source ``kinesthetic``, teacher ``human``).
         resume: Append to an existing file.
-        rng: Source of the clearance-pose noise of resets: the run's teaching stream
+        streams: Where the resets' pick-ups draw from: the run's teaching streams
             (:meth:`pvp.seeding.SeedTree.teaching`); seed 0's for a new file when None.
     """
 
@@ -70,17 +73,17 @@ class TeachApp:
         out: Path,
         meta: DatasetMeta,
         resume: bool = False,
-        rng: np.random.Generator | None = None,
+        streams: TeachingStreams | None = None,
     ) -> None:
         self.scene = scene
         self.view = view
         self.out = Path(out)
         self.meta = meta
         self.resume = resume
-        self.rng = rng if rng is not None else SeedTree(0).teaching()
-        self.robot = SimRobot(scene)
+        self.streams = streams if streams is not None else SeedTree(0).teaching()
+        self.collector: Collector | None = None  # made on the simulation thread (EGL)
         self.session: TeachingSession | None = None
-        self.start: HeldStart | None = None
+        self.start: PickUp | None = None
         self.writer: DatasetWriter | None = None
         self.saved = 0
         self.unconfirmed: Recording | None = None  # an unplaced demo awaiting a second save
@@ -97,14 +100,21 @@ class TeachApp:
         session.discard()
         self.unconfirmed = None
         session.release_arm()
-        self.robot.reset()
+        collector = self.collector
+        assert collector is not None
+        collector.reset_scene()
+        self.start = None
         try:
             stand_in_slot(self.robot, plate, slot)
-            self.start = grasp_to_clearance(self.robot, plate, self.rng)
-            self.message = f"holding {plate} from {slot}; place it in a slot"
         except PvpError as exc:
-            self.start = None
             self.message = f"reset: {exc}"
+        else:
+            picked = pick_up(collector, plate, collector.rng)
+            if isinstance(picked, PickUp):
+                self.start = picked
+                self.message = f"holding {plate} from {slot}; place it in a slot"
+            else:
+                self.message = f"reset: {picked.reason}; press Reset scene to try again"
         session.sync_to_arm()
         tcp = self.scene.tcp_pose()
         self.view.set_handle_pose(tcp[:3, 3], matrix_to_quat(tcp[:3, :3]))
@@ -114,7 +124,7 @@ class TeachApp:
         """Whether the held plate is placed where the demo ended (moves nothing)."""
         if self.start is None:
             return PlacementResult(False, None, "no plate was handed to the arm at the reset")
-        return placement_now(self.scene, self.start.plate)
+        return placement_now(self.scene, self.start.object_name)
 
     def _save(self) -> None:
         session = self.session
@@ -132,7 +142,7 @@ class TeachApp:
             self._write(rec, placed)
             return
         self.unconfirmed = rec
-        plate = self.start.plate if self.start is not None else "the plate"
+        plate = self.start.object_name if self.start is not None else "the plate"
         self.message = (
             f"{plate} is not placed ({placed.reason}): press Stop and save again to keep it "
             "as an unplaced demo, or Discard"
@@ -149,7 +159,7 @@ class TeachApp:
             "placed_in": placed.target or "",
         }
         if self.start is not None:
-            attrs.update(plate=self.start.plate, slot=self.start.slot)
+            attrs.update(plate=self.start.object_name, slot=self.start.home)
         index = session.save(self.writer, rec, attrs)
         self.saved += 1
         where = f"placed in {placed.target}" if placed.success else "unplaced"
@@ -198,10 +208,18 @@ class TeachApp:
             self.ready.set()
             raise
 
-    def _run(self, stop: threading.Event) -> None:
-        from pvp.sim.sensors import WristCamera
+    @property
+    def robot(self) -> SimRobot:
+        """The simulation's robot (there once :meth:`run` has started)."""
+        if self.collector is None:
+            raise RuntimeError("the simulation thread has not started")
+        return self.collector.robot
 
-        wrist = WristCamera(self.scene)  # EGL: made and used on this thread only
+    def _run(self, stop: threading.Event) -> None:
+        # The collector's cameras hold EGL contexts: made and used on this thread only.
+        task = self.scene.config.task
+        self.collector = Collector(CollectionConfig(task=task), self.streams.pick_up, self.scene)
+        wrist = self.collector.wrist
         self.session = TeachingSession(self.robot, wrist=wrist)
         try:
             self._reset(str(self.view.plate_dropdown.value), str(self.view.slot_dropdown.value))
@@ -240,4 +258,4 @@ class TeachApp:
             if self.unconfirmed is not None:
                 log.warning("stopped before a second Stop and save: the unplaced demo is not saved")
             self.session.close()
-            wrist.close()
+            self.collector.close()

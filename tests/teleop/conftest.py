@@ -5,11 +5,20 @@ from __future__ import annotations
 import pytest
 
 import pvp  # noqa: F401  (sets MUJOCO_GL before mujoco is imported)
+from pvp.collection.cycle import Collector
+from pvp.seeding import SeedTree
 from pvp.sim.robot import SimRobot
-from pvp.sim.scene import build_scene
+from teleop.start import teaching_collector
 
 
 @pytest.fixture(scope="module")
-def robot() -> SimRobot:
-    """A robot in the default dish-rack scene; tests reset it as they need."""
-    return SimRobot(build_scene())
+def collector() -> Collector:
+    """The default dish-rack scene with the sensors teaching starts are picked up with."""
+    with teaching_collector(SeedTree(0).teaching()) as world:
+        yield world
+
+
+@pytest.fixture(scope="module")
+def robot(collector) -> SimRobot:
+    """The collector's robot; tests reset it as they need."""
+    return collector.robot

@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from pvp.collection.start import Unretrieved, pick_up
 from pvp.dataset import DatasetMeta, DatasetWriter, open_dataset
 from pvp.placement import check_placement, plate_bottom
 from pvp.reversal import compose_actions
@@ -14,7 +15,6 @@ from teleop.ik import ArmIK
 from teleop.replay import replay_episode
 from teleop.session import TeachingSession, recording_to_episode
 from teleop.simulated_teacher import SimulatedTeacher
-from teleop.start import grasp_to_clearance
 
 
 def test_ik_matches_scene_forward_kinematics(robot) -> None:
@@ -99,15 +99,15 @@ def test_stop_without_record_is_an_error(robot) -> None:
         session.close()
 
 
-def _successful_demo(robot, session):
+def _successful_demo(collector, session):
     """A simulated demo that placed the plate (most do; try a few seeds)."""
+    robot = collector.robot
     for seed in range(8):
         session.release_arm()
-        robot.reset()
+        collector.reset_scene()
         rng = np.random.default_rng(seed)
-        try:
-            start = grasp_to_clearance(robot, "green_plate", rng)
-        except TeachingError:  # the start's reference grasp slipped: not a demo
+        start = pick_up(collector, "green_plate", rng)
+        if isinstance(start, Unretrieved):  # the start's pick-up failed: not a demo
             continue
         session.sync_to_arm()
         rec = SimulatedTeacher(rng=rng).demonstrate(session, start)
@@ -118,12 +118,13 @@ def _successful_demo(robot, session):
 
 
 @pytest.fixture(scope="module")
-def saved_demo(robot, tmp_path_factory):
+def saved_demo(collector, tmp_path_factory):
     """One simulated demo that placed the plate, saved to a dataset."""
-    robot.reset()
+    robot = collector.robot
+    collector.reset_scene()
     session = TeachingSession(robot)
     try:
-        rec, placed = _successful_demo(robot, session)
+        rec, placed = _successful_demo(collector, session)
         final_bottom = plate_bottom(robot.scene, "green_plate")
         path = tmp_path_factory.mktemp("kin") / "kin.hdf5"
         meta = DatasetMeta("kinesthetic", "simulated", "dishrack", False, 3, {})

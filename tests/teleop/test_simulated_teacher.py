@@ -18,12 +18,13 @@ def test_params_validate() -> None:
         TeacherParams(early_release_prob=1.5)
 
 
-def test_collection_lengths_vary_and_failures_are_counted(robot, tmp_path) -> None:
+def test_collection_lengths_vary_and_failures_are_counted(collector, tmp_path) -> None:
     path = tmp_path / "kin.hdf5"
     meta = DatasetMeta("kinesthetic", "simulated", "dishrack", False, 7, {})
     writer = DatasetWriter(path, meta)
+    teacher = SeedTree(7).teaching().teacher
     stats = collect_simulated(
-        robot, writer, 2, SeedTree(7).teaching(), plates=("wheat_straw_plate", "blue_plate")
+        collector, writer, 2, teacher, plates=("wheat_straw_plate", "blue_plate")
     )
     assert stats.saved == 2
     summary = summarize(path)

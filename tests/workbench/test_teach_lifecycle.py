@@ -49,9 +49,9 @@ def test_reset_puts_the_chosen_plate_in_the_chosen_slot(server, tmp_path) -> Non
         # blue_plate stood at the reset: the two swap.
         for plate, slot in (("blue_plate", "slot_5"), ("red_plate", "slot_3")):
             view.commands.put(ResetCmd(plate=plate, slot=slot))
-            _wait(lambda p=plate: app.start is not None and app.start.plate == p, what=plate)
-            assert app.start.slot == slot, app.message
-            goal = app.start.plate_goal[:3, 3]
+            _wait(lambda p=plate: app.start is not None and app.start.object_name == p, what=plate)
+            assert app.start.home == slot, app.message
+            goal = app.start.object_goal[:3, 3]
             centre = next(s.center for s in scene.slots if s.name == slot)
             assert abs(goal[1] - centre[1]) < scene.slots[0].half_width
             assert f"from {slot}" in app.message

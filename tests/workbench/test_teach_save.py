@@ -61,7 +61,7 @@ def test_an_unplaced_demo_is_kept_only_on_a_second_stop_and_save(app: TeachApp) 
     out: Path = app.out
     _record(app)
     _press(app, StopSaveCmd(), lambda: "not placed" in app.message, "the unplaced warning")
-    assert app.start.plate in app.message and "Stop and save again" in app.message
+    assert app.start.object_name in app.message and "Stop and save again" in app.message
     assert "not placed" in app.status_line()
     assert app.saved == 0 and not out.exists()  # asked, nothing written yet
     _press(app, StopSaveCmd(), lambda: app.saved == 1, "the second press to save it")
@@ -70,7 +70,7 @@ def test_an_unplaced_demo_is_kept_only_on_a_second_stop_and_save(app: TeachApp) 
     assert reader.placed == (False,) and reader.placed_indices() == ()
     attrs = reader.episode(0).attrs
     assert attrs["placed"] is False and attrs["placed_in"] == ""
-    assert attrs["plate"] == app.start.plate and attrs["slot"] == app.start.slot
+    assert attrs["plate"] == app.start.object_name and attrs["slot"] == app.start.home
     assert summarize(out).unplaced == 1
 
 
@@ -93,7 +93,7 @@ def test_a_placed_demo_is_saved_at_once_with_its_target(app: TeachApp, monkeypat
     monkeypatch.setattr(workbench.teach_app, "placement_now", placed_in_slot_5)
     _record(app)
     _press(app, StopSaveCmd(), lambda: app.saved == 1, "the save")
-    assert judged == [app.start.plate]
+    assert judged == [app.start.object_name]
     assert "placed in slot_5" in app.message
     reader = open_dataset(app.out)
     assert reader.placed == (True,) and reader.placed_indices() == (0,)

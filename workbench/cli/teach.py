@@ -75,9 +75,8 @@ def _run_simulated(args: argparse.Namespace) -> int:
 
     from pvp.dataset import DatasetMeta, DatasetWriter, format_summary, summarize
     from pvp.seeding import SeedTree
-    from pvp.sim.robot import SimRobot
-    from pvp.sim.scene import build_scene
     from teleop.simulated_teacher import collect_simulated
+    from teleop.start import teaching_collector
 
     if not 1 <= args.episodes <= 100000:
         raise ConfigError(f"--episodes must be a positive integer (got {args.episodes})")
@@ -89,7 +88,8 @@ def _run_simulated(args: argparse.Namespace) -> int:
     if wanted <= 0:
         print(f"{args.out} already holds {writer.episodes} demos")
         return 0
-    robot = SimRobot(build_scene())
+    # A resumed file continues with fresh randomness derived from where it stopped.
+    streams = SeedTree(args.seed).teaching(writer.episodes, writer.interventions)
     columns = (
         TextColumn("[bold]simulated teacher"),
         BarColumn(),
@@ -103,9 +103,8 @@ def _run_simulated(args: argparse.Namespace) -> int:
         def on_attempt(saved: int, failed: int, _total: int) -> None:
             progress.update(task, completed=saved, failed=failed)
 
-        # A resumed file continues with fresh randomness derived from where it stopped.
-        rng = SeedTree(args.seed).teaching(writer.episodes, writer.interventions)
-        stats = collect_simulated(robot, writer, wanted, rng, on_attempt=on_attempt)
+        with teaching_collector(streams, args.task) as world:
+            stats = collect_simulated(world, writer, wanted, streams.teacher, on_attempt=on_attempt)
     print(
         f"saved {stats.saved} demos, {stats.failed} failed placements discarded "
         f"(teacher: simulated)"
@@ -123,7 +122,7 @@ def _run_interactive(args: argparse.Namespace) -> int:
     from workbench.teach_view import TeachView
 
     # A resumed file continues with fresh randomness derived from where it stopped.
-    rng = SeedTree(args.seed).teaching(*_written_so_far(args.out, args.resume))
+    streams = SeedTree(args.seed).teaching(*_written_so_far(args.out, args.resume))
     scene = build_scene()
     plates = [n for n, o in scene.objects.items() if o.category == "plate"]
     server = server_on_loopback(args.host, args.port)  # PortInUseError: one line, exit 2
@@ -136,7 +135,7 @@ def _run_interactive(args: argparse.Namespace) -> int:
         meta = DatasetMeta(
             "kinesthetic", "human", args.task, False, args.seed, _config(args, "human")
         )
-        app = TeachApp(scene, view, args.out, meta, resume=args.resume, rng=rng)
+        app = TeachApp(scene, view, args.out, meta, resume=args.resume, streams=streams)
         thread = threading.Thread(target=app.run, args=(stop,), name="sim", daemon=True)
         thread.start()
         print(f"teach view: http://{args.host}:{server.get_port()}  (Ctrl-C to quit)")
