@@ -314,15 +314,16 @@ def collect_simulated(
     episodes: int,
     teacher_rng: np.random.Generator,
     params: TeacherParams | None = None,
-    plates: tuple[str, ...] | None = None,
+    query: str = "plates",
     on_attempt: Callable[[int, int, int], None] | None = None,
     max_attempts: int | None = None,
 ) -> CollectionStats:
     """Have the simulated teacher record ``episodes`` successful demos into ``writer``.
 
-    Each attempt resets the scene, grasps a plate (cycling through ``plates``) to a sampled
-    clearance pose, records one demonstration, and runs :func:`check_placement`; failures are
-    discarded and counted with ``writer.add_intervention()``, as a person would redo them.
+    Each attempt resets the scene, picks up the plate the grasp planner chooses under
+    ``query`` and carries it to a sampled clearance pose (PvP's own pick-up, so the demos
+    start as PvP's do), records one demonstration, and runs :func:`check_placement`; failures
+    are discarded and counted with ``writer.add_intervention()``, as a person would redo them.
 
     Args:
         collector: The scene, robot and sensors the starts are picked up with (a dish rack;
@@ -332,7 +333,7 @@ def collect_simulated(
         episodes: Successful demos wanted.
         teacher_rng: Source of every teacher choice (the teaching streams' ``teacher``).
         params: Teacher parameters.
-        plates: Plates to cycle through (default: every plate of the scene).
+        query: The objects the planner chooses from (PvP's default, "plates").
         on_attempt: Called after each attempt with (saved, failed, episodes).
         max_attempts: Give up after this many attempts (default 3 x episodes + 5).
 
@@ -342,19 +343,16 @@ def collect_simulated(
     Raises:
         TeachingError: Too many failed attempts.
     """
-    scene = collector.scene
-    names = plates or tuple(n for n, o in scene.objects.items() if o.category == "plate")
     teacher = SimulatedTeacher(teacher_rng, params)
-    run = _TeachingRun(collector, writer, teacher, _PlateTurns(names))
+    run = _TeachingRun(collector, writer, teacher, query)
     limit = max_attempts if max_attempts is not None else 3 * episodes + 5
     try:
         while run.saved < episodes:
             run.check_progress(episodes, limit)
-            plate = run.turns.next()
-            start = run.held_start(plate)
+            start = run.held_start()
             if start is None:
                 continue
-            run.demonstrate(plate, start)
+            run.demonstrate(start)
             if on_attempt is not None:
                 on_attempt(run.saved, run.failed, episodes)
     finally:
@@ -362,54 +360,28 @@ def collect_simulated(
     return CollectionStats(run.saved, run.failed, run.setup_failures, tuple(run.lengths))
 
 
-class _PlateTurns:
-    """The plates in turn; one whose start fails three times running leaves the cycle."""
-
-    def __init__(self, names: tuple[str, ...]) -> None:
-        self.cycle = list(names)
-        self.streak = dict.fromkeys(names, 0)
-        self.turn = 0
-
-    def next(self) -> str:
-        """The plate whose turn it is."""
-        plate = self.cycle[self.turn % len(self.cycle)]
-        self.turn += 1
-        return plate
-
-    def start_held(self, plate: str) -> None:
-        """The plate's start succeeded: its streak of failures ends."""
-        self.streak[plate] = 0
-
-    def start_failed(self, plate: str) -> None:
-        """The plate's start failed; after three in a row it is left out."""
-        self.streak[plate] += 1
-        if self.streak[plate] >= 3:
-            log.warning("%s cannot be grasped for a start; leaving it out", plate)
-            self.cycle.remove(plate)
-
-
 class _TeachingRun:
-    """The state of one :func:`collect_simulated` run: session, teacher, turns and counts."""
+    """The state of one :func:`collect_simulated` run: session, teacher and counts."""
 
     def __init__(
         self,
         collector: Collector,
         writer: DatasetWriter,
         teacher: SimulatedTeacher,
-        turns: _PlateTurns,
+        query: str,
     ) -> None:
         self.collector = collector
         self.robot = collector.robot
         self.writer = writer
         self.teacher = teacher
-        self.turns = turns
+        self.query = query
         self.session = TeachingSession(collector.robot)
         self.saved = self.failed = self.setup_failures = self.attempts = 0
         self.lengths: list[int] = []
 
     def check_progress(self, episodes: int, limit: int) -> None:
         """Give up when no plate can be grasped for a start, or after ``limit`` attempts."""
-        if not self.turns.cycle or self.setup_failures > 10 * episodes + 10:
+        if self.setup_failures > 10 * episodes + 10:
             raise TeachingError(
                 "no plate could be grasped for a start; check the scene configuration"
             )
@@ -419,25 +391,24 @@ class _TeachingRun:
                 f"{self.attempts} attempts; check the scene configuration"
             )
 
-    def held_start(self, plate: str) -> PickUp | None:
-        """Reset the scene and pick ``plate`` up to a clearance pose; None if that failed."""
+    def held_start(self) -> PickUp | None:
+        """Reset the scene and pick a plate up to a clearance pose; None if that failed."""
         self.session.release_arm()
         self.collector.reset_scene()
-        start = pick_up(self.collector, plate, self.collector.rng)
+        start = pick_up(self.collector, self.query, self.collector.rng)
         if isinstance(start, Unretrieved):
             # Not a demonstration: the start (PvP's pick-up) failed.
             self.setup_failures += 1
             log.info("start %d: %s; retrying", self.setup_failures, start.reason)
-            self.turns.start_failed(plate)
             return None
-        self.turns.start_held(plate)
         return start
 
-    def demonstrate(self, plate: str, start: PickUp) -> None:
+    def demonstrate(self, start: PickUp) -> None:
         """Record one demonstration from ``start``; keep it if it placed, else count it."""
         self.attempts += 1
         self.session.sync_to_arm()
         rec = self.teacher.demonstrate(self.session, start)
+        plate = start.object_name
         result = check_placement(self.robot, plate)
         if result.success:
             attrs = {

@@ -1,8 +1,9 @@
 """Held-out starts for evaluation, drawn by the one start procedure PvP collects with.
 
-Start ``i`` picks up the scene's objects in turn (start 0 the first plate, start 1 the second,
-...) with the grasp planner, compliant closing and tactile regrasps, and carries it to a
-sampled clearance pose (:func:`pvp.collection.start.pick_up`). A pick-up that fails (tactile
+Start ``i`` picks up whichever object the grasp planner chooses under the collection query
+("plates" on the dish rack), with compliant closing and tactile regrasps, and carries it to a
+sampled clearance pose (:func:`pvp.collection.start.pick_up`): the distribution PvP's demos,
+the simulated teacher's demos and the rollouts all start from. A pick-up that fails (tactile
 regrasping gave up, the object slipped) is retried from a reset scene with the next draw;
 that is a property of the start, not of the policy, and is not counted against it.
 
@@ -36,16 +37,12 @@ log = logging.getLogger(__name__)
 MAX_ATTEMPTS = 10  # pick-up attempts per start before the scene is declared unusable
 
 
-def start_objects(collector: Collector) -> list[str]:
-    """The objects evaluation picks up in turn: the scene's placeable objects."""
-    return [n for n, o in collector.scene.objects.items() if o.movable]
-
-
 def _taken(collector: Collector, held: str) -> tuple[str, ...]:
+    """The targets the other placeable objects stand in."""
     scene = collector.scene
     out = []
-    for name in start_objects(collector):
-        if name != held:
+    for name, obj in scene.objects.items():
+        if obj.movable and name != held:
             target = placement_status(scene, name).target
             if target:
                 out.append(target)
@@ -71,21 +68,21 @@ def _snapshot(collector: Collector, picked: PickUp, index: int, seed: int) -> Ev
 
 
 def draw_start(collector: Collector, index: int, seed: int) -> EvalStart:
-    """Start ``index`` of the list seeded by ``seed`` (from a reset scene).
+    """Start ``index`` of the list seeded by ``seed`` (from a reset scene): the object the
+    grasp planner chooses under the collector's query, as in collection.
 
     Raises:
-        DatasetError: No attempt picked the object up (the scene cannot be evaluated).
+        DatasetError: No attempt picked an object up (the scene cannot be evaluated).
     """
-    objects = start_objects(collector)
-    name = objects[index % len(objects)]
     tree = SeedTree(seed)
+    query = collector.cfg.query
     for attempt in range(MAX_ATTEMPTS):
         collector.reset_scene()
-        picked = pick_up(collector, name, tree.evaluation_start(index, attempt))
+        picked = pick_up(collector, query, tree.evaluation_start(index, attempt))
         if isinstance(picked, PickUp):
             return _snapshot(collector, picked, index, seed)
         log.info("start %d attempt %d: %s; drawing again", index, attempt, picked.reason)
-    raise DatasetError(f"start {index}: {name} could not be picked up in {MAX_ATTEMPTS} tries")
+    raise DatasetError(f"start {index}: nothing was picked up in {MAX_ATTEMPTS} tries")
 
 
 def make_starts(
@@ -93,8 +90,17 @@ def make_starts(
     count: int,
     seed: int = 0,
     on_start: Callable[[int], None] | None = None,
+    query: str = "",
 ) -> tuple[EvalStart, ...]:
     """``count`` starts of the task's default scene, each holding an object up high.
+
+    Args:
+        task: The scene.
+        count: Starts wanted.
+        seed: Seed of the list.
+        on_start: Called with the number of starts drawn so far.
+        query: The objects the planner chooses from: the data's collection query (the
+            task's default when empty), so starts follow the distribution demos start from.
 
     Raises:
         ConfigError: ``count`` is not a positive integer or ``seed`` is negative.
@@ -104,7 +110,7 @@ def make_starts(
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
         raise ConfigError(f"--seed must be a non-negative integer, got {seed!r}")
     starts = []
-    cfg = CollectionConfig(task=task)
+    cfg = CollectionConfig(task=task, query=query)
     with Collector(cfg, SeedTree(seed).evaluation_streams(cfg.seed)) as collector:
         for i in range(count):
             starts.append(draw_start(collector, i, seed))

@@ -165,7 +165,7 @@ def preset(name: str, head: str = "gmm") -> Preset:
         net = dataclasses.replace(net, head=head)
         train = TrainConfig(steps=40, batch_size=16, eval_every=10, checkpoint_every=20, shift=2)
         return Preset(name, net, train)
-    return Preset(name, NetworkConfig(head=head), TrainConfig())
+    return Preset(name, NetworkConfig(head=head), TrainConfig(lr=1e-3))
 
 
 def to_json_dict(value: Any) -> dict[str, Any]:

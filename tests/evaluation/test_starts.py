@@ -28,8 +28,8 @@ def starts():
     return make_starts("dishrack", 2, seed=4)
 
 
-def test_starts_hold_objects_in_turn_up_high_and_repeat_under_their_seed(starts):
-    assert [s.object_name for s in starts] == ["green_plate", "blue_plate"]
+def test_starts_hold_the_planners_choice_up_high_and_repeat_under_their_seed(starts):
+    assert all(s.object_name.endswith("_plate") for s in starts)
     again = make_starts("dishrack", 1, seed=4)
     assert np.array_equal(again[0].state, starts[0].state)
     assert np.array_equal(again[0].target, starts[0].target)

@@ -23,9 +23,7 @@ def test_collection_lengths_vary_and_failures_are_counted(collector, tmp_path) -
     meta = DatasetMeta("kinesthetic", "simulated", "dishrack", False, 7, {})
     writer = DatasetWriter(path, meta)
     teacher = SeedTree(7).teaching().teacher
-    stats = collect_simulated(
-        collector, writer, 2, teacher, plates=("wheat_straw_plate", "blue_plate")
-    )
+    stats = collect_simulated(collector, writer, 2, teacher)
     assert stats.saved == 2
     summary = summarize(path)
     assert summary.teacher == "simulated" and summary.episodes == 2

@@ -1,0 +1,171 @@
+"""Training and evaluation speed: the data pipeline's share, and rollouts per minute.
+
+Training: for each preset, gradient steps fed by the real loader (uint8 frames in memory,
+stacking, random shift, conversion to tensors) against the same network fed synthetic
+tensors already in memory; the printed ratio is loader samples/s over synthetic samples/s
+(target >= 0.9: the data pipeline costs at most a tenth of a step).
+
+Evaluation: rollouts per minute of a policy from held-out starts, split into physics
+(``mj_step``), rendering (wrist frames), the network, and the rest; drawing the starts is
+timed apart (a comparison draws them once for every policy).
+
+    python benchmarks/train_speed.py --data data/pvp.hdf5 --ckpt runs/pvp32
+
+Without ``--data`` it collects 8 PvP demos into a temporary file first; without ``--ckpt`` the
+evaluation uses a freshly initialised CPU-preset policy (rollouts then run to the horizon or
+until the plate drops, so their length differs from a trained policy's).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import tempfile
+import time
+from pathlib import Path
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+import mujoco  # noqa: E402
+import numpy as np  # noqa: E402
+import torch  # noqa: E402
+
+from pvp.collection.config import CollectionConfig  # noqa: E402
+from pvp.collection.run import collect  # noqa: E402
+from pvp.dataset import open_dataset  # noqa: E402
+from pvp.evaluation.evaluate import evaluate  # noqa: E402
+from pvp.evaluation.starts import make_starts  # noqa: E402
+from pvp.policy.config import preset  # noqa: E402
+from pvp.policy.data import ActionStats, load_demo_set, select_demos  # noqa: E402
+from pvp.policy.network import PolicyNetwork, decay_groups, frames_to_tensor  # noqa: E402
+from pvp.policy.runner import LearnedPolicy  # noqa: E402
+from pvp.sim import sensors  # noqa: E402
+
+TARGET_RATIO = 0.9
+
+
+class Timer:
+    """Accumulates the time spent inside a wrapped function."""
+
+    def __init__(self, fn):
+        self.fn, self.seconds, self.calls = fn, 0.0, 0
+
+    def __call__(self, *a, **k):
+        t = time.perf_counter()
+        try:
+            return self.fn(*a, **k)
+        finally:
+            self.seconds += time.perf_counter() - t
+            self.calls += 1
+
+
+def _steps_per_second(net, opt, batches, steps: int) -> float:
+    """Samples per second over ``steps`` optimiser steps drawn from ``batches()``."""
+    for _ in range(2):  # warm-up: allocator and kernel choice
+        x, y = batches()
+        opt.zero_grad()
+        (-net(x).log_prob(y).mean()).backward()
+        opt.step()
+    t0 = time.perf_counter()
+    n = 0
+    for _ in range(steps):
+        x, y = batches()
+        opt.zero_grad()
+        (-net(x).log_prob(y).mean()).backward()
+        opt.step()
+        n += x.shape[0]
+    return n / (time.perf_counter() - t0)
+
+
+def bench_training(data: Path, name: str, steps: int) -> None:
+    """Loader-fed against tensor-fed training of one preset."""
+    p = preset(name, "gmm")
+    cfg, tc = p.network, p.train
+    torch.set_num_threads(tc.threads)
+    reader = open_dataset(data)
+    sel = select_demos(reader, min(8, len(reader.placed_indices())), 0)
+    demos, _ = load_demo_set(reader, sel.train, cfg.image_size, cfg.frames, tc.shift)
+    rng = np.random.default_rng(0)
+
+    def real():
+        frames, actions = demos.batch(rng.integers(0, len(demos), tc.batch_size), rng)
+        return frames_to_tensor(frames), torch.from_numpy(actions)
+
+    channels = 3 * cfg.frames
+    x = torch.rand(tc.batch_size, channels, cfg.image_size, cfg.image_size) * 2 - 1
+    y = torch.randn(tc.batch_size, cfg.action_dim)
+    rates = {}
+    for label, batches in (("synthetic tensors", lambda: (x, y)), ("real loader", real)):
+        torch.manual_seed(0)
+        net = PolicyNetwork(cfg)
+        opt = torch.optim.AdamW(decay_groups(net, tc.weight_decay), lr=tc.lr)
+        rates[label] = _steps_per_second(net, opt, batches, steps)
+    ratio = rates["real loader"] / rates["synthetic tensors"]
+    print(
+        f"{name} preset ({cfg.encoder}, {cfg.image_size}px, batch {tc.batch_size}, "
+        f"{tc.threads} thread(s)): synthetic {rates['synthetic tensors']:.0f} samples/s, "
+        f"loader {rates['real loader']:.0f} samples/s, ratio {ratio:.2f} "
+        f"(target >= {TARGET_RATIO}); a {tc.steps}-step run: "
+        f"{tc.steps * tc.batch_size / rates['real loader'] / 60:.1f} min"
+    )
+
+
+def _policy(ckpt: Path | None):
+    if ckpt is not None:
+        return LearnedPolicy.load(ckpt, "sample")[0], str(ckpt)
+    net = PolicyNetwork(preset("cpu", "gmm").network)
+    stats = ActionStats(np.zeros(7), np.full(7, 0.01))
+    return LearnedPolicy(net, stats), "an untrained cpu-preset policy"
+
+
+def bench_evaluation(ckpt: Path | None, rollouts: int) -> None:
+    """Rollouts per minute, and where their time goes."""
+    torch.set_num_threads(1)
+    t0 = time.perf_counter()
+    starts = make_starts("dishrack", rollouts, seed=0)
+    start_seconds = time.perf_counter() - t0
+    policy, what = _policy(ckpt)
+    step = Timer(mujoco.mj_step)
+    mujoco.mj_step = step  # robot.py looks it up on the module at call time
+    render = Timer(sensors._Camera.rgb)
+    sensors._Camera.rgb = lambda self: render(self)
+    network = Timer(policy.act)
+    policy.act = network
+    t0 = time.perf_counter()
+    records = evaluate(policy, "dishrack", starts)
+    wall = time.perf_counter() - t0
+    steps = sum(r.steps for r in records)
+    print(
+        f"evaluation of {what}: {rollouts} rollouts ({steps} policy steps) in {wall:.1f} s: "
+        f"{60 * rollouts / wall:.1f} rollouts/min; drawing the starts took {start_seconds:.1f} s "
+        f"({start_seconds / rollouts:.2f} s each)"
+    )
+    rest = wall - step.seconds - render.seconds - network.seconds
+    for label, sec in (
+        ("physics (mj_step)", step.seconds),
+        ("rendering (wrist frames)", render.seconds),
+        ("network (resize, frame stack, forward)", network.seconds),
+        ("the rest (controller, placement test)", rest),
+    ):
+        print(f"  {label:40s} {sec:7.1f} s  {100 * sec / wall:5.1f} %")
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--data", type=Path, default=None, help="a PvP dataset (default: collect 8)")
+    p.add_argument("--ckpt", type=Path, default=None, help="a trained run folder")
+    p.add_argument("--steps", type=int, default=30, help="timed steps per preset (cpu)")
+    p.add_argument("--rollouts", type=int, default=8)
+    args = p.parse_args()
+    with tempfile.TemporaryDirectory() as tmp:
+        data = args.data
+        if data is None:
+            data = Path(tmp) / "pvp.hdf5"
+            collect(CollectionConfig(noise=True), 8, data)
+        bench_training(data, "cpu", args.steps)
+        bench_training(data, "paper", max(3, args.steps // 10))
+    bench_evaluation(args.ckpt, args.rollouts)
+
+
+if __name__ == "__main__":
+    main()
