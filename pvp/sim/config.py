@@ -5,6 +5,8 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Literal
 
+import numpy as np
+
 from pvp.errors import ConfigError
 
 TaskName = Literal["dishrack", "table"]
@@ -56,6 +58,44 @@ thinner rim) and a light wheat-straw plate (rougher)."""
 
 
 @dataclass(frozen=True)
+class PlateStandConfig:
+    """A holder on the table in which one plate stands instead of in its rack slot.
+
+    A low base carries two rails along world y that the plate's rim rests on, as in the rack,
+    a back block the plate's face leans on, and a low front block that keeps its foot from
+    sliding off the rails. The plate leans towards -y, as the rack's plates do, so its top rim
+    is grasped from above just as in a slot.
+
+    Attributes:
+        center: Middle of the groove between the blocks on the table (x, y), metres, in the
+            robot's base frame.
+        lean_deg: From vertical, the lean of a plate of the default rim resting in the groove
+            (it sets where the back block stands; the physics decides each plate's lean).
+    """
+
+    center: tuple[float, float] = (0.52, -0.36)
+    lean_deg: float = 12.0
+
+    def __post_init__(self) -> None:
+        if len(self.center) != 2:
+            raise ConfigError("the plate stand's center must be two numbers (x, y) in metres")
+        object.__setattr__(self, "center", tuple(map(float, self.center)))
+        # A rim grasp approaches square to the leaning face, as far off vertical as the plate
+        # leans; the planner allows 20 degrees.
+        if not 6.0 <= self.lean_deg <= 18.0:
+            raise ConfigError(
+                f"the plate stand's lean_deg must be in [6, 18] degrees (got {self.lean_deg})"
+            )
+
+
+STAND_HALF_EXTENT = (0.10, 0.06)  # the stand's footprint (x, y) around its groove, metres
+STAND_MAX_REACH = 0.75  # m from the robot's base, at most (the Panda reaches 0.855 m to its flange)
+RACK_BASE_HALF_X = 0.11  # the rack's base, across the slots, metres
+RACK_END_MARGIN = 0.02  # m of rack base beyond the first and last tine
+STAND_CLEARANCE = 0.05  # m of free table between the stand and the rack, for the fingers
+
+
+@dataclass(frozen=True)
 class DishRackConfig:
     """A dish rack on the table: slots between tines along the world y axis.
 
@@ -64,7 +104,11 @@ class DishRackConfig:
         slot_pitch: Distance between slot centres, metres.
         center: Rack centre on the table (x, y), metres, in the robot's base frame.
         plates: The plates in the scene.
-        plate_slots: For each plate, the slot index it starts in.
+        plate_slots: For each plate, the slot index it starts in (its own slot).
+        table_plate: The one plate that starts on the plate stand beside the rack instead,
+            its own slot left free; None: every plate in its slot and no stand.
+        stand: Where the plate stand is and how it holds the plate (built only when
+            ``table_plate`` is set).
     """
 
     num_slots: int = 10
@@ -72,6 +116,8 @@ class DishRackConfig:
     center: tuple[float, float] = (0.52, 0.0)
     plates: tuple[PlateSpec, ...] = DEFAULT_PLATES
     plate_slots: tuple[int, ...] = (0, 3, 6, 9)
+    table_plate: str | None = None
+    stand: PlateStandConfig = field(default_factory=PlateStandConfig)
 
     def __post_init__(self) -> None:
         if self.num_slots < 1:
@@ -94,6 +140,34 @@ class DishRackConfig:
         names = [p.name for p in self.plates]
         if len(set(names)) != len(names):
             raise ConfigError("plate names must be unique")
+        if self.table_plate is not None:
+            if self.table_plate not in names:
+                raise ConfigError(
+                    f"table_plate {self.table_plate!r} is not a plate of the rack: "
+                    f"choose one of {', '.join(names)}"
+                )
+            self._check_stand_place()
+
+    @property
+    def half_length(self) -> float:
+        """Half the rack base's length along world y, metres."""
+        return self.num_slots * self.slot_pitch / 2 + RACK_END_MARGIN
+
+    def _check_stand_place(self) -> None:
+        """The stand stands on the table, within reach, and clear of the rack."""
+        (sx, sy), (hx, hy) = self.stand.center, STAND_HALF_EXTENT
+        gap_x = abs(sx - self.center[0]) - hx - RACK_BASE_HALF_X
+        gap_y = abs(sy - self.center[1]) - hy - self.half_length
+        if max(gap_x, gap_y) < STAND_CLEARANCE:
+            raise ConfigError(
+                f"the plate stand at ({sx:.2f}, {sy:.2f}) is within {STAND_CLEARANCE * 100:.0f}"
+                " cm of the rack; move its center beyond the rack's end"
+            )
+        if not (0.3 <= np.hypot(sx, sy) <= STAND_MAX_REACH and sx > 0.2):
+            raise ConfigError(
+                f"the plate stand at ({sx:.2f}, {sy:.2f}) is out of reach: put its center "
+                f"in front of the robot, 0.3 to {STAND_MAX_REACH} m from its base"
+            )
 
 
 @dataclass(frozen=True)
@@ -190,3 +264,7 @@ class SceneConfig:
             raise ConfigError(f"unknown task {self.task!r}: valid tasks are {', '.join(TASKS)}")
         if not 32 <= self.wrist_size <= 512:
             raise ConfigError("wrist_size must be in [32, 512] pixels")
+        if self.task != "dishrack" and self.rack.table_plate is not None:
+            raise ConfigError(
+                f"table_plate is a dish-rack setting; the {self.task} task has no plate stand"
+            )

@@ -20,15 +20,20 @@ from pvp.sim.panda import (
 )
 from pvp.sim.tableware import (
     RackGeometry,
+    StandGeometry,
     add_dish_rack,
     add_plate,
+    add_plate_stand,
     add_table,
     add_table_setting,
     plate_rest_height,
+    stand_rest_height,
 )
 
 SETTLE_SECONDS = 1.5  # objects are dropped into place and settle before the scene is used
 PLATE_LEAN_DEG = 9.0  # initial lean; the physics decides the final one
+STAND_LEAN_SHORT_DEG = 1.5  # a plate starts this much short of the stand's lean and falls onto it
+PLATE_DROP = 0.004  # m above its resting height a plate starts, so that it settles into place
 
 
 @dataclass(frozen=True)
@@ -71,6 +76,8 @@ class Scene:
         objects: Name -> SceneObject, in build order.
         slots: Rack slots (dishrack task; empty otherwise).
         hand: Finger pad dimensions.
+        rack: Where the rack's parts are (dishrack task; None otherwise).
+        stand: Where the plate stand's parts are (when a plate starts on it; None otherwise).
         initial_state: Full physics state after settling (``mjSTATE_INTEGRATION``).
     """
 
@@ -82,6 +89,7 @@ class Scene:
         slots: tuple[Slot, ...],
         hand: HandGeometry,
         rack: RackGeometry | None,
+        stand: StandGeometry | None = None,
     ) -> None:
         self.config = config
         self.model = model
@@ -90,6 +98,7 @@ class Scene:
         self.slots = slots
         self.hand = hand
         self.rack = rack
+        self.stand = stand
         self.tcp_site = model.site("tcp").id
         self.arm_qpos_adr = np.array(
             [model.jnt_qposadr[model.joint(f"joint{i}").id] for i in range(1, 8)]
@@ -249,6 +258,15 @@ def _lean_quat(lean_deg: float) -> np.ndarray:
     return np.array([np.cos(a / 2), np.sin(a / 2), 0.0, 0.0])
 
 
+def _on_stand(plate, stand: StandGeometry) -> tuple[np.ndarray, np.ndarray]:
+    """A plate's start pose on the stand: rim on the rails, leaning a little short of the
+    stand's lean, a few millimetres up."""
+    lean = stand.lean - np.deg2rad(STAND_LEAN_SHORT_DEG)
+    up = np.array([0.0, -np.sin(lean), np.cos(lean)])
+    pos = np.asarray(stand.groove) + stand_rest_height(plate, stand) * up
+    return pos + [0.0, 0.0, PLATE_DROP], _lean_quat(np.rad2deg(lean))
+
+
 def build_scene(config: SceneConfig | None = None) -> Scene:
     """Compile the scene described by ``config`` (the default dish rack when None)."""
     config = config or SceneConfig()
@@ -263,15 +281,21 @@ def build_scene(config: SceneConfig | None = None) -> Scene:
 
     objects: dict[str, SceneObject] = {}
     slots: tuple[Slot, ...] = ()
-    rack = None
+    rack = stand = None
     if config.task == "dishrack":
         rack = add_dish_rack(spec, config.rack)
         half = config.rack.slot_pitch / 2
         slots = tuple(Slot(i, c, half) for i, c in enumerate(rack.slot_centers))
+        if config.rack.table_plate is not None:
+            stand = add_plate_stand(spec, config.rack.stand)
         for plate, slot in zip(config.rack.plates, config.rack.plate_slots, strict=True):
-            sx, sy, _ = rack.slot_centers[slot]
-            z = plate_rest_height(plate, rack) + 0.004
-            add_plate(spec.worldbody, plate, np.array([sx, sy, z]), _lean_quat(PLATE_LEAN_DEG))
+            if plate.name == config.rack.table_plate:
+                pos, quat = _on_stand(plate, stand)
+            else:
+                sx, sy, _ = rack.slot_centers[slot]
+                pos = np.array([sx, sy, plate_rest_height(plate, rack) + PLATE_DROP])
+                quat = _lean_quat(PLATE_LEAN_DEG)
+            add_plate(spec.worldbody, plate, pos, quat)
             objects[plate.name] = SceneObject(plate.name, "plate", plate.colour, plate.rgba)
     else:
         colours = add_table_setting(spec, config.table)
@@ -297,4 +321,4 @@ def build_scene(config: SceneConfig | None = None) -> Scene:
         key_q[model.jnt_qposadr[model.joint(f"finger_{side}").id]] = FINGER_TRAVEL
     model.key_qpos[0] = key_q
     model.key_ctrl[0, 7] = FINGER_OPEN_TARGET
-    return Scene(config, model, objects, slots, hand, rack)
+    return Scene(config, model, objects, slots, hand, rack, stand)

@@ -14,7 +14,14 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from pvp.sim.config import DishRackConfig, PlateSpec, TableConfig
+from pvp.sim.config import (
+    RACK_BASE_HALF_X,
+    STAND_HALF_EXTENT,
+    DishRackConfig,
+    PlateSpec,
+    PlateStandConfig,
+    TableConfig,
+)
 
 OBJECT_CONTYPE = 1
 OBJECT_CONAFFINITY = 1
@@ -114,7 +121,7 @@ def add_dish_rack(spec: mujoco.MjSpec, cfg: DishRackConfig) -> RackGeometry:
     """A fixed dish rack: a base, two rails along world y, and tines between slots."""
     cx, cy = cfg.center
     rack = spec.worldbody.add_body(name="rack", pos=[cx, cy, 0.0])
-    half_len = cfg.num_slots * cfg.slot_pitch / 2 + 0.02
+    half_len = cfg.half_length
     rail_dx, rail_z, rail_r = 0.05, 0.045, 0.006
     tine_r, tine_h = 0.004, 0.11
     rgba = list(RACK_RGBA)
@@ -123,7 +130,7 @@ def add_dish_rack(spec: mujoco.MjSpec, cfg: DishRackConfig) -> RackGeometry:
         0.5,
         name="rack_base",
         type=mujoco.mjtGeom.mjGEOM_BOX,
-        size=[0.11, half_len, 0.005],
+        size=[RACK_BASE_HALF_X, half_len, 0.005],
         pos=[0, 0, 0.005],
         rgba=rgba,
     )
@@ -170,6 +177,109 @@ def plate_rest_height(plate: PlateSpec, rack: RackGeometry) -> float:
     """Height of a plate's centre when its rim rests on both rails (the rack's geometry)."""
     reach = plate.diameter / 2 + rack.rail_radius
     return rack.rail_height + float(np.sqrt(reach**2 - rack.rail_offset**2))
+
+
+STAND_RGBA = (0.36, 0.38, 0.42, 1.0)
+STAND_BASE_TOP = 0.014  # m: the base's top face
+STAND_RAIL_RADIUS = 0.006
+STAND_RAIL_OFFSET = 0.045  # x distance of each rail from the groove's middle line, metres
+STAND_BACK_TOP = 0.07  # m: the top edge of the back block, which the plate's face leans on
+STAND_FRONT_TOP = 0.035  # m: the top of the front block, which stops the plate's foot
+STAND_BLOCK_HALF_Y = 0.01  # half the blocks' thickness along y, metres
+STAND_BACK_HALF_X = 0.09  # as wide as a plate is at the back block's height
+STAND_FRONT_HALF_X = 0.06
+STAND_FRONT_FACE = 0.008  # m: y of the front block's inner face beyond the groove's middle
+
+
+@dataclass(frozen=True)
+class StandGeometry:
+    """Where the plate stand's parts ended up, in world coordinates (metres).
+
+    Attributes:
+        groove: The middle of the groove, on the rails' axis (3,).
+        rail_offset: x distance of each rail from the groove's middle line.
+        rail_radius: The rails' radius.
+        lean: The lean it was made for, radians from vertical, the top towards -y.
+        top: Height of the stand's highest point.
+    """
+
+    groove: tuple[float, float, float]
+    rail_offset: float
+    rail_radius: float
+    lean: float
+    top: float
+
+
+def _back_block_face(lean: float) -> float:
+    """y of the back block's inner face, relative to the groove's middle, for a plate of the
+    default size to rest leaning ``lean``: its rim on the rails, its foot against the front
+    block, its face on the back block's top edge."""
+    plate = PlateSpec("nominal", "", (0.0, 0.0, 0.0, 1.0))
+    radius, rim = plate.diameter / 2, plate.rim_radius
+    centre_y = STAND_FRONT_FACE - rim - (radius - rim) * np.sin(lean)
+    above_rails = np.sqrt((radius + STAND_RAIL_RADIUS) ** 2 - STAND_RAIL_OFFSET**2)
+    centre_z = STAND_BASE_TOP + STAND_RAIL_RADIUS + np.cos(lean) * above_rails
+    return centre_y - (rim + np.sin(lean) * (STAND_BACK_TOP - centre_z)) / np.cos(lean)
+
+
+def add_plate_stand(spec: mujoco.MjSpec, cfg: PlateStandConfig) -> StandGeometry:
+    """A fixed plate stand: a base, two short rails along world y, and a back and a front
+    block across the groove (see :class:`~pvp.sim.config.PlateStandConfig`)."""
+    sx, sy = cfg.center
+    lean = np.deg2rad(cfg.lean_deg)
+    body = spec.worldbody.add_body(name="plate_stand", pos=[sx, sy, 0.0])
+    hx, hy = STAND_HALF_EXTENT
+    rgba = list(STAND_RGBA)
+    rail_z = STAND_BASE_TOP + STAND_RAIL_RADIUS
+    boxes = {
+        "base": ((hx, hy, STAND_BASE_TOP / 2), (0.0, 0.0, STAND_BASE_TOP / 2)),
+        "back": (
+            (STAND_BACK_HALF_X, STAND_BLOCK_HALF_Y, (STAND_BACK_TOP - STAND_BASE_TOP) / 2),
+            (
+                0.0,
+                _back_block_face(lean) - STAND_BLOCK_HALF_Y,
+                (STAND_BACK_TOP + STAND_BASE_TOP) / 2,
+            ),
+        ),
+        "front": (
+            (STAND_FRONT_HALF_X, STAND_BLOCK_HALF_Y, (STAND_FRONT_TOP - STAND_BASE_TOP) / 2),
+            (
+                0.0,
+                STAND_FRONT_FACE + STAND_BLOCK_HALF_Y,
+                (STAND_FRONT_TOP + STAND_BASE_TOP) / 2,
+            ),
+        ),
+    }
+    for part, (size, pos) in boxes.items():
+        _object_geom(
+            body,
+            0.5,
+            name=f"stand_{part}",
+            type=mujoco.mjtGeom.mjGEOM_BOX,
+            size=list(size),
+            pos=list(pos),
+            rgba=rgba,
+        )
+    for side, x in (("front", STAND_RAIL_OFFSET), ("back", -STAND_RAIL_OFFSET)):
+        _object_geom(
+            body,
+            0.5,
+            name=f"stand_rail_{side}",
+            type=mujoco.mjtGeom.mjGEOM_CAPSULE,
+            size=[STAND_RAIL_RADIUS, 0, 0],
+            fromto=[x, -hy, rail_z, x, hy, rail_z],
+            rgba=rgba,
+        )
+    return StandGeometry(
+        (sx, sy, rail_z), STAND_RAIL_OFFSET, STAND_RAIL_RADIUS, lean, STAND_BACK_TOP
+    )
+
+
+def stand_rest_height(plate: PlateSpec, stand: StandGeometry) -> float:
+    """Distance of a plate's centre from the groove's middle when its rim rests on both of
+    the stand's rails (upright; the lean tilts it about the groove)."""
+    reach = plate.diameter / 2 + stand.rail_radius
+    return float(np.sqrt(reach**2 - stand.rail_offset**2))
 
 
 def add_table(spec: mujoco.MjSpec) -> None:
