@@ -4,11 +4,13 @@ from __future__ import annotations
 
 from collections import Counter
 from collections.abc import Callable, Sequence
+from contextlib import ExitStack
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
+from pvp.errors import ConfigError
 from pvp.evaluation.rollout import (
     FAILURES,
     EvalStart,
@@ -64,6 +66,28 @@ def summarize_rollouts(records: Sequence[RolloutRecord]) -> EvalSummary:
     )
 
 
+class _Worlds:
+    """One simulation per scene the starts were drawn in, built when first needed."""
+
+    def __init__(self) -> None:
+        self._stack = ExitStack()
+        self._built: dict[SceneConfig, tuple[SimRobot, WristCamera]] = {}
+
+    def of(self, start: EvalStart) -> tuple[SimRobot, WristCamera]:
+        """The robot and wrist camera of the start's scene."""
+        if start.scene not in self._built:
+            robot = SimRobot(build_scene(start.scene))
+            wrist = self._stack.enter_context(WristCamera(robot.scene))
+            self._built[start.scene] = robot, wrist
+        return self._built[start.scene]
+
+    def __enter__(self) -> _Worlds:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self._stack.close()
+
+
 def evaluate(
     policy: PlacePolicy,
     task: str,
@@ -72,26 +96,34 @@ def evaluate(
     video_dir: Path | None = None,
     on_rollout: Callable[[RolloutRecord], None] | None = None,
 ) -> tuple[RolloutRecord, ...]:
-    """Roll ``policy`` out from every start, in order, on the task's default scene.
+    """Roll ``policy`` out from every start, in order, each in the scene it was drawn in.
 
     Args:
         policy: The policy (reset with each start's seed).
-        task: The scene the starts were drawn in.
+        task: The task the policy places in; every start must be of it.
         starts: From :func:`pvp.evaluation.starts.make_starts`.
         cfg: Horizon, period, release length.
         video_dir: Write ``rollout_<i>.mp4`` per start here (wrist view and overview).
         on_rollout: Called after each rollout (progress).
+
+    Raises:
+        ConfigError: A start was drawn in another task's scene.
     """
-    scene = build_scene(SceneConfig(task=task))
-    robot = SimRobot(scene)
+    for start in starts:
+        if start.scene.task != task:
+            raise ConfigError(
+                f"start {start.index} was drawn in the {start.scene.task} scene, "
+                f"not the {task} task's"
+            )
     records = []
-    with WristCamera(scene) as wrist:
+    with _Worlds() as worlds:
         for start in starts:
+            robot, wrist = worlds.of(start)
             if video_dir is None:
                 record = run_rollout(robot, wrist, policy, start, cfg)
             else:
                 path = Path(video_dir) / f"rollout_{start.index}.mp4"
-                with RolloutVideo(path, scene) as video:
+                with RolloutVideo(path, robot.scene) as video:
                     record = run_rollout(robot, wrist, policy, start, cfg, video.add)
             records.append(record)
             if on_rollout is not None:

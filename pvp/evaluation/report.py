@@ -21,7 +21,8 @@ class EvalSettings:
 
     Attributes:
         rollouts: Starts evaluated.
-        start: Where the object starts (``"rack"``: grasped in its slot).
+        start: Where the object is picked up (``"rack"``: its slot; ``"table"``: the plate
+            stand beside the rack).
         seed: Seed of the list of starts.
         mode: How the mixture picks a mode at low noise.
         rollout: Horizon, period and release length.

@@ -19,8 +19,11 @@ from typing import Literal
 import numpy as np
 
 from pvp.actions import apply_action, gripper_closed
+from pvp.errors import ConfigError
+from pvp.evaluation.kinds import StartKind, kind_of
 from pvp.placement import check_placement, placement_status, touches_fingers
 from pvp.policy.runner import PlacePolicy
+from pvp.sim.config import SceneConfig
 from pvp.sim.controller import STIFF
 from pvp.sim.robot import SimRobot
 from pvp.sim.sensors import WristCamera
@@ -72,10 +75,13 @@ class EvalStart:
         index: Position in its list of starts.
         seed: The seed the policy is reset with at this start.
         object_name: The held object.
-        home: The target it was taken from (``slot_3``, ``coaster``).
+        home: Where it was taken from: its target (``slot_3``, ``coaster``), or ``"table"``
+            for a plate picked up from the plate stand.
         state: Full simulator state (``mjSTATE_INTEGRATION``) with the object held.
         target: The controller's TCP target there (4, 4): where the first action starts.
         taken: Targets other objects occupy at the start (a plate put there is not placed).
+        scene: The scene it was drawn in; its state means nothing in any other.
+        attempts: Pick-ups drawn for it, the last one held (earlier ones failed).
     """
 
     index: int
@@ -85,6 +91,13 @@ class EvalStart:
     state: np.ndarray
     target: np.ndarray
     taken: tuple[str, ...]
+    scene: SceneConfig
+    attempts: int = 1
+
+    @property
+    def kind(self) -> StartKind:
+        """Where the object was picked up: ``"rack"`` (its slot) or ``"table"`` (the stand)."""
+        return kind_of(self.scene)
 
 
 @dataclass(frozen=True)
@@ -119,7 +132,17 @@ class RolloutRecord:
 
 
 def restore(robot: SimRobot, start: EvalStart) -> None:
-    """Put the simulation back at a start: state, stiff controller, target."""
+    """Put the simulation back at a start: state, stiff controller, target.
+
+    Raises:
+        ConfigError: The robot's scene is not the one the start was drawn in (a rack start's
+            state would load into the scene with the plate stand, and mean another scene).
+    """
+    if robot.scene.config != start.scene:
+        raise ConfigError(
+            f"start {start.index} ({start.kind}, {start.object_name}) was drawn in another "
+            "scene; roll it out in build_scene(start.scene)"
+        )
     robot.reset(np.asarray(start.state))
     robot.set_stiffness(STIFF)
     robot.set_target(np.asarray(start.target))

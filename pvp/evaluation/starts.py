@@ -1,24 +1,33 @@
 """Held-out starts for evaluation, drawn by the one start procedure PvP collects with.
 
-Start ``i`` picks up whichever object the grasp planner chooses under the collection query
-("plates" on the dish rack), with compliant closing and tactile regrasps, and carries it to a
-sampled clearance pose (:func:`pvp.collection.start.pick_up`): the distribution PvP's demos,
-the simulated teacher's demos and the rollouts all start from. A pick-up that fails (tactile
-regrasping gave up, the object slipped) is retried from a reset scene with the next draw;
-that is a property of the start, not of the policy, and is not counted against it.
+A ``"rack"`` start picks up whichever object the grasp planner chooses under the collection
+query ("plates" on the dish rack), where it belongs in the task's default scene, with compliant
+closing and tactile regrasps, and carries it to a sampled clearance pose
+(:func:`pvp.collection.start.pick_up`): the distribution PvP's demos, the simulated teacher's
+demos and the rollouts all start from. A ``"table"`` start stands the plates the query names
+on the plate stand beside the rack in turn (start 0 the first, start 1 the second, ...), each
+in the scene where that plate starts on the stand and its own slot is free
+(:mod:`pvp.evaluation.kinds`), and picks it up from there by the same procedure. A pick-up
+that fails (tactile regrasping gave up, the object slipped) is retried from a reset scene with
+the next draw; that is a property of the start, not of the policy, and is not counted against
+it (the start records how many draws it took).
 
 The draws of start ``i``, attempt ``j``, the policy's seed at start ``i`` and the scene
 camera's depth noise all come from the seed tree's evaluation branch
 (:meth:`pvp.seeding.SeedTree.evaluation_start` and its neighbours), which no collection of any
-seed draws from, so no evaluation start shares a random stream with any collected demo. The
-camera is calibrated as the task's default collection sees it. Every policy evaluated on the
-same ``(task, count, seed)`` faces the same starts: comparisons are paired.
+seed draws from, so no evaluation start shares a random stream with any collected demo. Both
+kinds draw start ``i`` from the same stream; the table starts' scenes share one depth-noise
+stream, in the order of the starts. The camera is calibrated as the task's default collection
+sees it. Every policy evaluated on the same ``(task, count, seed, query, kind)`` faces the same
+starts: comparisons are paired.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 from collections.abc import Callable
+from contextlib import ExitStack
 from pathlib import Path
 
 import numpy as np
@@ -28,7 +37,9 @@ from pvp.collection.config import CollectionConfig
 from pvp.collection.cycle import Collector
 from pvp.collection.start import PickUp, pick_up
 from pvp.errors import ConfigError, DatasetError, OutputError
+from pvp.evaluation.kinds import TABLE_HOME, check_kind, start_scene
 from pvp.evaluation.rollout import EvalStart
+from pvp.grasping.query import select_objects
 from pvp.placement import placement_status
 from pvp.seeding import SeedTree
 
@@ -54,35 +65,90 @@ def policy_seed(seed: int, index: int) -> int:
     return SeedTree(seed).evaluation_policy_seed(index)
 
 
-def _snapshot(collector: Collector, picked: PickUp, index: int, seed: int) -> EvalStart:
+def _snapshot(
+    collector: Collector, picked: PickUp, index: int, seed: int, attempts: int
+) -> EvalStart:
     robot = collector.robot
+    scene = collector.scene.config
+    from_stand = scene.rack.table_plate == picked.object_name
     return EvalStart(
         index=index,
         seed=policy_seed(seed, index),
         object_name=picked.object_name,
-        home=picked.home,
+        home=TABLE_HOME if from_stand else picked.home,
         state=robot.scene.get_state(),
         target=controller_target(robot),
         taken=_taken(collector, picked.object_name),
+        scene=scene,
+        attempts=attempts,
     )
 
 
-def draw_start(collector: Collector, index: int, seed: int) -> EvalStart:
+def draw_start(collector: Collector, index: int, seed: int, query: str = "") -> EvalStart:
     """Start ``index`` of the list seeded by ``seed`` (from a reset scene): the object the
-    grasp planner chooses under the collector's query, as in collection.
+    grasp planner chooses under ``query`` (the collector's query when empty), as in collection.
 
     Raises:
         DatasetError: No attempt picked an object up (the scene cannot be evaluated).
     """
     tree = SeedTree(seed)
-    query = collector.cfg.query
+    query = query or collector.cfg.query
     for attempt in range(MAX_ATTEMPTS):
         collector.reset_scene()
         picked = pick_up(collector, query, tree.evaluation_start(index, attempt))
         if isinstance(picked, PickUp):
-            return _snapshot(collector, picked, index, seed)
+            return _snapshot(collector, picked, index, seed, attempt + 1)
         log.info("start %d attempt %d: %s; drawing again", index, attempt, picked.reason)
     raise DatasetError(f"start {index}: nothing was picked up in {MAX_ATTEMPTS} tries")
+
+
+class _TableCollectors:
+    """One collector per plate on the stand, built when its first start is drawn.
+
+    Every collector sees the camera calibrated as the task's default collection does, and
+    they share one depth-noise stream, drawn from in the order of the starts.
+    """
+
+    def __init__(self, cfg: CollectionConfig, seed: int) -> None:
+        self.cfg, self._seed = cfg, seed
+        self._streams = SeedTree(seed).evaluation_streams(cfg.seed)
+        self._built: dict[str, Collector] = {}
+        self._stack = ExitStack()
+
+    def for_plate(self, name: str) -> Collector:
+        """The collector of the scene where ``name`` starts on the stand."""
+        if name not in self._built:
+            calibration = SeedTree(self._seed).evaluation_streams(self.cfg.seed).calibration
+            streams = dataclasses.replace(self._streams, calibration=calibration)
+            cfg = dataclasses.replace(self.cfg, scene=start_scene(self.cfg.task, "table", name))
+            self._built[name] = self._stack.enter_context(Collector(cfg, streams))
+        return self._built[name]
+
+    def plates(self) -> list[str]:
+        """The plates the query names, in the scene's order: they take the stand in turn."""
+        first = self.cfg.scene.rack.plates[0].name
+        objects = list(self.for_plate(first).scene.objects.values())
+        return [o.name for o in select_objects(self.cfg.query, objects) if o.category == "plate"]
+
+    def __enter__(self) -> _TableCollectors:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self._stack.close()
+
+
+def _table_starts(
+    cfg: CollectionConfig, count: int, seed: int, on_start: Callable[[int], None] | None
+) -> list[EvalStart]:
+    starts = []
+    with _TableCollectors(cfg, seed) as collectors:
+        plates = collectors.plates()
+        for i in range(count):
+            plate = plates[i % len(plates)]
+            starts.append(draw_start(collectors.for_plate(plate), i, seed, query=plate))
+            if on_start is not None:
+                on_start(i + 1)
+    return starts
 
 
 def make_starts(
@@ -91,8 +157,9 @@ def make_starts(
     seed: int = 0,
     on_start: Callable[[int], None] | None = None,
     query: str = "",
+    kind: str = "rack",
 ) -> tuple[EvalStart, ...]:
-    """``count`` starts of the task's default scene, each holding an object up high.
+    """``count`` starts, each holding an object up high, picked up as ``kind`` says.
 
     Args:
         task: The scene.
@@ -101,16 +168,23 @@ def make_starts(
         on_start: Called with the number of starts drawn so far.
         query: The objects the planner chooses from: the data's collection query (the
             task's default when empty), so starts follow the distribution demos start from.
+            Table starts stand the plates it names on the stand in turn.
+        kind: ``"rack"``: picked up where it belongs, in the task's default scene;
+            ``"table"``: picked up from the plate stand (dishrack only).
 
     Raises:
-        ConfigError: ``count`` is not a positive integer or ``seed`` is negative.
+        ConfigError: ``count`` is not a positive integer, ``seed`` is negative, or ``kind``
+            is not a start the task has.
     """
     if isinstance(count, bool) or not isinstance(count, int) or count < 1:
         raise ConfigError(f"--rollouts must be a positive integer, got {count!r}")
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
         raise ConfigError(f"--seed must be a non-negative integer, got {seed!r}")
-    starts = []
+    check_kind(task, kind)
     cfg = CollectionConfig(task=task, query=query)
+    if kind == "table":
+        return tuple(_table_starts(cfg, count, seed, on_start))
+    starts = []
     with Collector(cfg, SeedTree(seed).evaluation_streams(cfg.seed)) as collector:
         for i in range(count):
             starts.append(draw_start(collector, i, seed))
@@ -119,11 +193,38 @@ def make_starts(
     return tuple(starts)
 
 
-_FIELDS = ("index", "seed", "object_name", "home", "state", "target", "taken")
+_FIELDS = (
+    "index",
+    "seed",
+    "object_name",
+    "home",
+    "state",
+    "target",
+    "taken",
+    "task",
+    "kind",
+    "attempts",
+)
+
+
+def _storable(start: EvalStart) -> EvalStart:
+    """The start, if its scene is the one its task and kind imply (all a file stores)."""
+    if start_scene(start.scene.task, start.kind, start.object_name) != start.scene:
+        raise ConfigError(
+            f"start {start.index} was drawn in a scene of its own; only starts drawn by "
+            "make_starts can be stored"
+        )
+    return start
 
 
 def save_starts(path: Path, starts: tuple[EvalStart, ...]) -> None:
-    """Store starts as plain arrays (``.npz``, readable without pickle)."""
+    """Store starts as plain arrays (``.npz``, readable without pickle).
+
+    Raises:
+        ConfigError: A start's scene is not one :func:`make_starts` draws in.
+        OutputError: The file cannot be written.
+    """
+    starts = tuple(_storable(s) for s in starts)
     arrays = {
         "index": np.array([s.index for s in starts], dtype=np.int64),
         "seed": np.array([s.seed for s in starts], dtype=np.int64),
@@ -132,6 +233,9 @@ def save_starts(path: Path, starts: tuple[EvalStart, ...]) -> None:
         "state": np.stack([np.asarray(s.state, dtype=np.float64) for s in starts]),
         "target": np.stack([np.asarray(s.target, dtype=np.float64) for s in starts]),
         "taken": np.array([",".join(s.taken) for s in starts], dtype=str),
+        "task": np.array([s.scene.task for s in starts], dtype=str),
+        "kind": np.array([s.kind for s in starts], dtype=str),
+        "attempts": np.array([s.attempts for s in starts], dtype=np.int64),
     }
     path = Path(path)
     tmp = path.with_name(f".{path.name}.tmp.npz")
@@ -144,7 +248,7 @@ def save_starts(path: Path, starts: tuple[EvalStart, ...]) -> None:
 
 
 def load_starts(path: Path) -> tuple[EvalStart, ...]:
-    """Starts written by :func:`save_starts`.
+    """Starts written by :func:`save_starts`, each with the scene it was drawn in.
 
     Raises:
         DatasetError: The file is missing or not a starts file.
@@ -152,6 +256,10 @@ def load_starts(path: Path) -> tuple[EvalStart, ...]:
     try:
         with np.load(Path(path), allow_pickle=False) as f:
             a = {k: f[k] for k in _FIELDS}
+        scenes = [
+            start_scene(str(task), str(kind), str(name))
+            for task, kind, name in zip(a["task"], a["kind"], a["object_name"], strict=True)
+        ]
     except (OSError, KeyError, ValueError) as exc:
         raise DatasetError(f"{path} is not a file of evaluation starts ({exc})") from None
     return tuple(
@@ -163,6 +271,8 @@ def load_starts(path: Path) -> tuple[EvalStart, ...]:
             state=a["state"][i],
             target=a["target"][i],
             taken=tuple(t for t in str(a["taken"][i]).split(",") if t),
+            scene=scenes[i],
+            attempts=int(a["attempts"][i]),
         )
         for i in range(len(a["index"]))
     )

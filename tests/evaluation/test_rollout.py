@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -64,7 +66,8 @@ def start_of(demo: Episode, world) -> EvalStart:
     )
     q = demo.obs["target_pose"][0]
     target = pose_from_pos_quat(q[:3], q[3:])
-    return EvalStart(0, 11, name, str(demo.attrs["placed_target"]), demo.states[0], target, taken)
+    home = str(demo.attrs["placed_target"])
+    return EvalStart(0, 11, name, home, demo.states[0], target, taken, robot.scene.config)
 
 
 def test_a_policy_that_replays_a_demo_places_from_its_start(demo, world):
@@ -102,9 +105,6 @@ def test_a_policy_that_lets_go_in_the_air_misplaces(demo, world):
 def test_a_plate_put_where_another_stands_is_not_placed(demo, world):
     robot, wrist = world
     start = start_of(demo, world)
-    crowded = EvalStart(
-        *[getattr(start, f) for f in ("index", "seed", "object_name", "home", "state", "target")],
-        taken=(*start.taken, start.home),
-    )
+    crowded = dataclasses.replace(start, taken=(*start.taken, start.home))
     record = run_rollout(robot, wrist, ReplayPolicy(demo.actions), crowded)
     assert not record.success and record.failure == "slot taken"

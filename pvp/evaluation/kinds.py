@@ -1,0 +1,51 @@
+"""The kinds of evaluation start, and the scene each kind is drawn and rolled out in.
+
+A ``"rack"`` start picks a plate up from its slot in the task's default scene, as every PvP
+demo starts. A ``"table"`` start picks it up from the plate stand beside the rack, in the
+scene where that plate starts on the stand and its own slot is free: the paper's
+generalisation case, a plate picked up from the table. The start holds its scene, so the
+rollout runs in the scene the start was drawn in.
+"""
+
+from __future__ import annotations
+
+from typing import Literal
+
+from pvp.errors import ConfigError
+from pvp.sim.config import DishRackConfig, SceneConfig
+
+StartKind = Literal["rack", "table"]
+START_KINDS: tuple[str, ...] = ("rack", "table")
+TABLE_HOME = "table"  # where a table start's plate came from: no target, so any free slot
+
+
+def check_kind(task: str, kind: str) -> None:
+    """Refuse a kind of start that does not exist, or that the task has no scene for.
+
+    Raises:
+        ConfigError: ``kind`` is not a start kind, or is ``"table"`` outside the dish rack.
+    """
+    if kind not in START_KINDS:
+        raise ConfigError(f"unknown start {kind!r}: valid starts are {', '.join(START_KINDS)}")
+    if kind == "table" and task != "dishrack":
+        raise ConfigError(
+            f"--start table needs a dishrack policy: the {task} task has no plate stand; "
+            "use --start rack"
+        )
+
+
+def start_scene(task: str, kind: str, object_name: str) -> SceneConfig:
+    """The scene a start of ``kind`` that picks up ``object_name`` is drawn and rolled out in.
+
+    Raises:
+        ConfigError: As :func:`check_kind`, or the object is not a plate of the rack.
+    """
+    check_kind(task, kind)
+    if kind == "rack":
+        return SceneConfig(task=task)
+    return SceneConfig(task=task, rack=DishRackConfig(table_plate=object_name))
+
+
+def kind_of(scene: SceneConfig) -> StartKind:
+    """The kind of start a scene is for: ``"table"`` when a plate starts on the stand."""
+    return "rack" if scene.rack.table_plate is None else "table"
