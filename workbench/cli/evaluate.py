@@ -7,9 +7,10 @@ import dataclasses
 import time
 from pathlib import Path
 
+from pvp.evaluation.kinds import START_KINDS, check_kind
 from pvp.policy.heads import MODE_CHOICES
 
-START_KINDS = ("rack",)
+DEFAULT_OUT = {"rack": "eval.json", "table": "eval_table.json"}  # in the run folder
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -18,16 +19,28 @@ def register(sub: argparse._SubParsersAction) -> None:
         "eval",
         help="evaluate a trained policy by rollouts in the simulation",
         description=(
-            "Draw --rollouts held-out starts (a plate grasped in its slot by the grasp planner "
-            "and carried to a sampled clearance pose; the starts' random streams never overlap "
-            "a collection's), let the policy place it at 5 Hz at low noise, and judge every "
-            "rollout with the placement test. Writes eval.json (every rollout, its failure "
-            "mode, the summary) and prints a table."
+            "Draw --rollouts held-out starts (a plate grasped by the grasp planner and carried "
+            "to a sampled clearance pose; the starts' random streams never overlap a "
+            "collection's), let the policy place it at 5 Hz at low noise, and judge every "
+            "rollout with the placement test. Writes eval.json (eval_table.json for table "
+            "starts: every rollout, its failure mode, the summary) and prints a table."
+        ),
+        epilog=(
+            "--start rack picks each plate up from its own rack slot, as every PvP demo "
+            "starts. --start table (dishrack policies) picks it up from a plate stand on the "
+            "table beside the rack, where it stood instead of in its slot, and the policy "
+            "must place it in any free slot: the paper's generalisation case. See "
+            "docs/evaluation.md."
         ),
     )
     p.add_argument("--ckpt", type=Path, required=True, help="run folder made by train")
     p.add_argument("--rollouts", type=int, default=20, help="starts to evaluate (default 20)")
-    p.add_argument("--start", choices=START_KINDS, default="rack", help="where the object starts")
+    p.add_argument(
+        "--start",
+        choices=START_KINDS,
+        default="rack",
+        help="where the plate is picked up: its rack slot (default) or a stand on the table",
+    )
     p.add_argument("--seed", type=int, default=0, help="seed of the list of starts")
     p.add_argument(
         "--mode",
@@ -37,7 +50,12 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--horizon", type=int, default=100, help="most policy steps per rollout")
     p.add_argument("--video", type=Path, default=None, help="write an MP4 per rollout here")
-    p.add_argument("--out", type=Path, default=None, help="results file (default CKPT/eval.json)")
+    p.add_argument(
+        "--out",
+        type=Path,
+        default=None,
+        help="results file (default CKPT/eval.json, CKPT/eval_table.json for --start table)",
+    )
     p.set_defaults(func=run)
 
 
@@ -64,7 +82,7 @@ def _check_out(out: Path, settings) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    """Evaluate with a progress bar; write eval.json; print the summary."""
+    """Evaluate with a progress bar; write the results file; print the summary."""
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn
 
     from pvp.evaluation.evaluate import evaluate, summarize_rollouts
@@ -75,7 +93,8 @@ def run(args: argparse.Namespace) -> int:
 
     settings = _settings(args)
     policy, meta = LearnedPolicy.load(args.ckpt, args.mode)  # a bad checkpoint fails here
-    out = args.out or args.ckpt / "eval.json"
+    check_kind(meta.dataset.task, args.start)
+    out = args.out or args.ckpt / DEFAULT_OUT[args.start]
     _check_out(out, settings)
     if args.video is not None:
         check_writable_dir(args.video)
@@ -84,7 +103,11 @@ def run(args: argparse.Namespace) -> int:
     with Progress(*columns, TextColumn("{task.fields[info]}")) as progress:
         bar = progress.add_task("starts", total=args.rollouts, info="")
         starts = make_starts(
-            meta.dataset.task, args.rollouts, args.seed, lambda n: progress.update(bar, completed=n)
+            meta.dataset.task,
+            args.rollouts,
+            args.seed,
+            lambda n: progress.update(bar, completed=n),
+            kind=args.start,
         )
         progress.update(bar, description="rollouts", completed=0)
         done = []
