@@ -3,6 +3,8 @@
 Each sub-command module exposes ``register(subparsers)`` that adds its parser and sets
 ``func`` (taking the parsed args, returning an exit code). User errors derive from
 :class:`pvp.errors.PvpError`; :func:`main` turns them into one line on stderr and exit code 2.
+Without a sub-command, ``pvp-workbench`` opens the terminal app (:mod:`workbench.tui`) when
+it runs in a terminal, and prints the help otherwise (a pipe, a CI job).
 """
 
 from __future__ import annotations
@@ -35,12 +37,18 @@ def build_parser() -> argparse.ArgumentParser:
             "build the simulated world, collect placing demonstrations by reversing grasps, "
             "teach demonstrations by hand, and compare policies trained on both."
         ),
+        epilog="Without a COMMAND, in a terminal, pvp-workbench opens its terminal app.",
     )
     parser.add_argument("-v", "--verbose", action="store_true", help="log progress details")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     for module in SUBCOMMANDS:
         module.register(sub)
     return parser
+
+
+def in_terminal() -> bool:
+    """Whether both standard input and output are a terminal the app can draw on."""
+    return sys.stdin.isatty() and sys.stdout.isatty()
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -52,6 +60,10 @@ def main(argv: list[str] | None = None) -> int:
         format="%(levelname)s %(name)s: %(message)s",
     )
     if not getattr(args, "func", None):
+        if args.command is None and in_terminal():
+            from workbench.tui import run as run_app
+
+            return run_app()
         parser.print_help()
         return 2
     try:

@@ -1,0 +1,57 @@
+"""The Datasets tab finds every dataset under the working folder and draws its lengths."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import h5py
+from textual.widgets import DataTable
+from textual_plotext import PlotextPlot
+
+from tests.policy.conftest import write_demos
+from tests.tui.conftest import drive, wait_until
+from workbench.tui.app import WorkbenchApp
+from workbench.tui.datasets_work import find_dataset_files, scan
+
+
+def _make_tree(root: Path) -> None:
+    (root / "a" / "b").mkdir(parents=True)
+    write_demos(root / "a" / "b" / "deep.hdf5", [6, 5, 7])
+    write_demos(root / "top.hdf5", [4, 4, 9, 5], source="kinesthetic", placed=[1, 1, 0, 1])
+    (root / ".hidden").mkdir()
+    write_demos(root / ".hidden" / "skipped.hdf5", [3])
+    with h5py.File(root / "other.h5", "w") as f:
+        f["x"] = [1, 2, 3]
+
+
+def test_the_scan_is_recursive_skips_hidden_folders_and_other_files(tmp_path: Path) -> None:
+    _make_tree(tmp_path)
+    assert [p.relative_to(tmp_path).as_posix() for p in find_dataset_files(tmp_path)] == [
+        "a/b/deep.hdf5",
+        "other.h5",
+        "top.hdf5",
+    ]
+    rows = {r.path.name: r for r in scan(tmp_path)}
+    assert set(rows) == {"deep.hdf5", "top.hdf5"}  # other.h5 is not a dataset
+    top = rows["top.hdf5"]
+    assert (top.episodes, top.unplaced, top.lengths) == (4, 1, (4, 4, 5))  # placed demos only
+
+
+@drive
+async def test_the_table_lists_them_and_the_histogram_follows_the_cursor(tmp_path: Path) -> None:
+    _make_tree(tmp_path)
+    app = WorkbenchApp(tmp_path)
+    async with app.run_test(size=(100, 30)) as pilot:
+        await pilot.press("f4")
+        table = app.query_one("#datasets-table", DataTable)
+        await wait_until(pilot, lambda: table.row_count == 2, "the listing")
+        assert [table.get_row_at(i)[:4] for i in range(2)] == [
+            ["a/b/deep.hdf5", "pvp", "none", "3"],
+            ["top.hdf5", "kinesthetic", "simulated", "4 (1 unpl.)"],
+        ]
+        pane = app.query_one("#datasets")
+        plot = app.query_one("#datasets-histogram", PlotextPlot)
+        assert pane.drawn.path.name == "deep.hdf5"  # the first row is highlighted
+        await pilot.press("down")
+        assert pane.drawn.path.name == "top.hdf5"
+        assert "top.hdf5: lengths of 3 placed demos" in plot.plt.build()

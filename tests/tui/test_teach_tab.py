@@ -1,0 +1,80 @@
+"""The Teach tab serves the browser view at a URL that answers, counts demos, and says why not."""
+
+from __future__ import annotations
+
+import socket
+import urllib.request
+from pathlib import Path
+
+from pvp.dataset import open_dataset
+from tests.tui.conftest import drive, fill, messages, text_of, wait_for_job, wait_until
+from tests.workbench.conftest import free_port
+from workbench.commands import DiscardCmd, RecordCmd
+from workbench.server import port_is_free
+from workbench.tui.app import WorkbenchApp
+
+
+@drive
+async def test_the_view_started_from_the_ui_serves_its_url_and_counts_a_discard(
+    workdir: Path,
+) -> None:
+    port = free_port()
+    app = WorkbenchApp(workdir)
+    async with app.run_test() as pilot:
+        pane = app.query_one("#teach")
+        await pilot.press("f2")
+        fill(app, {"teach-port": str(port)})
+        await pilot.press("ctrl+r")
+        await wait_until(pilot, lambda: pane.teach_app is not None, "the view to start")
+        url = f"http://127.0.0.1:{port}"
+        assert url in text_of(app, "#teach .status")
+        with urllib.request.urlopen(url, timeout=30) as response:  # noqa: S310 - loopback
+            assert response.status == 200 and b"<html" in response.read().lower()
+
+        teach = pane.teach_app
+        await wait_until(pilot, teach.ready.is_set, "the first reset")
+        teach.view.commands.put(RecordCmd())
+        await wait_until(pilot, lambda: teach.session.recording, "recording")
+        await wait_until(pilot, lambda: "recording: yes" in text_of(app, "#teach-state"), "poll")
+        teach.view.commands.put(DiscardCmd())
+        await wait_until(pilot, lambda: "discarded: 1" in text_of(app, "#teach-state"), "poll")
+
+        await pilot.press("ctrl+r")  # the same key now stops the view
+        await wait_for_job(pilot, "teach")
+        assert text_of(app, "#teach .status") == "teach view stopped: 0 demos saved, 1 discarded"
+        assert port_is_free("127.0.0.1", port)
+        assert not (workdir / "data/human.hdf5").exists()  # nothing saved, no file
+
+
+@drive
+async def test_a_taken_port_is_an_error_notification_and_the_tab_recovers(workdir: Path) -> None:
+    with socket.socket() as taken:
+        taken.bind(("127.0.0.1", 0))
+        taken.listen()
+        port = taken.getsockname()[1]
+        app = WorkbenchApp(workdir)
+        async with app.run_test(notifications=True) as pilot:
+            await pilot.press("f2")
+            fill(app, {"teach-port": str(port)})
+            await pilot.press("ctrl+r")
+            await wait_for_job(pilot, "teach")
+            errors = [m for severity, m in messages(app) if severity == "error"]
+            assert errors == [
+                f"port {port} on 127.0.0.1 is already in use; stop the other "
+                "program or pass another --port"
+            ]
+            assert "failed" in text_of(app, "#teach .status")
+            assert app.query_one("#teach").available("start_view")
+
+
+@drive
+async def test_the_simulated_teacher_fills_the_file_to_the_count(workdir: Path) -> None:
+    app = WorkbenchApp(workdir)
+    async with app.run_test() as pilot:
+        await pilot.press("f2")
+        fill(app, {"teach-demos": "1", "teach-out": "sim.hdf5"})
+        await pilot.press("ctrl+t")
+        await wait_for_job(pilot, "teach")
+        reader = open_dataset(workdir / "sim.hdf5")
+        assert reader.num_episodes == 1 and reader.meta.teacher == "simulated"
+        assert text_of(app, "#teach .status").startswith("simulated teacher: 1 demos saved")

@@ -1,0 +1,134 @@
+"""The Collect tab: PvP collection with a live progress bar, watchable in the browser."""
+
+from __future__ import annotations
+
+from textual.app import ComposeResult
+from textual.binding import Binding
+from textual.containers import Horizontal, Vertical
+from textual.widgets import Checkbox, Input, Label, ProgressBar, Select, Static
+
+from pvp.collection.config import ABLATIONS, CollectionConfig
+from pvp.collection.run import MAX_EPISODES
+from pvp.errors import ConfigError
+from pvp.sim.config import TASKS
+from workbench.tui.collect_work import (
+    CollectProgress,
+    CollectSettings,
+    WatchStarted,
+    run_collection,
+)
+from workbench.tui.forms import (
+    FieldError,
+    check_dataset_out,
+    field_row,
+    parse_int,
+    parse_path,
+    text_input,
+)
+from workbench.tui.jobs import Job, JobOutcome
+from workbench.tui.pane import WorkPane
+
+
+def _select(field: str, values: tuple[str, ...], value: str) -> Select:
+    return Select([(v, v) for v in values], value=value, allow_blank=False, compact=True, id=field)
+
+
+class CollectPane(WorkPane):
+    """The collection's settings, ctrl+r to start it, Esc to stop it between cycles."""
+
+    BINDINGS = [Binding("ctrl+r", "collect", "Collect", tooltip="Start PvP collection")]
+
+    def __init__(self) -> None:
+        super().__init__("Collect", "f3", id="collect")
+        self.last: CollectProgress | None = None
+        self.out = None
+
+    def compose(self) -> ComposeResult:
+        with Horizontal(classes="columns"):
+            with Vertical(classes="form"):
+                yield field_row("Out", text_input("collect-out", "data/pvp.hdf5", "file.hdf5"))
+                yield field_row("Episodes", text_input("collect-episodes", "32"))
+                yield field_row("Ablation", _select("collect-ablation", ABLATIONS, "ccg+tr"))
+                yield field_row("Task", _select("collect-task", TASKS, "dishrack"))
+                yield field_row("Query", text_input("collect-query", "", "plates / objects"))
+                yield field_row("Seed", text_input("collect-seed", "0"))
+                with Horizontal(classes="field-row"):
+                    yield Label("", classes="field-label")
+                    yield Checkbox("noise", False, compact=True, id="collect-noise")
+                    yield Checkbox("resume", False, compact=True, id="collect-resume")
+                with Horizontal(classes="field-row"):
+                    yield Label("", classes="field-label")
+                    yield Checkbox("watch, port", False, compact=True, id="collect-watch")
+                    yield Input("8081", compact=True, id="collect-port", classes="port")
+                yield Static("", classes="form-error")
+                yield Static("ctrl+r starts the collection", classes="status")
+            with Vertical(classes="side"):
+                yield ProgressBar(total=1, show_eta=False, id="collect-progress")
+                yield Static("", id="collect-stats")
+
+    # ----- form --------------------------------------------------------------------------------
+    def read_form(self) -> CollectSettings:
+        """The settings, or a :class:`FieldError` naming the bad field."""
+        value = lambda name: self.query_one(f"#collect-{name}", Input).value  # noqa: E731
+        choice = lambda name: str(self.query_one(f"#collect-{name}", Select).value)  # noqa: E731
+        checked = lambda name: self.query_one(f"#collect-{name}", Checkbox).value  # noqa: E731
+        out = parse_path("collect-out", value("out"), "out", self.app.workdir, ".hdf5")
+        check_dataset_out("collect-out", out, checked("resume"))
+        episodes = parse_int("collect-episodes", value("episodes"), "episodes", 1, MAX_EPISODES)
+        seed = parse_int("collect-seed", value("seed"), "seed", 0, 2**31 - 1)
+        port = parse_int("collect-port", value("port"), "port", 1, 65535)
+        try:
+            config = CollectionConfig(
+                task=choice("task"),
+                ablation=choice("ablation"),
+                query=value("query").strip(),
+                noise=checked("noise"),
+                seed=seed,
+            )
+        except ConfigError as exc:
+            raise FieldError("collect-query", str(exc)) from None
+        return CollectSettings(
+            config, episodes, out, checked("resume"), port if checked("watch") else None
+        )
+
+    # ----- actions -----------------------------------------------------------------------------
+    def action_collect(self) -> None:
+        """Start the collection on a worker thread."""
+        try:
+            settings = self.read_form()
+        except FieldError as exc:
+            self.form_error(exc)
+            return
+        self.clear_form_error()
+        settings.out.parent.mkdir(parents=True, exist_ok=True)
+        self.out, self.last = settings.out, None
+        bar = self.query_one("#collect-progress", ProgressBar)
+        bar.update(total=settings.episodes, progress=0)
+        self.query_one("#collect-stats", Static).update("planning the first grasp")
+        title = f"collect {settings.episodes} episodes"
+        self.start_job(title, lambda job: run_collection(job, settings))
+
+    def show_progress(self, update: object) -> None:
+        if isinstance(update, WatchStarted):
+            self.set_status(f"watch at {update.url}")
+        elif isinstance(update, CollectProgress):
+            self.last = update
+            self.query_one("#collect-progress", ProgressBar).update(progress=update.episodes)
+            self.query_one("#collect-stats", Static).update(
+                f"{update.episodes}/{update.wanted} episodes\n"
+                f"interventions {update.interventions}\n"
+                f"regrasps {update.regrasps}\n"
+                f"misses {update.misses}\n"
+                f"{update.per_minute:.1f} episodes/min"
+            )
+
+    def job_finished(self, job: Job, outcome: JobOutcome) -> None:
+        done = outcome.value if isinstance(outcome.value, CollectProgress) else self.last
+        held = f"{done.episodes} episodes" if done is not None else "the episodes finished"
+        if outcome.status == "done":
+            self.set_status(f"done: {self.out} holds {held}")
+            self.app.notify(f"{self.out} holds {held}", title="Collection finished")
+        elif outcome.status == "cancelled":
+            self.set_status(f"cancelled: {self.out} keeps {held}")
+            self.app.notify(f"{self.out} keeps {held}", title="Collection cancelled")
+        self.app.datasets_changed()

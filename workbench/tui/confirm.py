@@ -1,0 +1,40 @@
+"""The question asked before quitting while work is running."""
+
+from __future__ import annotations
+
+from textual.app import ComposeResult
+from textual.binding import Binding
+from textual.containers import Horizontal, Vertical
+from textual.screen import ModalScreen
+from textual.widgets import Button, Static
+
+
+class ConfirmQuit(ModalScreen[bool]):
+    """Lists the running jobs; dismisses with True to stop them and quit."""
+
+    BINDINGS = [
+        Binding("y", "answer(True)", "Stop and quit"),
+        Binding("n,escape", "answer(False)", "Keep working"),
+    ]
+
+    def __init__(self, running: list[str]) -> None:
+        super().__init__()
+        self.running = running
+
+    def compose(self) -> ComposeResult:
+        lines = "\n".join(f"  - {title}" for title in self.running)
+        with Vertical(id="confirm"):
+            yield Static(f"Still running:\n{lines}\n\nStop them (finished work is kept) and quit?")
+            with Horizontal(id="confirm-buttons"):
+                yield Button("Stop and quit (y)", variant="error", id="confirm-yes")
+                yield Button("Keep working (n)", variant="primary", id="confirm-no")
+
+    def on_mount(self) -> None:
+        self.query_one("#confirm-no", Button).focus()
+
+    def on_button_pressed(self, event: Button.Pressed) -> None:
+        self.dismiss(event.button.id == "confirm-yes")
+
+    def action_answer(self, yes: bool) -> None:
+        """Close the question with the answer."""
+        self.dismiss(yes)

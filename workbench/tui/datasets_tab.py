@@ -1,0 +1,105 @@
+"""The Datasets tab: the dataset files under the working folder and a histogram of lengths."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from textual import work
+from textual.app import ComposeResult
+from textual.binding import Binding
+from textual.containers import Vertical
+from textual.widgets import DataTable, Static
+from textual.worker import get_current_worker
+from textual_plotext import PlotextPlot
+
+from workbench.tui.datasets_work import DatasetRow, scan
+from workbench.tui.pane import WorkPane
+
+COLUMNS = ("file", "source", "teacher", "episodes", "length", "interv.")
+
+
+def _relative(path: Path, root: Path) -> str:
+    try:
+        return str(path.relative_to(root))
+    except ValueError:
+        return str(path)
+
+
+class DatasetsPane(WorkPane):
+    """Every dataset under the working folder; the highlighted one's length histogram."""
+
+    BINDINGS = [Binding("ctrl+r", "refresh", "Refresh", tooltip="Scan the working folder")]
+
+    def __init__(self) -> None:
+        super().__init__("Datasets", "f4", id="datasets")
+        self.rows: dict[str, DatasetRow] = {}
+        self.drawn: DatasetRow | None = None
+
+    def compose(self) -> ComposeResult:
+        with Vertical():
+            yield DataTable(id="datasets-table", cursor_type="row", zebra_stripes=True)
+            yield PlotextPlot(id="datasets-histogram")
+            yield Static("", classes="form-error")
+            yield Static("", classes="status")
+
+    def on_mount(self) -> None:
+        self.query_one("#datasets-table", DataTable).add_columns(*COLUMNS)
+        self.action_refresh()
+
+    def action_refresh(self) -> None:
+        """Scan the working folder again (on a worker thread)."""
+        self.set_status(f"scanning {self.app.workdir}")
+        self._scan(self.app.workdir)
+
+    @work(thread=True, exclusive=True, group="datasets-scan", exit_on_error=False)
+    def _scan(self, root: Path) -> None:
+        rows = scan(root)
+        if not get_current_worker().is_cancelled:
+            self.app.call_from_thread(self._show, rows)
+
+    def _show(self, rows: list[DatasetRow]) -> None:
+        table = self.query_one("#datasets-table", DataTable)
+        highlighted = self._highlighted_key()
+        table.clear()
+        self.rows = {}
+        root = self.app.workdir
+        for row in rows:
+            key = str(row.path)
+            self.rows[key] = row
+            table.add_row(
+                _relative(row.path, root),
+                row.source,
+                row.teacher,
+                f"{row.episodes}" + (f" ({row.unplaced} unpl.)" if row.unplaced else ""),
+                f"{row.length_mean:.1f} ± {row.length_std:.1f}",
+                str(row.interventions),
+                key=key,
+            )
+        if highlighted in self.rows:
+            table.move_cursor(row=table.get_row_index(highlighted))
+        self.set_status(f"{len(rows)} datasets under {root}; ctrl+r rescans")
+        self._draw(self.rows.get(self._highlighted_key() or ""))
+
+    def _highlighted_key(self) -> str | None:
+        table = self.query_one("#datasets-table", DataTable)
+        if table.row_count == 0:
+            return None
+        return table.coordinate_to_cell_key(table.cursor_coordinate).row_key.value
+
+    def on_data_table_row_highlighted(self, event: DataTable.RowHighlighted) -> None:
+        self._draw(self.rows.get(event.row_key.value or ""))
+
+    def _draw(self, row: DatasetRow | None) -> None:
+        self.drawn = row
+        plot = self.query_one("#datasets-histogram", PlotextPlot)
+        plt = plot.plt
+        plt.clear_data()
+        plt.clear_figure()
+        if row is None or not row.lengths:
+            plt.title("no placed demos" if row is not None else "no dataset selected")
+        else:
+            bins = max(1, min(20, len(set(row.lengths))))
+            plt.hist(list(row.lengths), bins=bins)
+            plt.title(f"{row.path.name}: lengths of {len(row.lengths)} placed demos")
+            plt.xlabel("steps")
+        plot.refresh()

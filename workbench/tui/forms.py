@@ -1,0 +1,112 @@
+"""Reading the app's forms: every field parsed and checked before any work starts.
+
+Parsing is separate from the widgets so each rule is tested on its own. A bad field raises
+:class:`FieldError`, which names the field; the form marks that input and shows the message.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from textual.containers import Horizontal
+from textual.widget import Widget
+from textual.widgets import Input, Label
+
+from pvp.errors import ConfigError
+
+
+class FieldError(ConfigError):
+    """A form field holds a value that cannot be used.
+
+    Attributes:
+        field: The id of the input to mark.
+    """
+
+    def __init__(self, field: str, message: str) -> None:
+        super().__init__(message)
+        self.field = field
+
+
+def parse_int(field: str, text: str, label: str, lo: int, hi: int) -> int:
+    """An integer in ``[lo, hi]`` from a text field.
+
+    Raises:
+        FieldError: Not an integer, or out of range.
+    """
+    text = text.strip()
+    try:
+        value = int(text)
+    except ValueError:
+        raise FieldError(field, f"{label} must be a whole number, got {text!r}") from None
+    if not lo <= value <= hi:
+        if lo == 1:
+            raise FieldError(field, f"{label} must be a positive integer up to {hi}, got {value}")
+        raise FieldError(field, f"{label} must be in [{lo}, {hi}], got {value}")
+    return value
+
+
+def parse_sizes(field: str, text: str, label: str = "sizes", hi: int = 100_000) -> tuple[int, ...]:
+    """Distinct positive integers separated by commas ("8,16,32"), in increasing order.
+
+    Raises:
+        FieldError: Empty, a part that is not a positive integer, or a repeated size.
+    """
+    parts = [p.strip() for p in text.split(",") if p.strip()]
+    if not parts:
+        raise FieldError(field, f"{label}: give one or more sizes separated by commas, e.g. 8,16")
+    sizes = []
+    for part in parts:
+        if not part.isdigit() or not 1 <= int(part) <= hi:
+            raise FieldError(
+                field, f"{label}: {part!r} is not a positive integer up to {hi} (e.g. 8,16,32)"
+            )
+        sizes.append(int(part))
+    if len(set(sizes)) != len(sizes):
+        raise FieldError(field, f"{label}: each size once, got {text.strip()!r}")
+    return tuple(sorted(sizes))
+
+
+def parse_path(field: str, text: str, label: str, root: Path, suffix: str = "") -> Path:
+    """A path from a text field, relative to ``root`` unless absolute.
+
+    Args:
+        field: Input id.
+        text: The field's text.
+        label: Name of the field in the message.
+        root: The app's working folder.
+        suffix: Required file ending (".hdf5"), or "" for a folder.
+
+    Raises:
+        FieldError: Empty, or without the required ending.
+    """
+    text = text.strip()
+    if not text:
+        raise FieldError(field, f"{label} is empty; give a path")
+    path = Path(text).expanduser()
+    if suffix and path.suffix != suffix:
+        raise FieldError(field, f"{label} must end in {suffix}, got {text!r}")
+    return path if path.is_absolute() else root / path
+
+
+def field_row(label: str, widget: Widget) -> Horizontal:
+    """One line of a form: a fixed-width label and its input."""
+    return Horizontal(Label(label, classes="field-label"), widget, classes="field-row")
+
+
+def text_input(field: str, value: str, placeholder: str = "") -> Input:
+    """A one-line text input as every form uses it."""
+    return Input(value, placeholder=placeholder, id=field, compact=True, select_on_focus=False)
+
+
+def check_dataset_out(field: str, path: Path, resume: bool) -> None:
+    """Refuse a dataset path that is a folder, or an existing file unless resuming it.
+
+    Raises:
+        FieldError: With the fix in its message.
+    """
+    if path.is_dir():
+        raise FieldError(field, f"{path} is a folder; give a file such as data/demos.hdf5")
+    if path.exists() and not resume:
+        raise FieldError(
+            field, f"{path} already exists; tick Resume to append to it or choose another file"
+        )

@@ -1,0 +1,157 @@
+"""The Scene tab: pick a task and rack variant, see its objects, render a preview to files."""
+
+from __future__ import annotations
+
+from rich.text import Text
+from textual import on, work
+from textual.app import ComposeResult
+from textual.binding import Binding
+from textual.containers import Horizontal, Vertical
+from textual.widgets import Checkbox, DataTable, Input, Select, Static
+
+from pvp.errors import PvpError
+from pvp.sim.config import TASKS
+from workbench.tui.forms import FieldError, field_row, parse_int, parse_path, text_input
+from workbench.tui.jobs import Job, JobOutcome
+from workbench.tui.pane import WorkPane
+from workbench.tui.scene_work import PreviewSettings, SceneObjectRow, list_objects, render_preview
+
+MAX_SLOTS = 64
+
+
+def _colour(name: str, rgba: tuple[float, float, float, float]) -> Text:
+    r, g, b = (int(255 * c) for c in rgba[:3])
+    return Text.assemble(("■ ", f"rgb({r},{g},{b})"), name)
+
+
+class ScenePane(WorkPane):
+    """Task, slots and held plate; the object list; ctrl+r renders the preview files."""
+
+    BINDINGS = [
+        Binding("ctrl+r", "render", "Render preview", tooltip="Render every camera to files"),
+    ]
+
+    def __init__(self) -> None:
+        super().__init__("Scene", "f1", id="scene")
+        self.objects: tuple[SceneObjectRow, ...] = ()
+
+    def compose(self) -> ComposeResult:
+        with Horizontal(classes="columns"):
+            with Vertical(classes="form"):
+                yield field_row(
+                    "Task",
+                    Select(
+                        [(t, t) for t in TASKS],
+                        value="dishrack",
+                        allow_blank=False,
+                        compact=True,
+                        id="scene-task",
+                    ),
+                )
+                yield field_row("Slots", text_input("scene-slots", "10", "rack slots"))
+                yield field_row(
+                    "Plate", Select([], prompt="first plate", compact=True, id="scene-plate")
+                )
+                yield field_row(
+                    "", Checkbox("hold the plate", True, compact=True, id="scene-grasp")
+                )
+                yield field_row("Seed", text_input("scene-seed", "0"))
+                yield field_row("Out", text_input("scene-out", "scene_preview", "folder"))
+                yield Static("", classes="form-error")
+                yield Static("ctrl+r renders the preview", classes="status")
+            with Vertical(classes="side"):
+                yield DataTable(id="scene-objects", cursor_type="row", zebra_stripes=True)
+
+    def on_mount(self) -> None:
+        table = self.query_one("#scene-objects", DataTable)
+        table.add_columns("object", "category", "colour")
+        self.refresh_objects()
+
+    # ----- the object list -------------------------------------------------------------------
+    def _slots(self) -> int | None:
+        task = self.query_one("#scene-task", Select).value
+        return (
+            parse_int(
+                "scene-slots", self.query_one("#scene-slots", Input).value, "slots", 1, MAX_SLOTS
+            )
+            if task == "dishrack"
+            else None
+        )
+
+    @on(Select.Changed, "#scene-task")
+    def _task_changed(self, event: Select.Changed) -> None:
+        dishrack = event.value == "dishrack"
+        self.query_one("#scene-slots", Input).disabled = not dishrack
+        self.refresh_objects()
+
+    @on(Input.Submitted, "#scene-slots")
+    @on(Input.Blurred, "#scene-slots")
+    def _slots_done(self) -> None:
+        self.refresh_objects()
+
+    def refresh_objects(self) -> None:
+        """List the objects of the chosen variant (built on a worker thread)."""
+        task = str(self.query_one("#scene-task", Select).value)
+        try:
+            slots = self._slots()
+        except FieldError as exc:
+            self.form_error(exc)
+            return
+        self._list(task, slots)
+
+    @work(thread=True, exclusive=True, group="scene-objects", exit_on_error=False)
+    def _list(self, task: str, slots: int | None) -> None:
+        try:
+            objects = list_objects(task, slots)
+        except PvpError as exc:
+            self.app.call_from_thread(self.form_error, FieldError("scene-slots", str(exc)))
+            return
+        self.app.call_from_thread(self._show_objects, objects)
+
+    def _show_objects(self, objects: tuple[SceneObjectRow, ...]) -> None:
+        self.objects = objects
+        table = self.query_one("#scene-objects", DataTable)
+        table.clear()
+        for o in objects:
+            table.add_row(o.name, o.category, _colour(o.colour, o.rgba), key=o.name)
+        plates = [o.name for o in objects if o.category == "plate"]
+        select = self.query_one("#scene-plate", Select)
+        keep = select.value if select.value in plates else Select.NULL
+        select.set_options([(p, p) for p in plates])
+        select.value = keep
+        select.disabled = not plates
+
+    # ----- rendering ---------------------------------------------------------------------------
+    def read_form(self) -> PreviewSettings:
+        """The preview settings, or a :class:`FieldError` naming the bad field."""
+        plate = self.query_one("#scene-plate", Select).value
+        return PreviewSettings(
+            task=str(self.query_one("#scene-task", Select).value),
+            slots=self._slots(),
+            plate=None if plate is Select.NULL else str(plate),
+            grasp=self.query_one("#scene-grasp", Checkbox).value,
+            seed=parse_int(
+                "scene-seed", self.query_one("#scene-seed", Input).value, "seed", 0, 2**31 - 1
+            ),
+            out=parse_path(
+                "scene-out", self.query_one("#scene-out", Input).value, "out", self.app.workdir
+            ),
+        )
+
+    def action_render(self) -> None:
+        """Render the preview files on a worker thread."""
+        try:
+            settings = self.read_form()
+        except FieldError as exc:
+            self.form_error(exc)
+            return
+        self.clear_form_error()
+        self.start_job(f"render {settings.task} preview", lambda job: render_preview(settings))
+
+    def job_finished(self, job: Job, outcome: JobOutcome) -> None:
+        if outcome.status == "done":
+            folder = outcome.value.parent
+            self.set_status(f"preview: {outcome.value}\n(all images and objects.json in {folder})")
+            self.app.notify(f"wrote the preview to {folder}", title="Scene")
+        elif outcome.status == "cancelled":
+            self.set_status("render cancelled; nothing written")

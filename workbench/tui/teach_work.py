@@ -1,0 +1,141 @@
+"""The Teach tab's work: the browser teach view and the simulated teacher, each on its thread."""
+
+from __future__ import annotations
+
+import argparse
+from dataclasses import dataclass
+from pathlib import Path
+
+from pvp.dataset import DatasetMeta
+from workbench.commands import TeachCommand
+from workbench.teach_app import TeachApp
+from workbench.tui.jobs import Job
+
+TASK = "dishrack"  # the teach view's only scene, as for ``pvp-workbench teach``
+
+
+@dataclass(frozen=True)
+class TeachSettings:
+    """What the Teach tab starts.
+
+    Attributes:
+        out: Dataset file the demos go to.
+        host: Address the browser view binds (loopback).
+        port: Its port.
+        resume: Append to an existing ``out``.
+        seed: Seed of the resets' clearance noise (and of the simulated teacher).
+        demos: Demos the file should hold after a simulated-teacher run.
+    """
+
+    out: Path
+    host: str
+    port: int
+    resume: bool
+    seed: int
+    demos: int
+
+
+@dataclass(frozen=True)
+class ViewStarted:
+    """The browser view is up: its URL and the app behind it (read for the status)."""
+
+    url: str
+    app: CountingTeachApp
+
+
+@dataclass(frozen=True)
+class TeachResult:
+    """How a teaching job ended: demos written (and, for the view, dropped)."""
+
+    saved: int
+    discarded: int
+    failed: int = 0
+
+
+@dataclass(frozen=True)
+class TeacherProgress:
+    """The simulated teacher after an attempt."""
+
+    in_file: int
+    wanted: int
+    failed: int
+
+
+def teach_meta(teacher: str, seed: int) -> DatasetMeta:
+    """The dataset settings ``pvp-workbench teach`` writes (so either can resume the file)."""
+    from workbench.cli.teach import _config
+
+    config = _config(argparse.Namespace(task=TASK, seed=seed), teacher)
+    return DatasetMeta("kinesthetic", teacher, TASK, False, seed, config)
+
+
+class CountingTeachApp(TeachApp):
+    """The teach app, also counting the demos a person dropped (Discard, a reset, too short).
+
+    A demo is in hand while recording or while an unplaced one waits for a second save; a
+    command that leaves no demo in hand without a new save dropped it.
+    """
+
+    discarded = 0
+
+    def _in_hand(self) -> tuple[bool, bool]:
+        session = self.session
+        return (session is not None and session.recording, self.unconfirmed is not None)
+
+    def apply(self, cmd: TeachCommand) -> None:
+        recording, waiting = self._in_hand()
+        saved = self.saved
+        super().apply(cmd)
+        if self.saved != saved:
+            return
+        still_recording, still_waiting = self._in_hand()
+        dropped_waiting = waiting and not still_waiting
+        dropped_recording = recording and not still_recording and not still_waiting
+        if dropped_waiting or dropped_recording:
+            self.discarded += 1
+
+
+def run_teach_view(job: Job, settings: TeachSettings) -> TeachResult:
+    """Serve the teach view until the job is cancelled; demos are saved as the person saves."""
+    from pvp.sim.scene import build_scene
+    from workbench.server import server_on_loopback, stop_server
+    from workbench.teach_view import TeachView
+
+    scene = build_scene()
+    plates = [n for n, o in scene.objects.items() if o.category == "plate"]
+    server = server_on_loopback(settings.host, settings.port)  # a taken port fails here
+    try:
+        tcp = scene.tcp_pose()
+        slots = [s.name for s in scene.slots]
+        view = TeachView(server, scene.model, plates, slots, tcp_position=tcp[:3, 3])
+        meta = teach_meta("human", settings.seed)
+        app = CountingTeachApp(scene, view, settings.out, meta, settings.resume, settings.seed)
+        job.report(ViewStarted(f"http://{settings.host}:{server.get_port()}", app))
+        app.run(job.stop)  # returns once the job is cancelled
+        if app.error is not None:
+            raise app.error
+        return TeachResult(app.saved, app.discarded)
+    finally:
+        stop_server(server)
+
+
+def run_simulated_teacher(job: Job, settings: TeachSettings) -> TeachResult:
+    """Let the simulated teacher record demos until the file holds ``settings.demos``."""
+    from pvp.dataset import DatasetWriter
+    from pvp.sim.robot import SimRobot
+    from pvp.sim.scene import build_scene
+    from teleop.simulated_teacher import collect_simulated
+
+    writer = DatasetWriter(settings.out, teach_meta("simulated", settings.seed), settings.resume)
+    before = writer.episodes
+    wanted = settings.demos - before
+    if wanted <= 0:
+        return TeachResult(0, 0)
+    robot = SimRobot(build_scene())
+    job.report(TeacherProgress(before, settings.demos, 0))
+
+    def on_attempt(saved: int, failed: int, _wanted: int) -> None:
+        job.report(TeacherProgress(before + saved, settings.demos, failed))
+
+    stats = collect_simulated(robot, writer, wanted, settings.seed + before, on_attempt=on_attempt)
+    return TeachResult(stats.saved, 0, stats.failed)
