@@ -87,8 +87,12 @@ async def test_a_key_after_switching_tabs_goes_to_the_new_tab(workdir: Path) -> 
     app = WorkbenchApp(workdir)
     async with app.run_test() as pilot:
         fill(app, {"collect-episodes": "0"})
-        # From the Scene tab straight to Collect: its ctrl+r, not Scene's, answers.
-        await pilot.press("f3", "ctrl+r")
+        await pilot.pause()
+        # From the Scene tab straight to Collect, both keys queued at once: Collect's ctrl+r,
+        # not Scene's, answers.
+        app.simulate_key("f3")
+        app.simulate_key("ctrl+r")
+        await pilot.pause()
         assert app.query_one("#scene").job is None
         assert "episodes must be" in str(app.query_one("#collect .form-error").render())
 

@@ -107,7 +107,7 @@ class WorkbenchApp(App[None]):
             return
         for widget in pane.query("*"):
             if widget.focusable:
-                widget.focus()
+                self.screen.set_focus(widget)  # now: Widget.focus() would wait for a later turn
                 return
 
     def action_toggle_log(self) -> None:
