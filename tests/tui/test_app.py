@@ -30,6 +30,7 @@ async def test_quitting_with_a_collection_running_asks_then_stops_it_cleanly(
 ) -> None:
     app = WorkbenchApp(workdir)
     async with app.run_test() as pilot:
+        await pilot.pause()  # the first tab settles before any key
         pane = app.query_one("#collect")
         await pilot.press("f3")
         fill(app, {"collect-episodes": "40"})
@@ -61,6 +62,7 @@ async def test_every_tab_fits_the_terminal_with_its_keys_in_the_footer(
 ) -> None:
     app = WorkbenchApp(workdir)
     async with app.run_test(size=size) as pilot:
+        await pilot.pause()  # the first tab settles before any key
         screen = app.screen.region
         footer = app.query_one(Footer).region
         log = app.query_one(LogPane).region
@@ -86,6 +88,7 @@ async def test_every_tab_fits_the_terminal_with_its_keys_in_the_footer(
 async def test_a_key_after_switching_tabs_goes_to_the_new_tab(workdir: Path) -> None:
     app = WorkbenchApp(workdir)
     async with app.run_test() as pilot:
+        await pilot.pause()  # the first tab settles before any key
         fill(app, {"collect-episodes": "0"})
         await pilot.pause()
         # From the Scene tab straight to Collect, both keys queued at once: Collect's ctrl+r,
@@ -103,6 +106,7 @@ async def test_every_tab_action_is_in_the_command_palette_and_runs_from_it(
 ) -> None:
     app = WorkbenchApp(workdir)
     async with app.run_test() as pilot:
+        await pilot.pause()  # the first tab settles before any key
         commands = {c.title: c for c in app.get_system_commands(app.screen)}
         for tab, action in MAIN_ACTION.items():
             name = app.query_one(f"#{tab}").tab_name
@@ -123,6 +127,7 @@ async def test_the_log_pane_shows_library_logs_and_hides_on_its_key(workdir: Pat
     before = list(root.handlers)
     app = WorkbenchApp(workdir)
     async with app.run_test() as pilot:
+        await pilot.pause()  # the first tab settles before any key
         pane = app.query_one(LogPane)
         logging.getLogger("pvp.collection").info("hello from the library")
         await wait_until(pilot, lambda: any("hello from" in s.text for s in pane.lines), "log")

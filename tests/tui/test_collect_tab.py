@@ -22,6 +22,7 @@ async def test_a_collection_started_in_the_ui_is_listed_with_its_statistics(
 ) -> None:
     app = WorkbenchApp(workdir)
     async with app.run_test(notifications=True) as pilot:
+        await pilot.pause()  # the first tab settles before any key
         await pilot.press("f3")
         fill(app, {"collect-episodes": "2", "collect-out": "data/pvp.hdf5"})
         await pilot.press("ctrl+r")
@@ -46,6 +47,7 @@ async def test_cancel_keeps_the_finished_episodes_and_the_ui_answers_while_it_ru
 ) -> None:
     app = WorkbenchApp(workdir)
     async with app.run_test(notifications=True) as pilot:
+        await pilot.pause()  # the first tab settles before any key
         pane = app.query_one("#collect")
         await pilot.press("f3")
         fill(app, {"collect-episodes": "40"})
@@ -67,7 +69,7 @@ async def test_cancel_keeps_the_finished_episodes_and_the_ui_answers_while_it_ru
         out = workdir / "data/pvp.hdf5"
         kept = open_dataset(out).num_episodes
         assert 1 <= kept < 40
-        assert f"cancelled: {out} keeps {kept} episodes" == text_of(app, "#collect .status")
+        assert text_of(app, "#collect .status") == f"cancelled: data/pvp.hdf5 keeps {kept} episodes"
 
         await pilot.press("f4")
         await wait_until(pilot, lambda: "data/pvp.hdf5" in _dataset_rows(app), "the listing")
@@ -83,6 +85,7 @@ async def test_cancel_keeps_the_finished_episodes_and_the_ui_answers_while_it_ru
 async def test_a_negative_episode_count_is_refused_in_the_form(workdir: Path) -> None:
     app = WorkbenchApp(workdir)
     async with app.run_test() as pilot:
+        await pilot.pause()  # the first tab settles before any key
         await pilot.press("f3")
         fill(app, {"collect-episodes": "-3"})
         await pilot.press("ctrl+r")

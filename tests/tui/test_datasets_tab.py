@@ -9,7 +9,7 @@ from textual.widgets import DataTable
 from textual_plotext import PlotextPlot
 
 from tests.policy.conftest import write_demos
-from tests.tui.conftest import drive, wait_until
+from tests.tui.conftest import drive, text_of, wait_until
 from workbench.tui.app import WorkbenchApp
 from workbench.tui.datasets_work import find_dataset_files, scan
 
@@ -42,6 +42,7 @@ async def test_the_table_lists_them_and_the_histogram_follows_the_cursor(tmp_pat
     _make_tree(tmp_path)
     app = WorkbenchApp(tmp_path)
     async with app.run_test(size=(100, 30)) as pilot:
+        await pilot.pause()  # the first tab settles before any key
         await pilot.press("f4")
         table = app.query_one("#datasets-table", DataTable)
         await wait_until(pilot, lambda: table.row_count == 2, "the listing")
@@ -55,3 +56,8 @@ async def test_the_table_lists_them_and_the_histogram_follows_the_cursor(tmp_pat
         await pilot.press("down")
         assert pane.drawn.path.name == "top.hdf5"
         assert "top.hdf5: lengths of 3 placed demos" in plot.plt.build()
+        # A rescan keeps the cursor where it was, and the histogram with it.
+        await pilot.press("ctrl+r")
+        await wait_until(pilot, lambda: "2 datasets" in text_of(app, "#datasets .status"), "scan")
+        await pilot.pause()
+        assert table.cursor_row == 1 and pane.drawn.path.name == "top.hdf5"

@@ -20,6 +20,7 @@ def _objects(app: WorkbenchApp) -> list[tuple[str, str]]:
 async def test_the_object_list_follows_the_task_and_the_preview_is_written(workdir: Path) -> None:
     app = WorkbenchApp(workdir)
     async with app.run_test() as pilot:
+        await pilot.pause()  # the first tab settles before any key
         await wait_until(pilot, lambda: len(_objects(app)) == 4, "the dish rack's plates")
         assert {c for _, c in _objects(app)} == {"plate"}
         app.query_one("#scene-task", Select).value = "table"
@@ -33,7 +34,7 @@ async def test_the_object_list_follows_the_task_and_the_preview_is_written(workd
         await pilot.press("ctrl+r")
         await wait_for_job(pilot, "scene")
         overview = workdir / "preview" / "overview.png"
-        assert text_of(app, "#scene .status").startswith(f"preview: {overview}")
+        assert text_of(app, "#scene .status").startswith("preview image:\npreview/overview.png")
         assert overview.stat().st_size > 0 and (workdir / "preview" / "wrist.png").exists()
         names = [o["name"] for o in json.loads((workdir / "preview/objects.json").read_text())]
         assert names == [name for name, _ in _objects(app)]
@@ -43,6 +44,7 @@ async def test_the_object_list_follows_the_task_and_the_preview_is_written(workd
 async def test_a_slot_count_that_does_not_parse_is_refused(workdir: Path) -> None:
     app = WorkbenchApp(workdir)
     async with app.run_test() as pilot:
+        await pilot.pause()  # the first tab settles before any key
         fill(app, {"scene-slots": "ten"})
         await pilot.press("ctrl+r")
         assert app.query_one("#scene").job is None

@@ -21,6 +21,7 @@ async def test_the_view_started_from_the_ui_serves_its_url_and_counts_a_discard(
     port = free_port()
     app = WorkbenchApp(workdir)
     async with app.run_test() as pilot:
+        await pilot.pause()  # the first tab settles before any key
         pane = app.query_one("#teach")
         await pilot.press("f2")
         fill(app, {"teach-port": str(port)})
@@ -54,6 +55,7 @@ async def test_a_taken_port_is_an_error_notification_and_the_tab_recovers(workdi
         port = taken.getsockname()[1]
         app = WorkbenchApp(workdir)
         async with app.run_test(notifications=True) as pilot:
+            await pilot.pause()  # the first tab settles before any key
             await pilot.press("f2")
             fill(app, {"teach-port": str(port)})
             await pilot.press("ctrl+r")
@@ -71,6 +73,7 @@ async def test_a_taken_port_is_an_error_notification_and_the_tab_recovers(workdi
 async def test_the_simulated_teacher_fills_the_file_to_the_count(workdir: Path) -> None:
     app = WorkbenchApp(workdir)
     async with app.run_test() as pilot:
+        await pilot.pause()  # the first tab settles before any key
         await pilot.press("f2")
         fill(app, {"teach-demos": "1", "teach-out": "sim.hdf5"})
         await pilot.press("ctrl+t")

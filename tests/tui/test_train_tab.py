@@ -17,6 +17,7 @@ async def test_a_sweep_trains_evaluates_and_tabulates_every_run(workdir: Path) -
     write_demos(workdir / "demos.hdf5", [6, 5, 7, 6, 5, 6, 6])
     app = WorkbenchApp(workdir)
     async with app.run_test() as pilot:
+        await pilot.pause()  # the first tab settles before any key
         await pilot.press("f5")
         app.query_one("#train-preset", Select).value = "ci"
         fill(
@@ -54,6 +55,7 @@ async def test_sizes_that_do_not_parse_are_refused_in_the_form(workdir: Path) ->
     write_demos(workdir / "demos.hdf5", [6, 5])
     app = WorkbenchApp(workdir)
     async with app.run_test() as pilot:
+        await pilot.pause()  # the first tab settles before any key
         await pilot.press("f5")
         fill(app, {"train-data": "demos.hdf5", "train-sizes": "8,abc"})
         await pilot.press("ctrl+r")

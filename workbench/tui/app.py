@@ -39,7 +39,7 @@ class WorkbenchApp(App[None]):
     """
 
     TITLE = "pvp-workbench"
-    CSS_PATH = "workbench.tcss"
+    CSS_PATH = Path(__file__).with_name("workbench.tcss")
     AUTO_FOCUS = None  # the focus goes into the tab on show (on_mount), not the first widget
     BINDINGS = [
         *(
@@ -54,15 +54,13 @@ class WorkbenchApp(App[None]):
         super().__init__()
         self.workdir = Path(workdir or Path.cwd()).resolve()
         self._capture: LogCapture | None = None
+        self._panes: list[WorkPane] = []
         self.stopping = False
 
     def compose(self) -> ComposeResult:
+        self._panes = [ScenePane(), TeachPane(), CollectPane(), DatasetsPane(), TrainPane()]
         with TabbedContent(id="tabs"):
-            yield ScenePane()
-            yield TeachPane()
-            yield CollectPane()
-            yield DatasetsPane()
-            yield TrainPane()
+            yield from self._panes
         yield LogPane()
         yield Footer()
 
@@ -83,7 +81,7 @@ class WorkbenchApp(App[None]):
     # ----- tabs ----------------------------------------------------------------------------------
     def panes(self) -> list[WorkPane]:
         """The tabs, in order."""
-        return list(self.query(WorkPane))
+        return list(self._panes)
 
     def active_pane(self) -> WorkPane:
         """The tab on show."""

@@ -19,10 +19,12 @@ from workbench.tui.collect_work import (
 )
 from workbench.tui.forms import (
     FieldError,
+    Tick,
     check_dataset_out,
     field_row,
     parse_int,
     parse_path,
+    shown_path,
     text_input,
 )
 from workbench.tui.jobs import Job, JobOutcome
@@ -54,11 +56,11 @@ class CollectPane(WorkPane):
                 yield field_row("Seed", text_input("collect-seed", "0"))
                 with Horizontal(classes="field-row"):
                     yield Label("", classes="field-label")
-                    yield Checkbox("noise", False, compact=True, id="collect-noise")
-                    yield Checkbox("resume", False, compact=True, id="collect-resume")
+                    yield Tick("noise", False, id="collect-noise")
+                    yield Tick("resume", False, id="collect-resume")
                 with Horizontal(classes="field-row"):
                     yield Label("", classes="field-label")
-                    yield Checkbox("watch, port", False, compact=True, id="collect-watch")
+                    yield Tick("watch, port", False, id="collect-watch")
                     yield Input("8081", compact=True, id="collect-port", classes="port")
                 yield Static("", classes="form-error")
                 yield Static("ctrl+r starts the collection", classes="status")
@@ -125,10 +127,11 @@ class CollectPane(WorkPane):
     def job_finished(self, job: Job, outcome: JobOutcome) -> None:
         done = outcome.value if isinstance(outcome.value, CollectProgress) else self.last
         held = f"{done.episodes} episodes" if done is not None else "the episodes finished"
+        out = shown_path(self.out, self.app.workdir)
         if outcome.status == "done":
-            self.set_status(f"done: {self.out} holds {held}")
+            self.set_status(f"done: {out} holds {held}")
             self.app.notify(f"{self.out} holds {held}", title="Collection finished")
         elif outcome.status == "cancelled":
-            self.set_status(f"cancelled: {self.out} keeps {held}")
+            self.set_status(f"cancelled: {out} keeps {held}")
             self.app.notify(f"{self.out} keeps {held}", title="Collection cancelled")
         self.app.datasets_changed()

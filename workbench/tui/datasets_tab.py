@@ -13,16 +13,10 @@ from textual.worker import get_current_worker
 from textual_plotext import PlotextPlot
 
 from workbench.tui.datasets_work import DatasetRow, scan
+from workbench.tui.forms import shown_path
 from workbench.tui.pane import WorkPane
 
 COLUMNS = ("file", "source", "teacher", "episodes", "length", "interv.")
-
-
-def _relative(path: Path, root: Path) -> str:
-    try:
-        return str(path.relative_to(root))
-    except ValueError:
-        return str(path)
 
 
 class DatasetsPane(WorkPane):
@@ -67,7 +61,7 @@ class DatasetsPane(WorkPane):
             key = str(row.path)
             self.rows[key] = row
             table.add_row(
-                _relative(row.path, root),
+                shown_path(row.path, root),
                 row.source,
                 row.teacher,
                 f"{row.episodes}" + (f" ({row.unplaced} unpl.)" if row.unplaced else ""),

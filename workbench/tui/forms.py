@@ -10,7 +10,7 @@ from pathlib import Path
 
 from textual.containers import Horizontal
 from textual.widget import Widget
-from textual.widgets import Input, Label
+from textual.widgets import Checkbox, Input, Label
 
 from pvp.errors import ConfigError
 
@@ -88,6 +88,14 @@ def parse_path(field: str, text: str, label: str, root: Path, suffix: str = "") 
     return path if path.is_absolute() else root / path
 
 
+def shown_path(path: Path, root: Path) -> str:
+    """``path`` as a form shows it: relative to the working folder when inside it."""
+    try:
+        return str(Path(path).relative_to(root))
+    except ValueError:
+        return str(path)
+
+
 def field_row(label: str, widget: Widget) -> Horizontal:
     """One line of a form: a fixed-width label and its input."""
     return Horizontal(Label(label, classes="field-label"), widget, classes="field-row")
@@ -110,3 +118,14 @@ def check_dataset_out(field: str, path: Path, resume: bool) -> None:
         raise FieldError(
             field, f"{path} already exists; tick Resume to append to it or choose another file"
         )
+
+
+class Tick(Checkbox):
+    """A compact checkbox whose box is empty when off (Textual's shows an X either way)."""
+
+    @property
+    def BUTTON_INNER(self) -> str:  # noqa: D401 - overrides the class attribute
+        return "X" if self.value else " "
+
+    def __init__(self, label: str, value: bool, id: str) -> None:
+        super().__init__(label, value, compact=True, id=id)

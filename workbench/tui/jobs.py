@@ -92,6 +92,4 @@ def run_job(job: Job, work: Callable[[Job], Any]) -> JobOutcome:
     except Exception as exc:  # noqa: BLE001 - a fault in a job must not end the app
         log.exception("%s failed", job.title)
         return JobOutcome("failed", message=f"{type(exc).__name__}: {exc}")
-    if job.cancelled:  # cancelled after its last report: the work is complete all the same
-        log.info("%s: finished before the cancel took effect", job.title)
     return JobOutcome("done", value)

@@ -50,6 +50,7 @@ class WorkPane(TabPane):
         self.tab_key = key
         self.job: Job | None = None
         self._worker: Worker | None = None
+        self._refused: tuple[str, object] | None = None
 
     # ----- jobs ----------------------------------------------------------------------------------
     @property
@@ -100,6 +101,7 @@ class WorkPane(TabPane):
         event.stop()
         job, self.job, self._worker = self.job, None, None
         assert job is not None
+        log.info("%s: %s", outcome.status, job.title)
         if outcome.status == "failed":
             log.error("%s failed: %s", job.title, outcome.message)
             self.app.notify(outcome.message, title=f"{job.title} failed", severity="error")
@@ -141,8 +143,7 @@ class WorkPane(TabPane):
 
     def form_error(self, error: FieldError) -> None:
         """Mark the field, focus it and show the message under the form."""
-        for field in self.query(Input):
-            field.remove_class("-refused")
+        self.clear_form_error()
         try:
             bad = self.query_one(f"#{error.field}")
         except NoMatches:  # a message without a field of this tab is still shown
@@ -150,15 +151,19 @@ class WorkPane(TabPane):
         if bad is not None:
             bad.add_class("-refused")
             bad.focus()
+            self._refused = (error.field, getattr(bad, "value", None))
         self.query_one(".form-error", Static).update(str(error))
         log.info("form refused: %s", error)
 
     def clear_form_error(self) -> None:
         """Remove the marks and the message of a previous refusal."""
-        for field in self.query(Input):
+        for field in self.query(".-refused"):
             field.remove_class("-refused")
+        self._refused = None
         self.query_one(".form-error", Static).update("")
 
     def on_input_changed(self, event: Input.Changed) -> None:
-        if event.input.has_class("-refused"):
+        # Editing the refused value clears the refusal (a change queued before it does not).
+        refused = self._refused
+        if refused is not None and refused[0] == event.input.id and refused[1] != event.value:
             self.clear_form_error()

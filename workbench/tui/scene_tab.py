@@ -11,7 +11,15 @@ from textual.widgets import Checkbox, DataTable, Input, Select, Static
 
 from pvp.errors import PvpError
 from pvp.sim.config import TASKS
-from workbench.tui.forms import FieldError, field_row, parse_int, parse_path, text_input
+from workbench.tui.forms import (
+    FieldError,
+    Tick,
+    field_row,
+    parse_int,
+    parse_path,
+    shown_path,
+    text_input,
+)
 from workbench.tui.jobs import Job, JobOutcome
 from workbench.tui.pane import WorkPane
 from workbench.tui.scene_work import PreviewSettings, SceneObjectRow, list_objects, render_preview
@@ -52,9 +60,7 @@ class ScenePane(WorkPane):
                 yield field_row(
                     "Plate", Select([], prompt="first plate", compact=True, id="scene-plate")
                 )
-                yield field_row(
-                    "", Checkbox("hold the plate", True, compact=True, id="scene-grasp")
-                )
+                yield field_row("", Tick("hold the plate", True, id="scene-grasp"))
                 yield field_row("Seed", text_input("scene-seed", "0"))
                 yield field_row("Out", text_input("scene-out", "scene_preview", "folder"))
                 yield Static("", classes="form-error")
@@ -150,8 +156,11 @@ class ScenePane(WorkPane):
 
     def job_finished(self, job: Job, outcome: JobOutcome) -> None:
         if outcome.status == "done":
-            folder = outcome.value.parent
-            self.set_status(f"preview: {outcome.value}\n(all images and objects.json in {folder})")
-            self.app.notify(f"wrote the preview to {folder}", title="Scene")
+            image, root = outcome.value, self.app.workdir
+            self.set_status(
+                f"preview image:\n{shown_path(image, root)}\n"
+                f"(every camera and objects.json beside it)"
+            )
+            self.app.notify(f"wrote {image}", title="Scene preview")
         elif outcome.status == "cancelled":
             self.set_status("render cancelled; nothing written")

@@ -10,6 +10,7 @@ from textual.widgets import Checkbox, Input, ProgressBar, Static
 
 from workbench.tui.forms import (
     FieldError,
+    Tick,
     check_dataset_out,
     field_row,
     parse_int,
@@ -51,15 +52,14 @@ class TeachPane(WorkPane):
         with Horizontal(classes="columns"):
             with Vertical(classes="form"):
                 yield field_row("Out", text_input("teach-out", "data/human.hdf5", "file.hdf5"))
-                yield field_row(
-                    "", Checkbox("resume the file", False, compact=True, id="teach-resume")
-                )
+                yield field_row("", Tick("resume the file", False, id="teach-resume"))
                 yield field_row("Port", text_input("teach-port", "8080"))
                 yield field_row("Seed", text_input("teach-seed", "0"))
-                yield field_row("Sim demos", text_input("teach-demos", "8", "demos in the file"))
+                yield field_row("Demos", text_input("teach-demos", "8", "for ctrl+t"))
                 yield Static("", classes="form-error")
                 yield Static(
-                    "ctrl+r starts the browser view; ctrl+t runs the simulated teacher",
+                    "ctrl+r serves the browser view; ctrl+t has the simulated teacher "
+                    "record until the file holds Demos demos",
                     classes="status",
                 )
             with Vertical(classes="side"):
