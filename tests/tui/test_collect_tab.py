@@ -2,12 +2,15 @@
 
 from __future__ import annotations
 
+import urllib.request
 from pathlib import Path
 
-from textual.widgets import DataTable, Input, TabbedContent
+from textual.widgets import Checkbox, DataTable, Input, TabbedContent
 
 from pvp.dataset import open_dataset, summarize
 from tests.tui.conftest import drive, fill, messages, text_of, wait_for_job, wait_until
+from tests.workbench.conftest import free_port
+from workbench.server import port_is_free
 from workbench.tui.app import WorkbenchApp
 
 
@@ -17,17 +20,26 @@ def _dataset_rows(app: WorkbenchApp) -> dict[str, list]:
 
 
 @drive
-async def test_a_collection_started_in_the_ui_is_listed_with_its_statistics(
+async def test_a_watched_collection_started_in_the_ui_is_listed_with_its_statistics(
     workdir: Path,
 ) -> None:
     app = WorkbenchApp(workdir)
     async with app.run_test(notifications=True) as pilot:
         await pilot.pause()  # the first tab settles before any key
+        pane = app.query_one("#collect")
+        port = free_port()
         await pilot.press("f3")
         fill(app, {"collect-episodes": "2", "collect-out": "data/pvp.hdf5"})
+        fill(app, {"collect-port": str(port)})
+        app.query_one("#collect-watch", Checkbox).value = True
         await pilot.press("ctrl+r")
-        assert app.query_one("#collect").job is not None
+        assert pane.job is not None
+        await wait_until(pilot, lambda: pane.watch_url != "", "the watch view")
+        assert pane.watch_url == f"http://127.0.0.1:{port}"
+        with urllib.request.urlopen(pane.watch_url, timeout=30) as response:  # noqa: S310
+            assert response.status == 200
         await wait_for_job(pilot, "collect")
+        assert port_is_free("127.0.0.1", port)  # the view stopped with the collection
         out = workdir / "data/pvp.hdf5"
         assert "done" in text_of(app, "#collect .status")
         assert ("information", f"{out} holds 2 episodes") in messages(app)

@@ -62,6 +62,11 @@ async def test_sizes_that_do_not_parse_are_refused_in_the_form(workdir: Path) ->
         assert app.query_one("#train").job is None
         assert "'abc' is not a positive integer" in text_of(app, "#train .form-error")
         assert app.focused.id == "train-sizes"
+        fill(app, {"train-sizes": "2,3"})
+        await pilot.press("ctrl+r")
+        assert "size 3 is more than demos.hdf5 holds (2 placed demos)" in text_of(
+            app, "#train .form-error"
+        )
         fill(app, {"train-sizes": "8", "train-data": "missing.hdf5"})
         await pilot.press("ctrl+r")
         assert "collect or teach one first" in text_of(app, "#train .form-error")

@@ -44,6 +44,7 @@ class CollectPane(WorkPane):
         super().__init__("Collect", "f3", id="collect")
         self.last: CollectProgress | None = None
         self.out = None
+        self.watch_url = ""
 
     def compose(self) -> ComposeResult:
         with Horizontal(classes="columns"):
@@ -103,26 +104,31 @@ class CollectPane(WorkPane):
             return
         self.clear_form_error()
         settings.out.parent.mkdir(parents=True, exist_ok=True)
-        self.out, self.last = settings.out, None
+        self.out, self.last, self.watch_url = settings.out, None, ""
         bar = self.query_one("#collect-progress", ProgressBar)
         bar.update(total=settings.episodes, progress=0)
-        self.query_one("#collect-stats", Static).update("planning the first grasp")
+        watch = f"; watch at port {settings.watch_port}" if settings.watch_port else ""
+        self.query_one("#collect-stats", Static).update(f"planning the first grasp{watch}")
         title = f"collect {settings.episodes} episodes"
         self.start_job(title, lambda job: run_collection(job, settings))
 
     def show_progress(self, update: object) -> None:
         if isinstance(update, WatchStarted):
-            self.set_status(f"watch at {update.url}")
+            self.watch_url = update.url
         elif isinstance(update, CollectProgress):
             self.last = update
             self.query_one("#collect-progress", ProgressBar).update(progress=update.episodes)
+            watch = f"\nwatch at {self.watch_url}" if self.watch_url else ""
             self.query_one("#collect-stats", Static).update(
                 f"{update.episodes}/{update.wanted} episodes\n"
                 f"interventions {update.interventions}\n"
                 f"regrasps {update.regrasps}\n"
                 f"misses {update.misses}\n"
-                f"{update.per_minute:.1f} episodes/min"
+                f"{update.per_minute:.1f} episodes/min{watch}"
             )
+            if self.job is not None and not self.job.cancelled:
+                out = shown_path(self.out, self.app.workdir)
+                self.set_status(f"collecting into {out}; Esc stops after this cycle")
 
     def job_finished(self, job: Job, outcome: JobOutcome) -> None:
         done = outcome.value if isinstance(outcome.value, CollectProgress) else self.last

@@ -71,7 +71,8 @@ class DatasetsPane(WorkPane):
             )
         if highlighted in self.rows:
             table.move_cursor(row=table.get_row_index(highlighted))
-        self.set_status(f"{len(rows)} datasets under {root}; ctrl+r rescans")
+        count = f"{len(rows)} dataset" + ("" if len(rows) == 1 else "s")
+        self.set_status(f"{count} under {root}; ctrl+r rescans")
         self._draw(self.rows.get(self._highlighted_key() or ""))
 
     def _highlighted_key(self) -> str | None:

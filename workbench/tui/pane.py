@@ -116,10 +116,13 @@ class WorkPane(TabPane):
         return self.available(action)
 
     def available(self, action: str) -> bool:
-        """Whether ``action`` can run now (its key shows in the footer and the palette)."""
+        """Whether ``action`` can run now (its key shows in the footer and the palette).
+
+        By default Cancel while a job runs, every other action while none does.
+        """
         if action == "cancel":
             return self.job is not None
-        return True
+        return self.job is None
 
     def bindings(self) -> list[Binding]:
         """This tab's bindings, its own first, then those of the classes it derives from."""

@@ -18,6 +18,7 @@ from workbench.tui.forms import (
     parse_int,
     parse_path,
     parse_sizes,
+    shown_path,
     text_input,
 )
 from workbench.tui.jobs import Job, JobOutcome
@@ -25,6 +26,23 @@ from workbench.tui.pane import WorkPane
 from workbench.tui.train_work import RunFinished, SweepProgress, SweepRow, SweepSettings, run_sweep
 
 RESULT_COLUMNS = ("data", "N", "seed", "steps", "NLL", "placed")
+
+
+def _check_sizes(data, sizes: tuple[int, ...], shown: str) -> None:
+    """Refuse sizes larger than the placed demos the file holds (read from its metadata)."""
+    from pvp.dataset import open_dataset
+    from pvp.errors import DatasetError
+
+    try:
+        placed = len(open_dataset(data).placed_indices())
+    except DatasetError as exc:
+        raise FieldError("train-data", str(exc)) from None
+    if sizes[-1] > placed:
+        raise FieldError(
+            "train-sizes",
+            f"size {sizes[-1]} is more than {shown} holds ({placed} placed demos); "
+            "collect more or give smaller sizes",
+        )
 
 
 def _select(field: str, values: tuple[str, ...], value: str) -> Select:
@@ -75,9 +93,11 @@ class TrainPane(WorkPane):
         if not data.is_file():
             raise FieldError("train-data", f"{data} is not a file; collect or teach one first")
         steps_text = value("steps").strip()
+        sizes = parse_sizes("train-sizes", value("sizes"))
+        _check_sizes(data, sizes, shown_path(data, root))
         return SweepSettings(
             data=data,
-            sizes=parse_sizes("train-sizes", value("sizes")),
+            sizes=sizes,
             seeds=parse_int("train-seeds", value("seeds"), "seeds", 1, 100),
             preset=choice("preset"),
             policy=choice("policy"),
