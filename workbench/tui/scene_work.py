@@ -82,7 +82,7 @@ def render_preview(settings: PreviewSettings) -> Path:
     """
     import cv2
 
-    from pvp.sim.overview import render_overview
+    from pvp.render.overview import render_overview
     from pvp.sim.scene import build_scene
 
     config = scene_config(settings.task, settings.slots)

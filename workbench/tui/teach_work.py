@@ -69,6 +69,15 @@ def teach_meta(teacher: str, seed: int) -> DatasetMeta:
     return DatasetMeta("kinesthetic", teacher, TASK, False, seed, config)
 
 
+def teaching_streams(settings: TeachSettings):
+    """The run's teaching streams, as ``pvp-workbench teach`` draws them: a resumed file goes
+    on with fresh randomness derived from what it already holds."""
+    from pvp.seeding import SeedTree
+    from workbench.cli.teach import _written_so_far
+
+    return SeedTree(settings.seed).teaching(*_written_so_far(settings.out, settings.resume))
+
+
 class CountingTeachApp(TeachApp):
     """The teach app, also counting the demos a person dropped (Discard, a reset, too short).
 
@@ -109,7 +118,8 @@ def run_teach_view(job: Job, settings: TeachSettings) -> TeachResult:
         slots = [s.name for s in scene.slots]
         view = TeachView(server, scene.model, plates, slots, tcp_position=tcp[:3, 3])
         meta = teach_meta("human", settings.seed)
-        app = CountingTeachApp(scene, view, settings.out, meta, settings.resume, settings.seed)
+        streams = teaching_streams(settings)
+        app = CountingTeachApp(scene, view, settings.out, meta, settings.resume, streams)
         job.report(ViewStarted(f"http://{settings.host}:{server.get_port()}", app))
         app.run(job.stop)  # returns once the job is cancelled
         if app.error is not None:
@@ -122,20 +132,21 @@ def run_teach_view(job: Job, settings: TeachSettings) -> TeachResult:
 def run_simulated_teacher(job: Job, settings: TeachSettings) -> TeachResult:
     """Let the simulated teacher record demos until the file holds ``settings.demos``."""
     from pvp.dataset import DatasetWriter
-    from pvp.sim.robot import SimRobot
-    from pvp.sim.scene import build_scene
+    from pvp.seeding import SeedTree
     from teleop.simulated_teacher import collect_simulated
+    from teleop.start import teaching_collector
 
     writer = DatasetWriter(settings.out, teach_meta("simulated", settings.seed), settings.resume)
     before = writer.episodes
     wanted = settings.demos - before
     if wanted <= 0:
         return TeachResult(0, 0)
-    robot = SimRobot(build_scene())
+    streams = SeedTree(settings.seed).teaching(before, writer.interventions)
     job.report(TeacherProgress(before, settings.demos, 0))
 
     def on_attempt(saved: int, failed: int, _wanted: int) -> None:
         job.report(TeacherProgress(before + saved, settings.demos, failed))
 
-    stats = collect_simulated(robot, writer, wanted, settings.seed + before, on_attempt=on_attempt)
+    with teaching_collector(streams, TASK) as world:  # its cameras: made on this thread
+        stats = collect_simulated(world, writer, wanted, streams.teacher, on_attempt=on_attempt)
     return TeachResult(stats.saved, 0, stats.failed)
