@@ -8,7 +8,7 @@ from pathlib import Path
 from textual.widgets import DataTable, Select
 
 from tests.policy.conftest import write_demos
-from tests.tui.conftest import drive, fill, text_of, wait_for_job
+from tests.tui.conftest import drive, fill, text_of, wait_for_job, wait_until
 from workbench.tui.app import WorkbenchApp
 
 
@@ -48,6 +48,13 @@ async def test_a_sweep_trains_evaluates_and_tabulates_every_run(workdir: Path) -
             assert row[5] == f"{report['summary']['successes']}/1"  # the table shows eval.json
         bar = app.query_one("#train-progress")
         assert bar.progress == bar.total  # the bar covered the whole sweep
+
+    # A new session lists the same results, read back from the run folders.
+    again = WorkbenchApp(workdir)
+    async with again.run_test() as pilot:
+        table = again.query_one("#train-results", DataTable)
+        await wait_until(pilot, lambda: table.row_count == 2, "the earlier results")
+        assert [table.get_row_at(i) for i in range(2)] == rows
 
 
 @drive

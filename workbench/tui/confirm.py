@@ -6,7 +6,7 @@ from textual.app import ComposeResult
 from textual.binding import Binding
 from textual.containers import Horizontal, Vertical
 from textual.screen import ModalScreen
-from textual.widgets import Button, Static
+from textual.widgets import Button, Footer, Static
 
 
 class ConfirmQuit(ModalScreen[bool]):
@@ -28,6 +28,7 @@ class ConfirmQuit(ModalScreen[bool]):
             with Horizontal(id="confirm-buttons"):
                 yield Button("Stop and quit (y)", variant="error", id="confirm-yes")
                 yield Button("Keep working (n)", variant="primary", id="confirm-no")
+        yield Footer()
 
     def on_mount(self) -> None:
         self.query_one("#confirm-no", Button).focus()

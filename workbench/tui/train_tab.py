@@ -4,11 +4,14 @@ the results table and success against dataset size drawn in the terminal."""
 from __future__ import annotations
 
 from collections import defaultdict
+from pathlib import Path
 
+from textual import on, work
 from textual.app import ComposeResult
 from textual.binding import Binding
 from textual.containers import Horizontal, Vertical
 from textual.widgets import DataTable, Input, ProgressBar, Select, Static
+from textual.worker import get_current_worker
 from textual_plotext import PlotextPlot
 
 from pvp.policy.config import HEADS, PRESETS
@@ -23,7 +26,14 @@ from workbench.tui.forms import (
 )
 from workbench.tui.jobs import Job, JobOutcome
 from workbench.tui.pane import WorkPane
-from workbench.tui.train_work import RunFinished, SweepProgress, SweepRow, SweepSettings, run_sweep
+from workbench.tui.train_work import (
+    RunFinished,
+    SweepProgress,
+    SweepRow,
+    SweepSettings,
+    load_results,
+    run_sweep,
+)
 
 RESULT_COLUMNS = ("data", "N", "seed", "steps", "NLL", "placed")
 
@@ -82,6 +92,31 @@ class TrainPane(WorkPane):
     def on_mount(self) -> None:
         self.query_one("#train-results", DataTable).add_columns(*RESULT_COLUMNS)
         self._draw()
+        self.load_results()
+
+    def load_results(self) -> None:
+        """Show the policies already evaluated in the runs folder (read on a worker)."""
+        try:
+            runs = parse_path(
+                "train-runs", self.query_one("#train-runs", Input).value, "runs", self.app.workdir
+            )
+        except FieldError:
+            return
+        self._load(runs)
+
+    @work(thread=True, exclusive=True, group="train-results", exit_on_error=False)
+    def _load(self, runs: Path) -> None:
+        rows = load_results(runs)
+        if not get_current_worker().is_cancelled:
+            self.app.call_from_thread(self._show_loaded, rows)
+
+    def _show_loaded(self, rows: list[SweepRow]) -> None:
+        for row in rows:
+            self.add_result(row)
+
+    @on(Input.Submitted, "#train-runs")
+    def _runs_changed(self) -> None:
+        self.load_results()
 
     # ----- form --------------------------------------------------------------------------------
     def read_form(self) -> SweepSettings:
@@ -157,11 +192,16 @@ class TrainPane(WorkPane):
         by_label: dict[str, dict[int, list[float]]] = defaultdict(lambda: defaultdict(list))
         for row in self.results.values():
             by_label[row.label][row.demos].append(row.success_rate)
+        every_size = set()
         for label, sizes in sorted(by_label.items()):
             xs = sorted(sizes)
+            every_size.update(xs)
             plt.plot(xs, [sum(sizes[x]) / len(sizes[x]) for x in xs], marker="dot", label=label)
+        if every_size:
+            plt.xticks(sorted(every_size))
         plt.ylim(0, 1)
-        plt.xlabel("demos")
+        plt.yticks([0, 0.5, 1])
+        plt.xlabel("demos (mean success over seeds)")
         plot.refresh()
 
     def job_finished(self, job: Job, outcome: JobOutcome) -> None:

@@ -9,12 +9,15 @@ draws them), so their success rates compare pairwise. Each run folder ends up as
 from __future__ import annotations
 
 import dataclasses
+import logging
 import time
 from dataclasses import dataclass
 from pathlib import Path
 
 from pvp.policy.checkpoint import RunSpec
 from workbench.tui.jobs import Job
+
+log = logging.getLogger(__name__)
 
 EVAL_FILE = "eval.json"
 START_KIND = "rack"
@@ -225,14 +228,45 @@ def _evaluate(run: PlannedRun, starts, settings, count: _Counter, where: str) ->
     seconds = time.perf_counter() - t0
     write_eval_json(run.folder / EVAL_FILE, eval_json(run.folder, meta, settings, records, seconds))
     summary = summarize_rollouts(records)
+    return _row(run.folder, meta, summary.successes, summary.rollouts, summary.own_target)
+
+
+def _row(folder: Path, meta, successes: int, rollouts: int, own_target: int) -> SweepRow:
     return SweepRow(
-        label=Path(run.spec.data).name,
-        demos=run.spec.demos,
-        seed=run.spec.train.seed,
+        label=Path(meta.spec.data).name,
+        demos=meta.spec.demos,
+        seed=meta.spec.train.seed,
         steps=meta.step,
         train_nll=meta.train_loss[-1][1] if meta.train_loss else float("nan"),
-        successes=summary.successes,
-        rollouts=summary.rollouts,
-        own_target=summary.own_target,
-        folder=run.folder,
+        successes=successes,
+        rollouts=rollouts,
+        own_target=own_target,
+        folder=folder,
     )
+
+
+def load_results(runs: Path) -> list[SweepRow]:
+    """The evaluated policies already in a runs folder (each run folder's ``eval.json`` and
+    ``policy.json``), in folder order; folders that are not evaluated runs are skipped."""
+    import json
+
+    from pvp.errors import PvpError
+    from pvp.policy.checkpoint import read_meta
+
+    rows = []
+    for report in sorted(Path(runs).glob(f"*/{EVAL_FILE}")):
+        try:
+            summary = json.loads(report.read_text())["summary"]
+            meta = read_meta(report.parent)
+            rows.append(
+                _row(
+                    report.parent,
+                    meta,
+                    int(summary["successes"]),
+                    int(summary["rollouts"]),
+                    int(summary["own_target"]),
+                )
+            )
+        except (OSError, ValueError, KeyError, TypeError, PvpError) as exc:
+            log.info("results: %s left out (%s)", report.parent, exc)
+    return rows
