@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 from pathlib import Path
 
 from textual.widgets import DataTable, Select
@@ -50,3 +51,18 @@ async def test_a_slot_count_that_does_not_parse_is_refused(workdir: Path) -> Non
         assert app.query_one("#scene").job is None
         assert "slots must be a whole number, got 'ten'" in text_of(app, "#scene .form-error")
         assert not (workdir / "scene_preview").exists()
+
+
+@drive
+async def test_listed_objects_are_drawn_whole_at_once(workdir: Path) -> None:
+    app = WorkbenchApp(workdir)
+    async with app.run_test() as pilot:
+        pane = app.query_one("#scene")
+        await wait_until(pilot, lambda: len(pane.objects) == 4, "the dish rack's plates")
+        table = app.query_one("#scene-objects", DataTable)
+        table.clear(columns=True)
+        table.add_columns("object", "category", "colour")  # a table as first mounted
+        pane._show_objects(pane.objects)
+        screen = app.export_screenshot().replace("&#160;", " ")  # drawn now, before idle
+        for o in pane.objects:
+            assert re.search(rf">\s*{o.name}\s*<", screen), f"{o.name} is cut off"

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
 from textual import work
 from textual.app import ComposeResult
 from textual.binding import Binding
@@ -13,7 +14,7 @@ from textual.worker import get_current_worker
 from textual_plotext import PlotextPlot
 
 from workbench.tui.datasets_work import DatasetRow, scan
-from workbench.tui.forms import shown_path
+from workbench.tui.forms import fill_table, shown_path
 from workbench.tui.pane import WorkPane
 
 COLUMNS = ("file", "source", "teacher", "episodes", "length", "interv.")
@@ -37,7 +38,7 @@ class DatasetsPane(WorkPane):
             yield Static("", classes="status")
 
     def on_mount(self) -> None:
-        self.query_one("#datasets-table", DataTable).add_columns(*COLUMNS)
+        fill_table(self.query_one("#datasets-table", DataTable), COLUMNS, [])
         self.action_refresh()
 
     def action_refresh(self) -> None:
@@ -54,21 +55,23 @@ class DatasetsPane(WorkPane):
     def _show(self, rows: list[DatasetRow]) -> None:
         table = self.query_one("#datasets-table", DataTable)
         highlighted = self._highlighted_key()
-        table.clear()
-        self.rows = {}
         root = self.app.workdir
-        for row in rows:
-            key = str(row.path)
-            self.rows[key] = row
-            table.add_row(
-                shown_path(row.path, root),
-                row.source,
-                row.teacher,
-                f"{row.episodes}" + (f" ({row.unplaced} unpl.)" if row.unplaced else ""),
-                f"{row.length_mean:.1f} ± {row.length_std:.1f}",
-                str(row.interventions),
-                key=key,
+        self.rows = {str(row.path): row for row in rows}
+        cells = [
+            (
+                key,
+                (
+                    shown_path(row.path, root),
+                    row.source,
+                    row.teacher,
+                    f"{row.episodes}" + (f" ({row.unplaced} unpl.)" if row.unplaced else ""),
+                    f"{row.length_mean:.1f} ± {row.length_std:.1f}",
+                    str(row.interventions),
+                ),
             )
+            for key, row in self.rows.items()
+        ]
+        fill_table(table, COLUMNS, cells)
         if highlighted in self.rows:
             table.move_cursor(row=table.get_row_index(highlighted))
         count = f"{len(rows)} dataset" + ("" if len(rows) == 1 else "s")
@@ -95,6 +98,8 @@ class DatasetsPane(WorkPane):
         else:
             bins = max(1, min(20, len(set(row.lengths))))
             plt.hist(list(row.lengths), bins=bins)
+            tallest = int(np.histogram(row.lengths, bins=bins)[0].max())
+            plt.yticks(range(0, tallest + 1, max(1, tallest // 4)))
             plt.title(f"{row.path.name}: lengths of {len(row.lengths)} placed demos")
             plt.xlabel("steps")
         plot.refresh()

@@ -8,9 +8,10 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from rich.cells import cell_len
 from textual.containers import Horizontal
 from textual.widget import Widget
-from textual.widgets import Checkbox, Input, Label
+from textual.widgets import Checkbox, DataTable, Input, Label
 
 from pvp.errors import ConfigError
 
@@ -129,3 +130,24 @@ class Tick(Checkbox):
 
     def __init__(self, label: str, value: bool, id: str) -> None:
         super().__init__(label, value, compact=True, id=id)
+
+
+def fill_table(table: DataTable, columns: tuple[str, ...], rows: list[tuple[str, tuple]]) -> None:
+    """Replace a table's columns and rows; each column as wide as its widest cell.
+
+    Widths are set here, not measured by the table later: a table left to measure on its idle
+    turn can draw its first rows at the header's width and keep them so.
+
+    Args:
+        table: The table.
+        columns: Column labels.
+        rows: (key, cells) per row, cells as str or rich Text.
+    """
+    widths = [cell_len(label) for label in columns]
+    for _key, cells in rows:
+        widths = [max(w, cell_len(str(c))) for w, c in zip(widths, cells, strict=True)]
+    table.clear(columns=True)
+    for label, width in zip(columns, widths, strict=True):
+        table.add_column(label, width=width, key=label)
+    for key, cells in rows:
+        table.add_row(*cells, key=key)

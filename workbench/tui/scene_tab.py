@@ -15,6 +15,7 @@ from workbench.tui.forms import (
     FieldError,
     Tick,
     field_row,
+    fill_table,
     parse_int,
     parse_path,
     shown_path,
@@ -25,6 +26,7 @@ from workbench.tui.pane import WorkPane
 from workbench.tui.scene_work import PreviewSettings, SceneObjectRow, list_objects, render_preview
 
 MAX_SLOTS = 64
+OBJECT_COLUMNS = ("object", "category", "colour")
 
 
 def _colour(name: str, rgba: tuple[float, float, float, float]) -> Text:
@@ -69,8 +71,7 @@ class ScenePane(WorkPane):
                 yield DataTable(id="scene-objects", cursor_type="row", zebra_stripes=True)
 
     def on_mount(self) -> None:
-        table = self.query_one("#scene-objects", DataTable)
-        table.add_columns("object", "category", "colour")
+        fill_table(self.query_one("#scene-objects", DataTable), OBJECT_COLUMNS, [])
         self.refresh_objects()
 
     # ----- the object list -------------------------------------------------------------------
@@ -116,10 +117,8 @@ class ScenePane(WorkPane):
 
     def _show_objects(self, objects: tuple[SceneObjectRow, ...]) -> None:
         self.objects = objects
-        table = self.query_one("#scene-objects", DataTable)
-        table.clear()
-        for o in objects:
-            table.add_row(o.name, o.category, _colour(o.colour, o.rgba), key=o.name)
+        rows = [(o.name, (o.name, o.category, _colour(o.colour, o.rgba))) for o in objects]
+        fill_table(self.query_one("#scene-objects", DataTable), OBJECT_COLUMNS, rows)
         plates = [o.name for o in objects if o.category == "plate"]
         select = self.query_one("#scene-plate", Select)
         keep = select.value if select.value in plates else Select.NULL

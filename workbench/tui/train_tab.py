@@ -18,6 +18,7 @@ from pvp.policy.config import HEADS, PRESETS
 from workbench.tui.forms import (
     FieldError,
     field_row,
+    fill_table,
     parse_int,
     parse_path,
     parse_sizes,
@@ -90,7 +91,7 @@ class TrainPane(WorkPane):
                 yield PlotextPlot(id="train-chart")
 
     def on_mount(self) -> None:
-        self.query_one("#train-results", DataTable).add_columns(*RESULT_COLUMNS)
+        fill_table(self.query_one("#train-results", DataTable), RESULT_COLUMNS, [])
         self._draw()
         self.load_results()
 
@@ -167,20 +168,22 @@ class TrainPane(WorkPane):
 
     def add_result(self, row: SweepRow) -> None:
         """Show one evaluated policy in the table and the chart (a rerun replaces its row)."""
-        key = str(row.folder)
-        table = self.query_one("#train-results", DataTable)
-        cells = (
-            row.label,
-            str(row.demos),
-            str(row.seed),
-            str(row.steps),
-            f"{row.train_nll:.2f}",
-            f"{row.successes}/{row.rollouts}",
-        )
-        if key in self.results:
-            table.remove_row(key)
-        table.add_row(*cells, key=key)
-        self.results[key] = row
+        self.results[str(row.folder)] = row
+        cells = [
+            (
+                key,
+                (
+                    r.label,
+                    str(r.demos),
+                    str(r.seed),
+                    str(r.steps),
+                    f"{r.train_nll:.2f}",
+                    f"{r.successes}/{r.rollouts}",
+                ),
+            )
+            for key, r in self.results.items()
+        ]
+        fill_table(self.query_one("#train-results", DataTable), RESULT_COLUMNS, cells)
         self._draw()
 
     def _draw(self) -> None:
