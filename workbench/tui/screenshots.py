@@ -45,6 +45,7 @@ async def take(workdir: Path, out: Path) -> list[Path]:
 
     async with app.run_test(size=SIZE) as pilot:
         await _until(pilot, lambda: app.query_one("#scene").objects != ())
+        await pilot.pause(1.0)
         shot("scene")
 
         await pilot.press("f2")
