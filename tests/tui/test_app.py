@@ -116,9 +116,9 @@ async def test_every_tab_action_is_in_the_command_palette_and_runs_from_it(
         assert not any("Cancel" in t for t in commands)  # nothing runs, nothing to cancel
 
         commands["Train: Train and evaluate (ctrl+r)"].callback()  # no data yet: refused
-        await pilot.pause()
+        error = app.query_one("#train .form-error")
+        await wait_until(pilot, lambda: "collect or teach" in str(error.render()), "a refusal")
         assert app.query_one(TabbedContent).active == "train"
-        assert "collect or teach one first" in str(app.query_one("#train .form-error").render())
 
 
 @drive
