@@ -120,33 +120,3 @@ def format_failures(failures: list[tuple[str, CycleResult]]) -> str:
         why = result.reason.replace("|", "/")
         lines.append(f"| {ablation} | {result.cycle} | {result.object_name} | {why} |")
     return "\n".join(lines)
-
-
-def bar_chart(rows: list[AblationRow], width: int = 640, height: int = 420) -> np.ndarray:
-    """The failures per ablation as a bar chart, (H, W, 3) uint8 RGB (drawn with OpenCV)."""
-    import cv2
-
-    img = np.full((height, width, 3), 255, dtype=np.uint8)
-    left, right, top, bottom = 70, 30, 50, 60
-    top_value = max([r.failures for r in rows] + [0]) + 1  # headroom for the value labels
-    plot_h = height - top - bottom
-    slot = (width - left - right) / max(len(rows), 1)
-    colours = [(200, 80, 60), (230, 160, 40), (60, 140, 70)]
-    font = cv2.FONT_HERSHEY_SIMPLEX
-    cv2.putText(img, "Interventions per ablation", (left, 30), font, 0.7, (0, 0, 0), 2)
-    cv2.line(img, (left, top), (left, height - bottom), (0, 0, 0), 1)
-    cv2.line(img, (left, height - bottom), (width - right, height - bottom), (0, 0, 0), 1)
-    for k in range(top_value + 1):
-        if top_value > 10 and k % max(1, top_value // 5):
-            continue
-        y = int(height - bottom - plot_h * k / top_value)
-        cv2.putText(img, str(k), (left - 35, y + 5), font, 0.45, (0, 0, 0), 1)
-        cv2.line(img, (left - 4, y), (left, y), (0, 0, 0), 1)
-    for i, r in enumerate(rows):
-        x0 = int(left + slot * i + slot * 0.2)
-        x1 = int(left + slot * (i + 1) - slot * 0.2)
-        y0 = int(height - bottom - plot_h * r.failures / top_value)
-        cv2.rectangle(img, (x0, y0), (x1, height - bottom), colours[i % 3], -1)
-        cv2.putText(img, str(r.failures), (x0, max(y0 - 8, top)), font, 0.55, (0, 0, 0), 1)
-        cv2.putText(img, r.ablation, (x0, height - bottom + 25), font, 0.55, (0, 0, 0), 1)
-    return img

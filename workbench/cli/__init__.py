@@ -19,13 +19,23 @@ os.environ.setdefault("MUJOCO_GL", "egl")  # before anything imports mujoco
 from pvp.errors import PvpError  # noqa: E402
 from workbench.cli import ablate as ablate_cmd  # noqa: E402
 from workbench.cli import collect as collect_cmd  # noqa: E402
+from workbench.cli import compare as compare_cmd  # noqa: E402
 from workbench.cli import evaluate as eval_cmd  # noqa: E402
 from workbench.cli import info as info_cmd  # noqa: E402
 from workbench.cli import scene as scene_cmd  # noqa: E402
 from workbench.cli import teach as teach_cmd  # noqa: E402
 from workbench.cli import train as train_cmd  # noqa: E402
 
-SUBCOMMANDS = (scene_cmd, collect_cmd, info_cmd, ablate_cmd, teach_cmd, train_cmd, eval_cmd)
+SUBCOMMANDS = (
+    scene_cmd,
+    collect_cmd,
+    info_cmd,
+    ablate_cmd,
+    teach_cmd,
+    train_cmd,
+    eval_cmd,
+    compare_cmd,
+)
 
 
 def build_parser() -> argparse.ArgumentParser:

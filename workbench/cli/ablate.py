@@ -1,18 +1,19 @@
-"""``pvp-workbench ablate robustness``: naive vs CCG vs CCG+TR interventions."""
+"""``pvp-workbench ablate``: ``robustness`` (naive vs CCG vs CCG+TR interventions) and
+``noise`` (Gaussian and mixture policies on data with and without noise augmentation)."""
 
 from __future__ import annotations
 
 import argparse
 from pathlib import Path
 
-from pvp.errors import OutputError
 from workbench.cli.collect import add_collection_arguments
+from workbench.cli.compare import add_sweep_arguments, run_study_command
 from workbench.output import check_writable_dir, write_files
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    """Add the ``ablate`` sub-command (one study so far: ``robustness``)."""
-    p = sub.add_parser("ablate", help="ablation studies of the PvP collection loop")
+    """Add the ``ablate`` sub-command and its studies."""
+    p = sub.add_parser("ablate", help="ablation studies: PvP's robustness, noise augmentation")
     studies = p.add_subparsers(dest="study", metavar="STUDY", required=True)
     r = studies.add_parser(
         "robustness",
@@ -26,19 +27,48 @@ def register(sub: argparse._SubParsersAction) -> None:
     r.add_argument("--out", type=Path, default=Path("ablation"), help="output folder")
     add_collection_arguments(r)
     r.set_defaults(func=run)
+    n = studies.add_parser(
+        "noise",
+        help="Gaussian and 5-mode mixture policies, trained on data with and without noise",
+        description=(
+            "Collect --demos PvP demos with and without noise augmentation, train a Gaussian "
+            "(deterministic at low noise) and a 5-mode mixture policy on each with every seed, "
+            "evaluate all of them on the same starts, and write results.json, report.md "
+            "(the paper's Table I), noise.png and lengths.png into --out."
+        ),
+    )
+    n.add_argument("--demos", type=int, default=128, help="training demos per policy")
+    n.add_argument("--seeds", type=int, default=3, help="training seeds per policy")
+    n.add_argument("--rollouts", type=int, default=20, help="evaluation starts per policy")
+    add_sweep_arguments(n, "ablation_noise")
+    n.set_defaults(func=run_noise)
+
+
+def run_noise(args: argparse.Namespace) -> int:
+    """Run the noise-augmentation ablation."""
+    from analysis.settings import noise_settings
+    from pvp.errors import ConfigError
+
+    if isinstance(args.demos, bool) or args.demos < 1:
+        raise ConfigError(f"--demos must be a positive integer, got {args.demos}")
+    settings = noise_settings(
+        demos=args.demos,
+        seeds=args.seeds,
+        rollouts=args.rollouts,
+        preset=args.preset,
+        horizon=args.horizon,
+        mode=args.mode,
+        seed=args.seed,
+    )
+    return run_study_command(args, settings)
 
 
 def run(args: argparse.Namespace) -> int:
     """Run the three variants with progress bars, write table and chart."""
-    import cv2
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn
 
-    from pvp.collection.ablation import (
-        bar_chart,
-        format_failures,
-        format_table,
-        run_robustness,
-    )
+    from analysis.plots import interventions_bars
+    from pvp.collection.ablation import format_failures, format_table, run_robustness
     from pvp.collection.config import CollectionConfig
     from pvp.collection.run import check_episodes
 
@@ -72,14 +102,16 @@ def run(args: argparse.Namespace) -> int:
         f"{args.episodes} episodes per variant\n\n"
     )
     details = "\n\n## Interventions\n\n" + format_failures(failures)
-    ok, png = cv2.imencode(".png", bar_chart(rows)[..., ::-1])
-    if not ok:
-        raise OutputError("could not encode the bar chart as PNG; check the OpenCV install")
+    png = interventions_bars(
+        [r.ablation for r in rows],
+        [r.failures for r in rows],
+        f"Interventions in {args.episodes} episodes per variant",
+    )
     write_files(
         args.out,
         {
             "robustness.md": (header + table + details + "\n").encode(),
-            "robustness.png": png.tobytes(),
+            "robustness.png": png,
         },
     )
     print(table)

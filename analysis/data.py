@@ -1,0 +1,183 @@
+"""The datasets of a study: checking given files, collecting missing demos, content digests.
+
+A dataset the user gives is used as it is: it must be of the right source and task and hold
+enough placed demos for the largest size. A dataset the study collects lives in
+``<out>/data/<label>.hdf5`` and is extended (never rewritten) to the largest size plus the
+preset's validation demos: PvP by :func:`pvp.collection.run.collect`, kinesthetic demos by
+the simulated teacher. Both start every episode from the shared pick-up procedure.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from pvp.collection.config import CollectionConfig
+from pvp.collection.run import collect
+from pvp.dataset import DatasetReader, open_dataset
+from pvp.errors import DatasetError
+from pvp.policy.data import select_demos
+
+from .settings import DataSpec
+from .teacher import teach_simulated
+
+DATA_FOLDER = "data"
+
+
+def collected_path(out: Path, spec: DataSpec) -> Path:
+    """Where a study collects the dataset ``spec``."""
+    return Path(out) / DATA_FOLDER / f"{spec.label}.hdf5"
+
+
+def dataset_path(out: Path, spec: DataSpec) -> Path:
+    """The file of ``spec``: the given one, or where the study collects it."""
+    return Path(spec.given) if spec.given is not None else collected_path(out, spec)
+
+
+def check_given(spec: DataSpec, task: str, largest: int) -> DatasetReader:
+    """Open a given file and check that it can serve the study.
+
+    Raises:
+        DatasetError: Not a dataset, of another source or task, or too few placed demos.
+    """
+    option = f"--{spec.source}"
+    reader = open_dataset(spec.given)
+    meta = reader.meta
+    if meta.source != spec.source:
+        raise DatasetError(
+            f"{option} {spec.given} holds {meta.source} demos, not {spec.source}; "
+            f"pass a {spec.source} dataset"
+        )
+    if meta.task != task:
+        raise DatasetError(f"{option} {spec.given} is for task {meta.task}, not {task}")
+    placed = len(reader.placed_indices())
+    if placed < largest:
+        raise DatasetError(
+            f"{option} {spec.given} holds {placed} placed demos, fewer than the largest size "
+            f"{largest}; give smaller --sizes or a larger file"
+        )
+    return reader
+
+
+def check_collected(path: Path, spec: DataSpec, task: str, seed: int) -> None:
+    """A dataset already collected in the output folder must be what this study collects.
+
+    Raises:
+        DatasetError: It was collected with other settings (another seed, noise or source).
+    """
+    if not path.exists():
+        return
+    meta = open_dataset(path).meta
+    same = (meta.source, meta.task, meta.seed) == (spec.source, task, seed)
+    if not same or meta.noise_augmented != spec.noise:
+        raise DatasetError(
+            f"{path} was collected with other settings; choose another --out or remove it"
+        )
+
+
+@dataclass(frozen=True)
+class CollectTask:
+    """One dataset to extend to ``episodes`` demos (one task of the executor).
+
+    Attributes:
+        label: The dataset's label.
+        source: ``"pvp"`` or ``"kinesthetic"`` (the simulated teacher).
+        noise: Noise-augmented PvP.
+        path: The file.
+        episodes: Demos it must hold.
+        seed: The collection seed.
+        task: The scene.
+    """
+
+    label: str
+    source: str
+    noise: bool
+    path: str
+    episodes: int
+    seed: int
+    task: str
+
+
+@dataclass(frozen=True)
+class CollectResult:
+    """What a collection task did.
+
+    Attributes:
+        label: The dataset's label.
+        episodes: Demos the file holds now.
+        seconds: Wall time of the task.
+    """
+
+    label: str
+    episodes: int
+    seconds: float
+
+
+def run_collection(task: CollectTask) -> CollectResult:
+    """Extend one dataset (in a worker process)."""
+    t0 = time.perf_counter()
+    path = Path(task.path)
+    if task.source == "pvp":
+        cfg = CollectionConfig(task=task.task, noise=task.noise, seed=task.seed)
+        episodes = collect(cfg, task.episodes, path, resume=True).episodes
+    else:
+        episodes = teach_simulated(path, task.episodes, task.seed, task.task)
+    return CollectResult(task.label, episodes, time.perf_counter() - t0)
+
+
+def demos_digest(reader: DatasetReader, indices: Sequence[int]) -> str:
+    """sha256 of the given demos' indices, actions and wrist frames, in order."""
+    digest = hashlib.sha256()
+    for i in indices:
+        ep = reader.episode(i)
+        rgb = np.ascontiguousarray(ep.obs["wrist_rgb"])
+        actions = np.ascontiguousarray(ep.actions, dtype=np.float64)
+        digest.update(json.dumps([i, list(rgb.shape), list(actions.shape)]).encode())
+        digest.update(actions.tobytes())
+        digest.update(rgb.tobytes())
+    return digest.hexdigest()
+
+
+def run_digests(
+    reader: DatasetReader, label: str, sizes: Sequence[int], val_demos: int
+) -> dict[tuple[str, int], str]:
+    """Digest of what a run of each size reads: its training and validation demos."""
+    out = {}
+    for size in sizes:
+        selection = select_demos(reader, size, val_demos)
+        out[(label, size)] = demos_digest(reader, selection.train + selection.val)
+    return out
+
+
+def dataset_record(
+    reader: DatasetReader, spec: DataSpec, file: str, largest: int
+) -> dict[str, Any]:
+    """What results.json says about a dataset: where it came from and its demos' lengths.
+
+    ``lengths`` are those of the demos the largest policies trained on (the first
+    ``largest`` placed demos): the trajectory-length statistic of the report.
+    """
+    meta = reader.meta
+    used = reader.placed_indices()[:largest]
+    return {
+        "label": spec.label,
+        "file": file,
+        "given": spec.given is not None,
+        "source": meta.source,
+        "teacher": meta.teacher,
+        "task": meta.task,
+        "noise_augmented": meta.noise_augmented,
+        "seed": meta.seed,
+        "episodes": reader.num_episodes,
+        "placed": len(reader.placed_indices()),
+        "interventions": reader.interventions,
+        "used_demos": list(used),
+        "lengths": [reader.lengths[i] for i in used],
+    }

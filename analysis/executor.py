@@ -1,0 +1,176 @@
+"""Where a study's independent tasks run: a local process pool or a Ray cluster.
+
+Both run one task per call of a module-level function and hand each result back to the
+parent as it finishes; the parent orders them. Every task carries its own seeds, so what it
+returns does not depend on the executor, the number of workers or the order of completion.
+
+The pool uses the ``spawn`` start method: MuJoCo's EGL contexts and torch's thread pools do
+not survive ``fork``. Ray is an optional extra (``pip install -e ".[cluster]"``) imported only
+when asked for; a cluster address is probed over TCP first, so an address where nothing
+answers fails in seconds instead of waiting on Ray's own reconnect loop.
+"""
+
+from __future__ import annotations
+
+import logging
+import multiprocessing
+import socket
+from collections.abc import Callable, Iterator, Sequence
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from typing import Any, Protocol
+
+from pvp.errors import ConfigError, PvpError
+
+log = logging.getLogger(__name__)
+
+PROBE_SECONDS = 3.0  # how long a cluster address may take to accept a TCP connection
+DEFAULT_RAY_PORT = 6379
+
+
+class ClusterError(PvpError, ConnectionError):
+    """No Ray cluster answers at the given address, or Ray is not installed."""
+
+
+class Executor(Protocol):
+    """Runs independent tasks and yields ``(index, result)`` as each finishes."""
+
+    workers: int
+
+    def run(self, fn: Callable[[Any], Any], tasks: Sequence[Any]) -> Iterator[tuple[int, Any]]:
+        """Run ``fn(task)`` for every task; exceptions of a task propagate from the iterator."""
+
+    def close(self) -> None:
+        """Stop the workers."""
+
+
+class LocalPool:
+    """``workers`` spawned processes on this machine.
+
+    Args:
+        workers: Processes (each task uses the threads its own settings fix).
+    """
+
+    def __init__(self, workers: int) -> None:
+        if isinstance(workers, bool) or not isinstance(workers, int) or not 1 <= workers <= 256:
+            raise ConfigError(f"--workers must be an integer in [1, 256], got {workers!r}")
+        self.workers = workers
+        self._pool = ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn"))
+
+    def run(self, fn: Callable[[Any], Any], tasks: Sequence[Any]) -> Iterator[tuple[int, Any]]:
+        pending = {self._pool.submit(fn, task): i for i, task in enumerate(tasks)}
+        try:
+            while pending:
+                done, _ = wait(pending, return_when=FIRST_COMPLETED)
+                for future in done:
+                    yield pending.pop(future), future.result()
+        finally:
+            for future in pending:
+                future.cancel()
+
+    def close(self) -> None:
+        self._pool.shutdown(wait=True, cancel_futures=True)
+
+    def __enter__(self) -> LocalPool:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+def _host_port(address: str) -> tuple[str, int]:
+    bare = address.split("://", 1)[-1].rstrip("/")
+    host, _, port = bare.rpartition(":")
+    if not host:
+        return bare, DEFAULT_RAY_PORT
+    try:
+        return host.strip("[]"), int(port)
+    except ValueError:
+        raise ConfigError(
+            f"--ray {address}: the port must be a number, e.g. 10.0.0.5:6379"
+        ) from None
+
+
+def probe(address: str, seconds: float = PROBE_SECONDS) -> None:
+    """Fail unless something accepts a TCP connection at ``address`` within ``seconds``.
+
+    Raises:
+        ClusterError: Nothing answers there.
+    """
+    host, port = _host_port(address)
+    try:
+        with socket.create_connection((host, port), timeout=seconds):
+            return
+    except OSError as exc:
+        reason = "timed out" if isinstance(exc, TimeoutError) else (exc.strerror or str(exc))
+        raise ClusterError(
+            f"no Ray cluster answers at {address} ({reason}); start one with `ray start "
+            "--head` there, or leave out the address for a local Ray instance"
+        ) from None
+
+
+class RayCluster:
+    """Tasks as Ray remote functions, on a cluster at ``address`` or a local Ray instance.
+
+    Args:
+        address: ``host:port`` or ``ray://host:port`` of a running cluster; None starts a
+            local instance with ``workers`` CPUs.
+        workers: CPUs of the local instance (a cluster's size is its own).
+        cpus_per_task: CPUs each task reserves (its torch threads).
+    """
+
+    def __init__(self, address: str | None, workers: int, cpus_per_task: int = 1) -> None:
+        try:
+            import ray
+        except ImportError:
+            raise ClusterError(
+                'Ray is not installed; pip install -e ".[cluster]" (or leave out --ray)'
+            ) from None
+        if address is not None and address != "auto":
+            probe(address)
+        self._ray = ray
+        self.cpus_per_task = cpus_per_task
+        kwargs: dict[str, Any] = {"logging_level": logging.WARNING, "log_to_driver": False}
+        if address is None:
+            kwargs |= {"num_cpus": workers, "include_dashboard": False}
+        try:
+            context = ray.init(address=address, **kwargs)
+        except (ConnectionError, RuntimeError, ValueError) as exc:
+            first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+            raise ClusterError(f"cannot join the Ray cluster at {address}: {first}") from None
+        self._context = context
+        self.workers = int(ray.cluster_resources().get("CPU", workers))
+
+    def run(self, fn: Callable[[Any], Any], tasks: Sequence[Any]) -> Iterator[tuple[int, Any]]:
+        ray = self._ray
+        remote = ray.remote(num_cpus=self.cpus_per_task, max_retries=0)(fn)
+        pending = {remote.remote(task): i for i, task in enumerate(tasks)}
+        try:
+            while pending:
+                done, _ = ray.wait(list(pending), num_returns=1)
+                for ref in done:
+                    index = pending.pop(ref)
+                    try:
+                        result = ray.get(ref)
+                    except ray.exceptions.RayTaskError as exc:
+                        # The task's own error (a PvpError stays one line), not Ray's wrapper.
+                        raise exc.cause from None
+                    yield index, result
+        finally:
+            for ref in pending:
+                ray.cancel(ref, force=True)
+
+    def close(self) -> None:
+        self._ray.shutdown()
+
+    def __enter__(self) -> RayCluster:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+def make_executor(workers: int, ray_address: str | None, use_ray: bool, cpus_per_task: int = 1):
+    """The pool, or Ray when ``use_ray`` (``ray_address`` None: a local instance)."""
+    if use_ray:
+        return RayCluster(ray_address, workers, cpus_per_task)
+    return LocalPool(workers)

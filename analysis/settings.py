@@ -1,0 +1,248 @@
+"""What a study asks for: the datasets, the policies, the sizes, seeds and rollouts.
+
+Two studies share one engine. ``compare`` trains one head on PvP and on kinesthetic demos
+across dataset sizes (the paper's comparison figure); ``noise`` trains both heads on PvP
+demos collected with and without noise augmentation at one size (the paper's Table I).
+Every setting that shapes a result is here and is stored with the report; an output folder
+that holds a report made with other settings is refused.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+from typing import Any, Literal
+
+from pvp.errors import ConfigError
+from pvp.policy.config import HEADS, PRESETS
+from pvp.policy.heads import MODE_CHOICES
+
+Study = Literal["compare", "noise"]
+Source = Literal["pvp", "kinesthetic"]
+MAX_SIZE = 100_000
+MAX_SEEDS = 100
+MAX_ROLLOUTS = 10_000
+
+
+@dataclass(frozen=True)
+class Scale:
+    """A preset's default sweep scale (what ``--sizes``, ``--seeds``, ``--rollouts`` default to).
+
+    Attributes:
+        sizes: Training demos per policy.
+        seeds: Training seeds per size and source.
+        rollouts: Evaluation starts per policy.
+    """
+
+    sizes: tuple[int, ...]
+    seeds: int
+    rollouts: int
+
+
+# The paper's comparison: 3 seeds, 8 rollouts per policy. ``ci`` is the smallest sweep that
+# still has two sizes and two seeds, so every statistic of the report is exercised.
+DEFAULT_SCALES = {
+    "ci": Scale((2, 4), 2, 2),
+    "cpu": Scale((8, 16, 32), 3, 8),
+    "paper": Scale((8, 16, 32), 3, 8),
+}
+
+
+@dataclass(frozen=True)
+class DataSpec:
+    """One dataset of a study.
+
+    Attributes:
+        label: Its name in the report (``pvp``, ``kinesthetic``, ``pvp-noise``...).
+        source: ``"pvp"`` or ``"kinesthetic"``.
+        noise: Whether PvP collects it noise-augmented (kinesthetic demos never are).
+        given: A file the user gave (used as it is, never extended); None: collected.
+    """
+
+    label: str
+    source: Source
+    noise: bool
+    given: str | None = None
+
+
+@dataclass(frozen=True)
+class ArmSpec:
+    """One kind of policy of a study: a head trained on one dataset.
+
+    Attributes:
+        label: Its name in the report.
+        dataset: The label of its dataset.
+        head: ``"gaussian"`` or ``"gmm"``.
+    """
+
+    label: str
+    dataset: str
+    head: str
+
+
+@dataclass(frozen=True)
+class StudySettings:
+    """Everything a study's results depend on (the executor and worker count are not here).
+
+    Attributes:
+        study: ``"compare"`` or ``"noise"``.
+        task: The scene.
+        datasets: The datasets, in report order.
+        arms: The policies, in report order.
+        sizes: Training demos per policy (nested subsets: the first N placed demos).
+        seeds: Training seeds 0..seeds-1 per arm and size.
+        rollouts: Evaluation starts, the same list for every policy.
+        preset: The policy preset (network and training settings).
+        horizon: Most policy steps per rollout.
+        mode: How a mixture picks its mode at low noise.
+        seed: Seeds the collection of every dataset and the list of starts.
+    """
+
+    study: Study
+    task: str
+    datasets: tuple[DataSpec, ...]
+    arms: tuple[ArmSpec, ...]
+    sizes: tuple[int, ...]
+    seeds: int
+    rollouts: int
+    preset: str
+    horizon: int = 100
+    mode: str = "sample"
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        check_sizes(self.sizes)
+        _check_count("--seeds", self.seeds, MAX_SEEDS)
+        _check_count("--rollouts", self.rollouts, MAX_ROLLOUTS)
+        _check_count("--horizon", self.horizon, 10_000)
+        if self.preset not in PRESETS:
+            raise ConfigError(f"unknown --preset {self.preset!r}: valid are {', '.join(PRESETS)}")
+        if self.mode not in MODE_CHOICES:
+            raise ConfigError(f"unknown --mode {self.mode!r}: valid are {', '.join(MODE_CHOICES)}")
+        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
+            raise ConfigError(f"--seed must be a non-negative integer, got {self.seed!r}")
+        labels = {d.label for d in self.datasets}
+        for arm in self.arms:
+            if arm.head not in HEADS:
+                raise ConfigError(f"unknown --policy {arm.head!r}: valid are {', '.join(HEADS)}")
+            if arm.dataset not in labels:
+                raise ConfigError(f"arm {arm.label!r} names no dataset of the study")
+
+    def dataset(self, label: str) -> DataSpec:
+        """The dataset called ``label``."""
+        return next(d for d in self.datasets if d.label == label)
+
+    def to_json(self) -> dict[str, Any]:
+        """Plain JSON data (tuples as lists)."""
+        return dataclasses.asdict(self) | {
+            "datasets": [dataclasses.asdict(d) for d in self.datasets],
+            "arms": [dataclasses.asdict(a) for a in self.arms],
+            "sizes": list(self.sizes),
+        }
+
+
+def _check_count(name: str, value: Any, most: int) -> None:
+    if isinstance(value, bool) or not isinstance(value, int) or not 1 <= value <= most:
+        raise ConfigError(f"{name} must be an integer in [1, {most}], got {value!r}")
+
+
+def check_sizes(sizes: tuple[int, ...]) -> None:
+    """Sizes must be distinct positive integers.
+
+    Raises:
+        ConfigError: Empty, non-positive, too large or repeated.
+    """
+    if not sizes:
+        raise ConfigError("--sizes needs at least one size, e.g. --sizes 8,16,32")
+    for n in sizes:
+        if isinstance(n, bool) or not isinstance(n, int) or not 1 <= n <= MAX_SIZE:
+            raise ConfigError(f"--sizes must be positive integers, got {n!r}")
+    repeated = sorted({n for n in sizes if sizes.count(n) > 1})
+    if repeated:
+        raise ConfigError(f"--sizes lists {repeated[0]} twice; give each size once")
+
+
+def parse_sizes(text: str) -> tuple[int, ...]:
+    """``"8,16,32"`` -> ``(8, 16, 32)``, validated.
+
+    Raises:
+        ConfigError: A part is not an integer, or the sizes fail :func:`check_sizes`.
+    """
+    parts = [p.strip() for p in text.split(",")]
+    sizes = []
+    for part in parts:
+        try:
+            sizes.append(int(part))
+        except ValueError:
+            raise ConfigError(
+                f"--sizes must be comma-separated positive integers such as 8,16,32, got {text!r}"
+            ) from None
+    check_sizes(tuple(sizes))
+    return tuple(sizes)
+
+
+def compare_settings(
+    sizes: tuple[int, ...] | None = None,
+    seeds: int | None = None,
+    rollouts: int | None = None,
+    head: str = "gmm",
+    preset: str = "cpu",
+    pvp: str | None = None,
+    kinesthetic: str | None = None,
+    **rest: Any,
+) -> StudySettings:
+    """PvP (noise-augmented) against kinesthetic demos, one head, across sizes."""
+    scale = _scale(preset)
+    return StudySettings(
+        study="compare",
+        task="dishrack",
+        datasets=(
+            DataSpec("pvp", "pvp", True, pvp),
+            DataSpec("kinesthetic", "kinesthetic", False, kinesthetic),
+        ),
+        arms=(ArmSpec("pvp", "pvp", head), ArmSpec("kinesthetic", "kinesthetic", head)),
+        sizes=scale.sizes if sizes is None else tuple(sizes),
+        seeds=scale.seeds if seeds is None else seeds,
+        rollouts=scale.rollouts if rollouts is None else rollouts,
+        preset=preset,
+        **rest,
+    )
+
+
+NOISE_ROLLOUTS = 20  # the paper used 20 or 30 rollouts per model for Table I
+
+
+def noise_settings(
+    demos: int = 128,
+    seeds: int = 3,
+    rollouts: int = NOISE_ROLLOUTS,
+    preset: str = "cpu",
+    **rest: Any,
+) -> StudySettings:
+    """Both heads on PvP demos with and without noise augmentation, at one size."""
+    _scale(preset)
+    arms = tuple(
+        ArmSpec(f"{head} {'noise' if noise else 'plain'}", data, head)
+        for head in ("gaussian", "gmm")
+        for noise, data in ((False, "pvp-plain"), (True, "pvp-noise"))
+    )
+    return StudySettings(
+        study="noise",
+        task="dishrack",
+        datasets=(
+            DataSpec("pvp-plain", "pvp", False),
+            DataSpec("pvp-noise", "pvp", True),
+        ),
+        arms=arms,
+        sizes=(demos,),
+        seeds=seeds,
+        rollouts=rollouts,
+        preset=preset,
+        **rest,
+    )
+
+
+def _scale(preset: str) -> Scale:
+    if preset not in DEFAULT_SCALES:
+        raise ConfigError(f"unknown --preset {preset!r}: valid are {', '.join(PRESETS)}")
+    return DEFAULT_SCALES[preset]

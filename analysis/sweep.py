@@ -1,0 +1,279 @@
+"""A study from settings to report: collect, draw starts, train and evaluate, write.
+
+:func:`check_study` refuses bad input before anything is written; :func:`run_study` then
+
+1. records the settings in ``<out>/study.json`` (a later run with other settings is refused);
+2. extends each collected dataset to the demos the study needs (one executor task each);
+3. draws the starts once, in this process, into ``<out>/starts.npz``;
+4. plans one run per arm, size and seed, reuses every run whose ``result.json`` carries its
+   key, and sends the rest to the executor;
+5. writes ``results.json`` (every record; the same bytes for the same settings and seeds on
+   the CPU, whatever the executor), ``timing.json``, ``report.md`` and the charts.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from pvp.dataset import open_dataset
+from pvp.errors import OutputError
+from pvp.policy.checkpoint import package_versions
+
+from . import plots, stats
+from .data import (
+    CollectTask,
+    check_given,
+    collected_path,
+    dataset_path,
+    dataset_record,
+    run_collection,
+    run_digests,
+)
+from .executor import Executor
+from .plan import demos_needed, plan_runs, val_demos
+from .report import report_markdown
+from .runs import RESULT_FILE, RunResult, RunTask, cached_result, run_policy
+from .settings import StudySettings
+from .starts import STARTS_FILE, starts_digest, study_starts
+
+log = logging.getLogger(__name__)
+
+FORMAT = "pvp-workbench-study/1"
+SETTINGS_FILE = "study.json"
+RESULTS_FILE = "results.json"
+TIMING_FILE = "timing.json"
+REPORT_FILE = "report.md"
+RUNS_FOLDER = "runs"
+_OUTPUTS = (SETTINGS_FILE, RESULTS_FILE, REPORT_FILE, STARTS_FILE)
+
+ProgressHook = Callable[[str, int, int], None]  # (what is running, units done, units in all)
+
+
+@dataclass(frozen=True)
+class StudyOutcome:
+    """What :func:`run_study` produced.
+
+    Attributes:
+        results: The contents of results.json.
+        timing: The contents of timing.json.
+        files: The files written into the output folder.
+    """
+
+    results: dict[str, Any]
+    timing: dict[str, Any]
+    files: tuple[str, ...]
+
+
+def check_study(settings: StudySettings, out: Path) -> None:
+    """Refuse, writing nothing, an output folder of another study or an unusable given file.
+
+    Raises:
+        OutputError: ``out`` holds a report made with other settings.
+        DatasetError: A given file is of the wrong source or task, or too small.
+    """
+    out = Path(out)
+    stored = out / SETTINGS_FILE
+    if stored.exists():
+        try:
+            same = json.loads(stored.read_text()) == settings.to_json()
+        except (OSError, ValueError):
+            same = False
+        if not same:
+            raise OutputError(
+                f"--out {out} holds a report made with other settings; pass another --out "
+                "(or repeat that report's command to continue it)"
+            )
+    elif any((out / name).exists() for name in _OUTPUTS):
+        raise OutputError(f"--out {out} holds a report of unknown settings; pass another --out")
+    for spec in settings.datasets:
+        if spec.given is not None:
+            check_given(spec, settings.task, max(settings.sizes))
+
+
+def _write(path: Path, content: bytes) -> None:
+    tmp = path.with_name(f".{path.name}.tmp")
+    try:
+        tmp.write_bytes(content)
+        tmp.replace(path)
+    except OSError as exc:
+        tmp.unlink(missing_ok=True)
+        raise OutputError(f"cannot write {path}: {exc.strerror or exc}") from None
+
+
+class _Tracker:
+    """Units of work done so far, forwarded to the caller's progress hook."""
+
+    def __init__(self, total: int, hook: ProgressHook | None) -> None:
+        self.total, self.done, self.hook = total, 0, hook
+
+    def tell(self, what: str, done: int | None = None) -> None:
+        self.done = self.done if done is None else done
+        if self.hook is not None:
+            self.hook(what, self.done, self.total)
+
+
+def _collect(settings: StudySettings, out: Path, executor: Executor, track: _Tracker) -> float:
+    needed = demos_needed(settings)
+    tasks = [
+        CollectTask(
+            spec.label,
+            spec.source,
+            spec.noise,
+            str(collected_path(out, spec)),
+            needed,
+            settings.seed,
+            settings.task,
+        )
+        for spec in settings.datasets
+        if spec.given is None
+    ]
+    seconds = 0.0
+    track.tell(f"collecting {', '.join(t.label for t in tasks)}" if tasks else "collected")
+    for _, result in executor.run(run_collection, tasks):
+        seconds += result.seconds
+        track.tell(f"collected {result.label} ({result.episodes} demos)", track.done + 1)
+    return seconds
+
+
+def _datasets(settings: StudySettings, out: Path) -> tuple[list[dict], dict]:
+    records, digests = [], {}
+    for spec in settings.datasets:
+        path = dataset_path(out, spec)
+        reader = open_dataset(path)
+        file = spec.given if spec.given is not None else str(path.relative_to(out))
+        records.append(dataset_record(reader, spec, file, max(settings.sizes)))
+        digests |= run_digests(reader, spec.label, settings.sizes, val_demos(settings))
+    return records, digests
+
+
+def _run_all(
+    tasks: list[RunTask], executor: Executor, track: _Tracker
+) -> tuple[dict[str, RunResult], int]:
+    done: dict[str, RunResult] = {}
+    todo = []
+    for task in tasks:
+        cached = cached_result(Path(task.folder), task.config.key)
+        if cached is not None:
+            done[cached.key] = cached
+        else:
+            todo.append(task)
+    track.tell(f"runs ({len(done)} reused)", track.done + len(done))
+    for index, result in executor.run(run_policy, todo):
+        done[result.key] = result
+        cfg = todo[index].config
+        track.tell(f"trained {cfg.arm} on {cfg.demos} (seed {cfg.seed})", track.done + 1)
+    return done, len(tasks) - len(todo)
+
+
+def run_study(
+    settings: StudySettings,
+    out: Path,
+    executor: Executor,
+    on_progress: ProgressHook | None = None,
+    executor_name: str = "a local process pool",
+) -> StudyOutcome:
+    """Run the study into ``out`` (see the module docstring); call :func:`check_study` first."""
+    t0 = time.perf_counter()
+    out = Path(out)
+    (out / RUNS_FOLDER).mkdir(parents=True, exist_ok=True)
+    _write(out / SETTINGS_FILE, json.dumps(settings.to_json(), indent=1).encode())
+    collecting = sum(spec.given is None for spec in settings.datasets)
+    runs_total = len(settings.arms) * len(settings.sizes) * settings.seeds
+    track = _Tracker(collecting + settings.rollouts + runs_total, on_progress)
+
+    collect_seconds = _collect(settings, out, executor, track)
+    t1 = time.perf_counter()
+    base = track.done
+    starts_path, starts = study_starts(
+        out,
+        settings.task,
+        settings.rollouts,
+        settings.seed,
+        lambda n: track.tell("drawing starts", base + n),
+    )
+    t2 = time.perf_counter()
+    records, digests = _datasets(settings, out)
+    configs = plan_runs(settings, digests, starts_digest(starts))
+    tasks = [
+        RunTask(
+            cfg,
+            str(dataset_path(out, settings.dataset(cfg.dataset))),
+            str(starts_path),
+            str(out / RUNS_FOLDER / cfg.name),
+        )
+        for cfg in configs
+    ]
+    finished, cached = _run_all(tasks, executor, track)
+    t3 = time.perf_counter()
+    results = {
+        "format": FORMAT,
+        "study": settings.study,
+        "settings": settings.to_json(),
+        "starts": {
+            "file": STARTS_FILE,
+            "sha256": starts_digest(starts),
+            "count": len(starts),
+            "seed": settings.seed,
+            "objects": [s.object_name for s in starts],
+            "homes": [s.home for s in starts],
+        },
+        "datasets": records,
+        "runs": [finished[cfg.key].record for cfg in configs],
+        "versions": package_versions(),
+    }
+    run_results = [finished[cfg.key] for cfg in configs]
+    timing = {
+        "executor": executor_name,
+        "workers": executor.workers,
+        "runs": len(configs),
+        "cached_runs": cached,
+        "seconds": {
+            "collection": t1 - t0,
+            "collection_worker": collect_seconds,
+            "starts": t2 - t1,
+            "runs": t3 - t2,
+            "training": sum(r.train_seconds for r in run_results),
+            "evaluation": sum(r.eval_seconds for r in run_results),
+            "total": time.perf_counter() - t0,
+        },
+    }
+    files = _write_outputs(out, results, timing)
+    return StudyOutcome(results, timing, files)
+
+
+def _charts(results: dict[str, Any]) -> dict[str, bytes]:
+    cells = stats.cells(results["runs"])
+    arms = [a["label"] for a in results["settings"]["arms"]]
+    lengths = {d["label"]: d["lengths"] for d in results["datasets"]}
+    title = f"{results['settings']['preset']} preset"
+    charts = {"lengths.png": plots.length_histograms(lengths, f"Demo lengths, {title}")}
+    if results["study"] == "compare":
+        chart = plots.success_vs_size(cells, arms, f"Success by dataset size, {title}")
+        charts["success_vs_size.png"] = chart
+    else:
+        n = results["settings"]["sizes"][0]
+        charts["noise.png"] = plots.success_bars(cells, f"Success on {n} demos, {title}")
+    return charts
+
+
+def _write_outputs(out: Path, results: dict[str, Any], timing: dict[str, Any]) -> tuple[str, ...]:
+    files = {
+        RESULTS_FILE: json.dumps(results, indent=1).encode(),
+        TIMING_FILE: json.dumps(timing, indent=1).encode(),
+        REPORT_FILE: report_markdown(results, timing).encode(),
+        **_charts(results),
+    }
+    for name, content in files.items():
+        _write(out / name, content)
+    return tuple(files)
+
+
+def finished_runs(out: Path) -> int:
+    """Runs with a result in ``out`` (what an interrupted study keeps)."""
+    return sum(1 for _ in (Path(out) / RUNS_FOLDER).glob(f"*/{RESULT_FILE}"))

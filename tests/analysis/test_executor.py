@@ -1,0 +1,62 @@
+"""The local pool runs every task in spawned workers; a dead cluster address fails at once."""
+
+from __future__ import annotations
+
+import socket
+
+import pytest
+
+from analysis.executor import ClusterError, LocalPool, probe
+from pvp.errors import ConfigError, DatasetError
+
+
+def square(x: int) -> int:
+    return x * x
+
+
+def fail_on_three(x: int) -> int:
+    if x == 3:
+        raise DatasetError("three is not a dataset")
+    return x
+
+
+def test_pool_yields_every_result_with_its_index():
+    with LocalPool(2) as pool:
+        got = dict(pool.run(square, [3, 1, 4, 1, 5]))
+    assert got == {0: 9, 1: 1, 2: 16, 3: 1, 4: 25}
+
+
+def test_a_tasks_own_error_reaches_the_parent_unchanged():
+    with LocalPool(1) as pool, pytest.raises(DatasetError, match="three is not a dataset"):
+        list(pool.run(fail_on_three, [1, 3]))
+
+
+def test_pool_refuses_a_bad_worker_count():
+    with pytest.raises(ConfigError, match="--workers"):
+        LocalPool(0)
+
+
+def _closed_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def test_probe_refuses_an_address_where_nothing_listens():
+    port = _closed_port()
+    with pytest.raises(ClusterError, match=f"no Ray cluster answers at 127.0.0.1:{port}"):
+        probe(f"127.0.0.1:{port}")
+    with pytest.raises(ClusterError, match="no Ray cluster answers"):
+        probe(f"ray://127.0.0.1:{port}")
+
+
+def test_probe_accepts_a_listening_address():
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        s.listen()
+        probe(f"127.0.0.1:{s.getsockname()[1]}")
+
+
+def test_probe_refuses_a_port_that_is_not_a_number():
+    with pytest.raises(ConfigError, match="the port must be a number"):
+        probe("10.0.0.5:head")

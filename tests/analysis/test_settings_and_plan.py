@@ -1,0 +1,88 @@
+"""Study settings refuse bad sizes; runs are keyed by everything that shapes them, not paths."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import pytest
+
+from analysis.plan import demos_needed, plan_runs
+from analysis.settings import compare_settings, noise_settings, parse_sizes
+from pvp.errors import ConfigError
+from pvp.policy.config import preset
+
+
+@pytest.mark.parametrize(
+    ("text", "message"),
+    [
+        ("0,abc", "comma-separated positive integers"),
+        ("8,-16", "positive integers"),
+        ("0", "positive integers"),
+        ("8,16,8", "lists 8 twice"),
+        ("", "comma-separated"),
+    ],
+)
+def test_bad_sizes_are_refused_with_the_fix(text, message):
+    with pytest.raises(ConfigError, match=message):
+        parse_sizes(text)
+
+
+def test_sizes_parse_in_the_given_order():
+    assert parse_sizes("8, 16,32") == (8, 16, 32)
+
+
+def _digests(settings, tag="a"):
+    return {(d.label, n): f"{tag}-{d.label}-{n}" for d in settings.datasets for n in settings.sizes}
+
+
+def test_compare_plans_one_run_per_source_size_and_seed_with_the_presets_settings():
+    settings = compare_settings(sizes=(2, 4), seeds=2, rollouts=1, preset="ci")
+    runs = plan_runs(settings, _digests(settings), "starts")
+    assert [(r.arm, r.demos, r.seed) for r in runs] == [
+        (arm, n, s) for arm in ("pvp", "kinesthetic") for n in (2, 4) for s in (0, 1)
+    ]
+    chosen = preset("ci", "gmm")
+    for run in runs:
+        assert run.network == chosen.network
+        assert run.train == dataclasses.replace(chosen.train, seed=run.seed)
+    assert len({r.key for r in runs}) == len(runs)
+    assert demos_needed(settings) == 4 + chosen.train.val_demos
+
+
+def test_a_runs_key_follows_its_data_and_starts_and_nothing_else():
+    settings = compare_settings(sizes=(2,), seeds=1, rollouts=1, preset="ci")
+    base = plan_runs(settings, _digests(settings), "starts")
+    again = plan_runs(settings, _digests(settings), "starts")
+    assert [r.key for r in base] == [r.key for r in again]
+    other_data = plan_runs(settings, _digests(settings, "b"), "starts")
+    other_starts = plan_runs(settings, _digests(settings), "other")
+    for a, b, c in zip(base, other_data, other_starts, strict=True):
+        assert len({a.key, b.key, c.key}) == 3
+    # Adding sizes to the sweep leaves the runs already there unchanged.
+    wider = compare_settings(sizes=(2, 8), seeds=1, rollouts=1, preset="ci")
+    keys = {r.key for r in plan_runs(wider, _digests(wider), "starts")}
+    assert {r.key for r in base} <= keys
+
+
+def test_noise_study_has_both_heads_on_both_datasets():
+    settings = noise_settings(demos=16, seeds=3, rollouts=20, preset="ci")
+    arms = {(a.head, settings.dataset(a.dataset).noise) for a in settings.arms}
+    assert arms == {("gaussian", False), ("gaussian", True), ("gmm", False), ("gmm", True)}
+    assert settings.sizes == (16,)
+    runs = plan_runs(settings, _digests(settings), "s")
+    assert {r.network.modes for r in runs} == {1, 5}
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [
+        ({"seeds": 0}, "--seeds"),
+        ({"rollouts": -1}, "--rollouts"),
+        ({"horizon": 0}, "--horizon"),
+        ({"head": "flow"}, "--policy"),
+        ({"preset": "huge"}, "--preset"),
+    ],
+)
+def test_bad_study_settings_name_the_option(kwargs, message):
+    with pytest.raises(ConfigError, match=message):
+        compare_settings(**kwargs)

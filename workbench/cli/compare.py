@@ -1,0 +1,138 @@
+"""``pvp-workbench compare``: PvP against kinesthetic demos across dataset sizes and seeds."""
+
+from __future__ import annotations
+
+import argparse
+import os
+from pathlib import Path
+
+from pvp.policy.config import HEADS, PRESETS
+from pvp.policy.heads import MODE_CHOICES
+
+
+def add_sweep_arguments(p: argparse.ArgumentParser, default_out: str) -> None:
+    """Options every study shares: preset, executor, output folder, rollout settings."""
+    p.add_argument(
+        "--preset",
+        choices=PRESETS,
+        default="cpu",
+        help="policy network and training: cpu (small CNN), paper (ResNet18), ci (tiny)",
+    )
+    p.add_argument(
+        "--workers",
+        type=int,
+        default=None,
+        help="local worker processes (default: one per CPU core the preset's threads allow)",
+    )
+    p.add_argument(
+        "--ray",
+        nargs="?",
+        const="",
+        default=None,
+        metavar="ADDRESS",
+        help="run on a Ray cluster at ADDRESS (host:port), or on a local Ray instance without "
+        'one; needs pip install -e ".[cluster]"',
+    )
+    p.add_argument("--horizon", type=int, default=100, help="most policy steps per rollout")
+    p.add_argument(
+        "--mode", choices=MODE_CHOICES, default="sample", help="mixture mode at low noise"
+    )
+    p.add_argument("--seed", type=int, default=0, help="seed of the collected data and starts")
+    p.add_argument("--out", type=Path, default=Path(default_out), help="output folder")
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    """Add the ``compare`` sub-command."""
+    p = sub.add_parser(
+        "compare",
+        help="train and evaluate PvP and kinesthetic policies across dataset sizes and seeds",
+        description=(
+            "Collect what is missing (noise-augmented PvP demos; kinesthetic demos from the "
+            "simulated teacher unless --kinesthetic names a file), train one policy per size, "
+            "seed and source on nested subsets, evaluate every policy on the same held-out "
+            "starts, and write results.json, report.md, success_vs_size.png and lengths.png "
+            "into --out. Finished runs are kept and skipped when the command is repeated."
+        ),
+    )
+    p.add_argument("--sizes", default=None, help="training demos, e.g. 8,16,32 (preset default)")
+    p.add_argument("--seeds", type=int, default=None, help="training seeds per size and source")
+    p.add_argument("--rollouts", type=int, default=None, help="evaluation starts per policy")
+    p.add_argument("--policy", choices=HEADS, default="gmm", help="action head (default gmm)")
+    p.add_argument("--pvp", type=Path, default=None, help="PvP dataset to use (else collected)")
+    p.add_argument(
+        "--kinesthetic", type=Path, default=None, help="kinesthetic dataset (else simulated)"
+    )
+    add_sweep_arguments(p, "report")
+    p.set_defaults(func=run)
+
+
+def _settings(args: argparse.Namespace):
+    from analysis.settings import compare_settings, parse_sizes
+
+    return compare_settings(
+        sizes=None if args.sizes is None else parse_sizes(args.sizes),
+        seeds=args.seeds,
+        rollouts=args.rollouts,
+        head=args.policy,
+        preset=args.preset,
+        pvp=None if args.pvp is None else str(args.pvp),
+        kinesthetic=None if args.kinesthetic is None else str(args.kinesthetic),
+        horizon=args.horizon,
+        mode=args.mode,
+        seed=args.seed,
+    )
+
+
+def default_workers(preset_name: str) -> int:
+    """One worker per group of cores a run's torch threads use."""
+    from pvp.policy.config import preset
+
+    return max(1, (os.cpu_count() or 1) // preset(preset_name).train.threads)
+
+
+def run_study_command(args: argparse.Namespace, settings) -> int:
+    """Check everything, then run the study with one progress bar; print where the report is."""
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+    from analysis.executor import make_executor
+    from analysis.sweep import REPORT_FILE, check_study, finished_runs, run_study
+    from pvp.policy.config import preset
+    from workbench.output import check_writable_dir
+
+    check_writable_dir(args.out)
+    check_study(settings, args.out)
+    workers = default_workers(settings.preset) if args.workers is None else args.workers
+    threads = preset(settings.preset).train.threads
+    use_ray = args.ray is not None
+    executor = make_executor(workers, args.ray or None, use_ray, threads)
+    name = f"Ray ({args.ray or 'local instance'})" if use_ray else "a local process pool"
+    columns = (
+        TextColumn("[bold]{task.description}"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TimeElapsedColumn(),
+    )
+    try:
+        with Progress(*columns) as progress:
+            bar = progress.add_task(settings.study, total=1)
+
+            def on_progress(what: str, done: int, total: int) -> None:
+                progress.update(bar, description=what, completed=done, total=total)
+
+            outcome = run_study(settings, args.out, executor, on_progress, name)
+    except KeyboardInterrupt:
+        print(
+            f"interrupted; {finished_runs(args.out)} finished runs and the collected data are "
+            f"kept in {args.out} (repeat the command to continue)"
+        )
+        return 130
+    finally:
+        executor.close()
+    seconds = outcome.timing["seconds"]["total"]
+    print(f"report: {args.out / REPORT_FILE} ({', '.join(outcome.files)}; {seconds:.0f} s)")
+    return 0
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run the comparison."""
+    return run_study_command(args, _settings(args))
