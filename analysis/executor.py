@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import logging
 import multiprocessing
+import signal
 import socket
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
@@ -40,7 +41,16 @@ class Executor(Protocol):
         """Run ``fn(task)`` for every task; exceptions of a task propagate from the iterator."""
 
     def close(self) -> None:
-        """Stop the workers."""
+        """Stop the workers once their tasks are done."""
+
+    def abort(self) -> None:
+        """Stop the workers now (Ctrl-C); a task cut short leaves only what it had written
+        durably (checkpoints and dataset episodes are written whole or not at all)."""
+
+
+def _ignore_sigint() -> None:
+    # Ctrl-C reaches the whole process group: the parent alone handles it and ends the workers.
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
 class LocalPool:
@@ -54,7 +64,9 @@ class LocalPool:
         if isinstance(workers, bool) or not isinstance(workers, int) or not 1 <= workers <= 256:
             raise ConfigError(f"--workers must be an integer in [1, 256], got {workers!r}")
         self.workers = workers
-        self._pool = ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn"))
+        self._pool = ProcessPoolExecutor(
+            workers, mp_context=multiprocessing.get_context("spawn"), initializer=_ignore_sigint
+        )
 
     def run(self, fn: Callable[[Any], Any], tasks: Sequence[Any]) -> Iterator[tuple[int, Any]]:
         pending = {self._pool.submit(fn, task): i for i, task in enumerate(tasks)}
@@ -69,6 +81,15 @@ class LocalPool:
 
     def close(self) -> None:
         self._pool.shutdown(wait=True, cancel_futures=True)
+
+    def abort(self) -> None:
+        # concurrent.futures has no public way to end busy workers before Python 3.14.
+        processes = list((getattr(self._pool, "_processes", None) or {}).values())
+        for process in processes:
+            process.terminate()
+        self._pool.shutdown(wait=False, cancel_futures=True)
+        for process in processes:
+            process.join(timeout=5)
 
     def __enter__(self) -> LocalPool:
         return self
@@ -161,6 +182,9 @@ class RayCluster:
 
     def close(self) -> None:
         self._ray.shutdown()
+
+    def abort(self) -> None:
+        self._ray.shutdown()  # pending tasks were cancelled when the iterator closed
 
     def __enter__(self) -> RayCluster:
         return self

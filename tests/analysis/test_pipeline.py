@@ -17,6 +17,7 @@ import pytest
 
 from pvp.dataset import open_dataset
 from pvp.evaluation.rollout import FAILURES
+from pvp.evaluation.starts import load_starts
 from workbench.cli import main
 
 pytestmark = pytest.mark.slow
@@ -71,6 +72,8 @@ def test_the_pipeline_collected_both_sources_and_wrote_every_output(ci_report):
     for d in (pvp, kin):
         reader = open_dataset(ci_report / d["file"])
         assert d["lengths"] == [reader.lengths[i] for i in reader.placed_indices()[: max(sizes)]]
+    starts = load_starts(ci_report / "starts.npz")
+    assert results["starts"]["objects"] == [s.object_name for s in starts]
     for run in results["runs"]:
         n = run["config"]["demos"]
         assert run["train_demos"] == list(range(n))  # nested subsets: the first N placed demos
@@ -140,6 +143,15 @@ def test_every_number_in_the_report_comes_from_the_records(ci_report):
         assert mean == f"{np.mean(datasets[label]['lengths']):.2f}"
     timing = json.loads((ci_report / "timing.json").read_text())
     assert f"Wall time {timing['seconds']['total']:.0f} s" in report
+    s, steps = results["settings"], results["runs"][0]["config"]["train"]["steps"]
+    assert (
+        f"preset {s['preset']}, {steps} training steps; training seeds 0-{s['seeds'] - 1}; "
+        f"{s['rollouts']} rollouts per policy" in report
+    )
+    assert f"horizon {s['horizon']} steps; data and starts seed {s['seed']}." in report
+    st = results["starts"]
+    homes = ", ".join(f"{o} from {h}" for o, h in zip(st["objects"], st["homes"], strict=True))
+    assert f"{st['count']} starts (seed {st['seed']}): {homes}." in report
 
 
 def test_a_rerun_reuses_every_run_and_writes_the_same_results(ci_report):

@@ -121,6 +121,7 @@ def run_study_command(args: argparse.Namespace, settings) -> int:
 
             outcome = run_study(settings, args.out, executor, on_progress, name)
     except KeyboardInterrupt:
+        executor.abort()
         print(
             f"interrupted; {finished_runs(args.out)} finished runs and the collected data are "
             f"kept in {args.out} (repeat the command to continue)"
