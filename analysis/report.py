@@ -17,7 +17,8 @@ START_PROCEDURE = (
     "PvP's demos and every evaluation start begin the same way: the grasp planner picks the "
     "object up from its place in the scene (compliant closing, tactile regrasps) and the arm "
     "carries it to one fixed clearance pose above the scene plus N(0, 2.5 cm) per axis; "
-    f"{TEACHER_START}."
+    f"{TEACHER_START}. The sources differ only in how the placing motion from there was made; "
+    "evaluation draws its starts on random streams that no collection uses."
 )
 
 

@@ -1,8 +1,8 @@
 """The kinesthetic demos of a study, from the simulated teacher.
 
 The one place the analysis calls the teacher: :func:`teach_simulated` writes (or extends) a
-dataset exactly as ``pvp-workbench teach --simulated`` does, same metadata and seeding, so a
-file from either can continue the other's.
+dataset exactly as ``pvp-workbench teach --simulated`` does, same metadata and seed streams,
+so a file from either can continue the other's.
 """
 
 from __future__ import annotations
@@ -10,16 +10,13 @@ from __future__ import annotations
 from pathlib import Path
 
 from pvp.dataset import DatasetMeta, DatasetWriter
-from pvp.sim.robot import SimRobot
-from pvp.sim.scene import build_scene
+from pvp.seeding import SeedTree
 from teleop.simulated_teacher import collect_simulated
+from teleop.start import teaching_collector
 
 TEACH_RATE_HZ = 5.0  # the recorder's rate, stored with the data like ``teach`` stores it
-# How the teacher's demos start, for the report (teleop.start.grasp_to_clearance).
-TEACHER_START = (
-    "the simulated teacher's demos start from the plate grasped in its slot by a reference "
-    "rim grasp and carried to a fixed clearance pose above the rack plus N(0, 2.5 cm) per axis"
-)
+# How the teacher's demos start, for the report (teleop.start.teaching_collector).
+TEACHER_START = "the simulated teacher's demos start from the same pick-up"
 
 
 def teacher_meta(task: str, seed: int) -> DatasetMeta:
@@ -31,13 +28,15 @@ def teacher_meta(task: str, seed: int) -> DatasetMeta:
 def teach_simulated(path: Path, episodes: int, seed: int, task: str = "dishrack") -> int:
     """Extend ``path`` to ``episodes`` simulated-teacher demos; returns the demos it holds.
 
-    An extension from ``k`` demos is seeded with ``seed + k`` (as ``teach --resume`` is):
-    the demos already there stay the first ones, so nested subsets keep their meaning.
+    An extension continues on the streams the seed tree derives from how far the file got
+    (as ``teach --resume`` does): the demos already there stay the first ones, so nested
+    subsets keep their meaning.
     """
     writer = DatasetWriter(path, teacher_meta(task, seed), resume=True)
     wanted = episodes - writer.episodes
     if wanted <= 0:
         return writer.episodes
-    robot = SimRobot(build_scene())
-    collect_simulated(robot, writer, wanted, seed + writer.episodes)
+    streams = SeedTree(seed).teaching(writer.episodes, writer.interventions)
+    with teaching_collector(streams, task) as world:
+        collect_simulated(world, writer, wanted, streams.teacher)
     return writer.episodes
