@@ -18,6 +18,7 @@ import signal
 import socket
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
 from typing import Any, Protocol
 
 from pvp.errors import ConfigError, PvpError
@@ -30,6 +31,16 @@ DEFAULT_RAY_PORT = 6379
 
 class ClusterError(PvpError, ConnectionError):
     """No Ray cluster answers at the given address, or Ray is not installed."""
+
+
+class WorkerError(PvpError, RuntimeError):
+    """A worker process died while running a task (killed, or out of memory)."""
+
+
+WORKER_DIED = (
+    "a worker process died while running a task (killed, or out of memory?); what finished "
+    "is kept, repeat the command to continue"
+)
 
 
 class Executor(Protocol):
@@ -74,7 +85,12 @@ class LocalPool:
             while pending:
                 done, _ = wait(pending, return_when=FIRST_COMPLETED)
                 for future in done:
-                    yield pending.pop(future), future.result()
+                    index = pending.pop(future)
+                    try:
+                        result = future.result()
+                    except BrokenProcessPool:
+                        raise WorkerError(WORKER_DIED) from None
+                    yield index, result
         finally:
             for future in pending:
                 future.cancel()
@@ -175,6 +191,8 @@ class RayCluster:
                     except ray.exceptions.RayTaskError as exc:
                         # The task's own error (a PvpError stays one line), not Ray's wrapper.
                         raise exc.cause from None
+                    except ray.exceptions.RayError:
+                        raise WorkerError(WORKER_DIED) from None
                     yield index, result
         finally:
             for ref in pending:

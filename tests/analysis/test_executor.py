@@ -2,11 +2,12 @@
 
 from __future__ import annotations
 
+import os
 import socket
 
 import pytest
 
-from analysis.executor import ClusterError, LocalPool, probe
+from analysis.executor import ClusterError, LocalPool, WorkerError, probe
 from pvp.errors import ConfigError, DatasetError
 
 
@@ -60,3 +61,12 @@ def test_probe_accepts_a_listening_address():
 def test_probe_refuses_a_port_that_is_not_a_number():
     with pytest.raises(ConfigError, match="the port must be a number"):
         probe("10.0.0.5:head")
+
+
+def die(_: int) -> int:
+    os._exit(9)  # as a worker killed from outside ends: no exception, no result
+
+
+def test_a_worker_that_dies_is_one_clear_error():
+    with LocalPool(1) as pool, pytest.raises(WorkerError, match="a worker process died"):
+        list(pool.run(die, [0]))
