@@ -1,0 +1,42 @@
+"""The kinesthetic demos of a study, from the simulated teacher.
+
+The one place the analysis calls the teacher: :func:`teach_simulated` writes (or extends) a
+dataset exactly as ``pvp-workbench teach --simulated`` does, same metadata and seed streams,
+so a file from either can continue the other's.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from pvp.dataset import DatasetMeta, DatasetWriter
+from pvp.seeding import SeedTree
+from teleop.simulated_teacher import collect_simulated
+from teleop.start import teaching_collector
+
+TEACH_RATE_HZ = 5.0  # the recorder's rate, stored with the data like ``teach`` stores it
+# How the teacher's demos start, for the report (teleop.start.teaching_collector).
+TEACHER_START = "the simulated teacher's demos start from the same pick-up"
+
+
+def teacher_meta(task: str, seed: int) -> DatasetMeta:
+    """The metadata of a simulated teacher's dataset (what ``teach --simulated`` writes)."""
+    config = {"task": task, "teacher": "simulated", "seed": seed, "rate_hz": TEACH_RATE_HZ}
+    return DatasetMeta("kinesthetic", "simulated", task, False, seed, config)
+
+
+def teach_simulated(path: Path, episodes: int, seed: int, task: str = "dishrack") -> int:
+    """Extend ``path`` to ``episodes`` simulated-teacher demos; returns the demos it holds.
+
+    An extension continues on the streams the seed tree derives from how far the file got
+    (as ``teach --resume`` does): the demos already there stay the first ones, so nested
+    subsets keep their meaning.
+    """
+    writer = DatasetWriter(path, teacher_meta(task, seed), resume=True)
+    wanted = episodes - writer.episodes
+    if wanted <= 0:
+        return writer.episodes
+    streams = SeedTree(seed).teaching(writer.episodes, writer.interventions)
+    with teaching_collector(streams, task) as world:
+        collect_simulated(world, writer, wanted, streams.teacher)
+    return writer.episodes
