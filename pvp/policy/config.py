@@ -44,6 +44,7 @@ class NetworkConfig:
         image_size: Side of the square frames the network sees (stored frames are resized).
         frames: Frames stacked on the channel axis, oldest first (the paper's 4).
         conv_channels: Channels of the small CNN's four layers (``encoder="conv"``).
+        conv_strides: Their strides (the first layer's kernel is 5x5, the others' 3x3).
         keypoints: Spatial-softmax keypoints on the last feature map (2 features each).
         mlp: Hidden widths of the MLP between encoder and head.
         head: ``"gaussian"`` (unimodal) or ``"gmm"`` (mixture of ``modes`` Gaussians).
@@ -56,6 +57,7 @@ class NetworkConfig:
     image_size: int = 64
     frames: int = 4
     conv_channels: tuple[int, int, int, int] = (32, 32, 64, 64)
+    conv_strides: tuple[int, int, int, int] = (2, 1, 2, 1)
     keypoints: int = 32
     mlp: tuple[int, ...] = (256, 256)
     head: HeadKind = "gmm"
@@ -76,11 +78,14 @@ class NetworkConfig:
         _check_float("min_std", self.min_std, 1e-6, 1.0)
         if len(self.conv_channels) != 4 or any(c < 1 for c in self.conv_channels):
             raise ConfigError("conv_channels must be four positive integers")
+        if len(self.conv_strides) != 4 or any(not 1 <= v <= 4 for v in self.conv_strides):
+            raise ConfigError("conv_strides must be four integers in [1, 4]")
         if not self.mlp or any(w < 1 for w in self.mlp):
             raise ConfigError("mlp must list at least one positive width")
         if self.head == "gaussian" and self.modes != 1:
             object.__setattr__(self, "modes", 1)
         object.__setattr__(self, "conv_channels", tuple(self.conv_channels))
+        object.__setattr__(self, "conv_strides", tuple(self.conv_strides))
         object.__setattr__(self, "mlp", tuple(self.mlp))
 
 
@@ -180,7 +185,7 @@ def network_from_json(data: dict[str, Any]) -> NetworkConfig:
     if unknown:
         raise ConfigError(f"unknown network settings {sorted(unknown)}")
     kwargs = dict(data)
-    for key in ("conv_channels", "mlp"):
+    for key in ("conv_channels", "conv_strides", "mlp"):
         if key in kwargs:
             kwargs[key] = tuple(kwargs[key])
     return NetworkConfig(**kwargs)

@@ -51,16 +51,17 @@ def _conv_block(c_in: int, c_out: int, kernel: int, stride: int) -> list[nn.Modu
 
 
 class ConvEncoder(nn.Module):
-    """Four convolutions (two of them stride 2) and a spatial softmax: the CPU encoder."""
+    """Four convolutions and a spatial softmax: the CPU encoder."""
 
     def __init__(self, in_channels: int, cfg: NetworkConfig) -> None:
         super().__init__()
         c1, c2, c3, c4 = cfg.conv_channels
+        s1, s2, s3, s4 = cfg.conv_strides
         self.features = nn.Sequential(
-            *_conv_block(in_channels, c1, 5, 2),
-            *_conv_block(c1, c2, 3, 1),
-            *_conv_block(c2, c3, 3, 2),
-            *_conv_block(c3, c4, 3, 1),
+            *_conv_block(in_channels, c1, 5, s1),
+            *_conv_block(c1, c2, 3, s2),
+            *_conv_block(c2, c3, 3, s3),
+            *_conv_block(c3, c4, 3, s4),
         )
         self.keypoints = SpatialSoftmax(c4, cfg.keypoints)
         self.out_dim = 2 * cfg.keypoints
