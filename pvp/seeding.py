@@ -51,6 +51,22 @@ _CYCLES, _DEPTH_NOISE = 0, 1
 _TEACH_STARTS, _TEACH_DEPTH_NOISE, _TEACHER = 0, 1, 2
 _BATCHES, _WEIGHTS = 0, 1
 _STARTS, _POLICY_SEEDS, _EVAL_DEPTH_NOISE, _EVAL_CYCLES = 0, 1, 2, 3
+MAX_SEED = 2**32 - 1  # what every consumer takes: numpy's legacy seeds and torch's alike
+
+
+def check_seed(seed: int) -> int:
+    """A run's seed, an integer in [0, MAX_SEED].
+
+    Raises:
+        ConfigError: It is not (the message gives the range).
+    """
+    if (
+        isinstance(seed, bool)
+        or not isinstance(seed, (int, np.integer))
+        or not 0 <= seed <= MAX_SEED
+    ):
+        raise ConfigError(f"seed must be an integer in [0, {MAX_SEED}], got {seed!r}")
+    return int(seed)
 
 
 def _check_count(name: str, value: int) -> int:
@@ -91,14 +107,14 @@ class SeedTree:
     """The streams of one run, all derived from its seed (see the module docstring).
 
     Args:
-        seed: The run's seed, a non-negative integer.
+        seed: The run's seed, an integer in [0, MAX_SEED].
 
     Raises:
-        ConfigError: The seed is not a non-negative integer.
+        ConfigError: The seed is not an integer in [0, MAX_SEED].
     """
 
     def __init__(self, seed: int) -> None:
-        self._seed = _check_count("seed", seed)
+        self._seed = check_seed(seed)
 
     @property
     def seed(self) -> int:

@@ -72,9 +72,9 @@ def test_evaluation_starts_never_share_a_stream_with_any_collection() -> None:
     assert len(states) == len(collection)
 
 
-@pytest.mark.parametrize("seed", [-1, 1.5, True, "0"])
-def test_a_seed_must_be_a_non_negative_integer(seed) -> None:
-    with pytest.raises(ConfigError, match="non-negative integer"):
+@pytest.mark.parametrize("seed", [-1, 1.5, True, "0", 2**32, 2**64])
+def test_a_seed_must_be_an_integer_in_range(seed) -> None:
+    with pytest.raises(ConfigError, match=r"seed must be an integer in \[0, 4294967295\]"):
         SeedTree(seed)
 
 
