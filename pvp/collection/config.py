@@ -12,6 +12,7 @@ from pvp.grasping.planner import PlannerConfig, table_planner
 from pvp.grasping.tactile import TactileConfig
 from pvp.noise import NoiseConfig
 from pvp.reversal import ReversalConfig
+from pvp.seeding import check_seed
 from pvp.sim.config import TASKS, SceneConfig
 
 Ablation = Literal["naive", "ccg", "ccg+tr"]
@@ -137,8 +138,7 @@ class CollectionConfig:
             object.__setattr__(self, "scene", SceneConfig(task=self.task))
         elif self.scene.task != self.task:
             raise ConfigError(f"scene config is for task {self.scene.task!r}, not {self.task!r}")
-        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
-            raise ConfigError(f"seed must be a non-negative integer, got {self.seed!r}")
+        check_seed(self.seed)
         if not 0.0 <= self.clearance_sigma <= 0.1:
             raise ConfigError("clearance_sigma must be in [0, 0.1] m")
         for name in ("approach_speed", "grasp_speed", "regrasp_speed", "retrieve_speed"):
