@@ -36,3 +36,7 @@ class DatasetError(PvpError):
 
 class CheckpointError(PvpError):
     """A policy checkpoint is missing, damaged, or does not fit what is asked of it."""
+
+
+class StalledError(PvpError, RuntimeError):
+    """A run stopped because its attempts kept failing (the message says what was kept)."""

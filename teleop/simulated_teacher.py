@@ -31,6 +31,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from pvp.collection.cycle import Collector
+from pvp.collection.run import MAX_FAILED_IN_A_ROW
 from pvp.collection.start import PickUp, Unretrieved, pick_up
 from pvp.dataset import DatasetWriter
 from pvp.errors import ConfigError
@@ -317,6 +318,7 @@ def collect_simulated(
     query: str = "plates",
     on_attempt: Callable[[int, int, int], None] | None = None,
     max_attempts: int | None = None,
+    max_failed_in_a_row: int = MAX_FAILED_IN_A_ROW,
 ) -> CollectionStats:
     """Have the simulated teacher record ``episodes`` successful demos into ``writer``.
 
@@ -336,19 +338,21 @@ def collect_simulated(
         query: The objects the planner chooses from (PvP's default, "plates").
         on_attempt: Called after each attempt with (saved, failed, episodes).
         max_attempts: Give up after this many attempts (default 3 x episodes + 5).
+        max_failed_in_a_row: Give up after this many failed starts or placements in a row.
 
     Returns:
         Counts and lengths.
 
     Raises:
-        TeachingError: Too many failed attempts.
+        TeachingError: Too many failed attempts, or ``max_failed_in_a_row`` in a row (failed
+            starts or failed placements); the demos saved so far stay in the file.
     """
     teacher = SimulatedTeacher(teacher_rng, params)
     run = _TeachingRun(collector, writer, teacher, query)
     limit = max_attempts if max_attempts is not None else 3 * episodes + 5
     try:
         while run.saved < episodes:
-            run.check_progress(episodes, limit)
+            run.check_progress(episodes, limit, max_failed_in_a_row)
             start = run.held_start()
             if start is None:
                 continue
@@ -378,17 +382,32 @@ class _TeachingRun:
         self.session = TeachingSession(collector.robot)
         self.saved = self.failed = self.setup_failures = self.attempts = 0
         self.lengths: list[int] = []
+        self.streak, self.last_failure = 0, ""  # failed starts and placements in a row
 
-    def check_progress(self, episodes: int, limit: int) -> None:
-        """Give up when no plate can be grasped for a start, or after ``limit`` attempts."""
+    def _failed(self, why: str) -> None:
+        self.streak += 1
+        self.last_failure = why
+
+    def check_progress(self, episodes: int, limit: int, in_a_row: int) -> None:
+        """Give up when no plate can be grasped for a start, after ``limit`` attempts, or
+        after ``in_a_row`` failures in a row."""
+        kept = (
+            f"{self.writer.path} keeps {self.writer.episodes} demos; rerun with --resume to "
+            "continue"
+        )
         if self.setup_failures > 10 * episodes + 10:
             raise TeachingError(
-                "no plate could be grasped for a start; check the scene configuration"
+                f"no plate could be grasped for a start; check the scene configuration; {kept}"
+            )
+        if self.streak >= in_a_row:
+            raise TeachingError(
+                f"stopped after {self.streak} failed attempts in a row (the last: "
+                f"{self.last_failure}); {kept}"
             )
         if self.attempts >= limit:
             raise TeachingError(
                 f"the simulated teacher placed {self.saved} of {episodes} plates in "
-                f"{self.attempts} attempts; check the scene configuration"
+                f"{self.attempts} attempts; check the scene configuration; {kept}"
             )
 
     def held_start(self) -> PickUp | None:
@@ -399,6 +418,7 @@ class _TeachingRun:
         if isinstance(start, Unretrieved):
             # Not a demonstration: the start (PvP's pick-up) failed.
             self.setup_failures += 1
+            self._failed(f"start: {start.reason}")
             log.info("start %d: %s; retrying", self.setup_failures, start.reason)
             return None
         return start
@@ -419,8 +439,10 @@ class _TeachingRun:
             }
             self.session.save(self.writer, rec, attrs)
             self.saved += 1
+            self.streak = 0
             self.lengths.append(rec.num_steps)
         else:
             log.info("attempt %d failed (%s); discarded", self.attempts, result.reason)
             self.writer.add_intervention()
             self.failed += 1
+            self._failed(f"placement: {result.reason}")

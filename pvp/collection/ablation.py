@@ -15,7 +15,7 @@ import numpy as np
 from .config import ABLATIONS, CollectionConfig
 from .cycle import Collector
 from .result import CycleResult
-from .run import RunStats, check_episodes
+from .run import MAX_FAILED_IN_A_ROW, RunStats, check_episodes, check_failure_streak
 
 
 @dataclass(frozen=True)
@@ -52,10 +52,17 @@ def run_variant(
     cfg: CollectionConfig,
     episodes: int,
     on_cycle: Callable[[CycleResult, RunStats], None] | None = None,
+    max_failed_in_a_row: int = MAX_FAILED_IN_A_ROW,
 ) -> AblationRow:
-    """Collect ``episodes`` episodes in memory (nothing written) and count the failures."""
+    """Collect ``episodes`` episodes in memory (nothing written) and count the failures.
+
+    Raises:
+        StalledError: ``max_failed_in_a_row`` cycles in a row failed.
+    """
     check_episodes(episodes)
     stats = RunStats()
+    streak = 0
+    kept = f"the {cfg.ablation} variant cannot collect; nothing was written"
     with Collector(cfg) as collector:  # the streams of a new collection run with cfg.seed
         while stats.episodes < episodes:
             result = collector.run_cycle()
@@ -64,6 +71,7 @@ def run_variant(
             stats.add(result)
             if on_cycle is not None:
                 on_cycle(result, stats)
+            streak = check_failure_streak(streak, result, kept, max_failed_in_a_row)
     lengths = np.asarray(stats.lengths, dtype=float)
     return AblationRow(
         cfg.ablation,

@@ -17,6 +17,7 @@ from collections.abc import Iterator
 
 import numpy as np
 
+from pvp.errors import ConfigError
 from pvp.grasping.query import select_objects
 from pvp.placement import check_placement, placement_status
 from pvp.seeding import CollectionStreams, SeedTree
@@ -34,13 +35,25 @@ logger = logging.getLogger(__name__)
 
 
 def collection_scene(cfg: CollectionConfig) -> Scene:
-    """Build the run's scene and check that its query names something in it.
+    """Build the run's scene and check that its query names only things to pick up.
+
+    A fixture (the table's dinner plate and coaster, which other objects are placed on) is
+    never grasped: the planner proposes grasps on movable objects only, so a run collecting
+    with one would fail every cycle.
 
     Raises:
         UnknownObjectError: The query names nothing in the scene (the message lists it).
+        ConfigError: The query names a fixture.
     """
     scene = build_scene(cfg.scene)
-    select_objects(cfg.query, list(scene.objects.values()))
+    objects = list(scene.objects.values())
+    fixtures = [o.name for o in select_objects(cfg.query, objects) if not o.movable]
+    if fixtures:
+        movable = [o.name for o in objects if o.movable]
+        raise ConfigError(
+            f"--query {cfg.query!r} names {', '.join(fixtures)}, which other objects are placed "
+            f"on and is never picked up; name what to pick up: {', '.join(movable)}"
+        )
     return scene
 
 

@@ -8,7 +8,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 from pvp.dataset import DatasetMeta, DatasetWriter
-from pvp.errors import ConfigError
+from pvp.errors import ConfigError, StalledError
 from pvp.seeding import SeedTree
 
 from .config import CollectionConfig
@@ -18,6 +18,9 @@ from .result import CycleResult
 logger = logging.getLogger(__name__)
 
 MAX_EPISODES = 100_000
+# Cycles that may fail one after another before a run stops: a working set-up fails about one
+# cycle in twenty, so twenty in a row means the set-up cannot collect (nothing to grasp in view).
+MAX_FAILED_IN_A_ROW = 20
 
 
 @dataclass
@@ -70,6 +73,29 @@ def check_episodes(episodes: int) -> int:
     return episodes
 
 
+def check_failure_streak(streak: int, result: CycleResult, kept: str, limit: int) -> int:
+    """Count a cycle into the streak of failed cycles; stop the run when it reaches ``limit``.
+
+    Args:
+        streak: Failed cycles in a row before this one.
+        result: This cycle.
+        kept: What the run keeps if it stops here (for the message).
+        limit: Failed cycles in a row that stop the run.
+
+    Returns:
+        The streak after this cycle (0 after a success).
+
+    Raises:
+        StalledError: ``limit`` cycles in a row failed.
+    """
+    streak = 0 if result.outcome == "success" else streak + 1
+    if streak >= limit:
+        raise StalledError(
+            f"stopped after {streak} failed cycles in a row (the last: {result.reason}); {kept}"
+        )
+    return streak
+
+
 def dataset_meta(cfg: CollectionConfig) -> DatasetMeta:
     """The dataset metadata of a PvP run: every setting and the seed."""
     return DatasetMeta(
@@ -89,6 +115,7 @@ def collect(
     resume: bool = False,
     on_cycle: Callable[[CycleResult, RunStats], None] | None = None,
     on_start: Callable[[Collector], None] | None = None,
+    max_failed_in_a_row: int = MAX_FAILED_IN_A_ROW,
 ) -> RunStats:
     """Collect until ``out`` holds ``episodes`` episodes, one durable episode at a time.
 
@@ -100,9 +127,14 @@ def collect(
         on_cycle: Called after every cycle (e.g. a progress bar).
         on_start: Called once with the collector before the first cycle (e.g. to attach a
             live view to its robot's periodic hooks).
+        max_failed_in_a_row: Failed cycles in a row (interventions or misses) that stop the
+            run; the episodes written so far stay in ``out``.
 
     Returns:
         The run's totals.
+
+    Raises:
+        StalledError: ``max_failed_in_a_row`` cycles in a row failed.
     """
     check_episodes(episodes)
     meta = dataset_meta(cfg)
@@ -111,6 +143,7 @@ def collect(
     stats = RunStats(episodes=writer.episodes, interventions=writer.interventions)
     # A resumed run continues with fresh randomness derived from where it stopped.
     streams = SeedTree(cfg.seed).collection(writer.episodes, writer.interventions)
+    streak = 0
     with Collector(cfg, streams, scene) as collector:
         if on_start is not None:
             on_start(collector)
@@ -124,4 +157,6 @@ def collect(
             stats.add(result)
             if on_cycle is not None:
                 on_cycle(result, stats)
+            kept = f"{out} keeps {writer.episodes} episodes; fix the cause and rerun with --resume"
+            streak = check_failure_streak(streak, result, kept, max_failed_in_a_row)
     return stats

@@ -8,7 +8,8 @@ import pytest
 from pvp.dataset import DatasetMeta, DatasetWriter, open_dataset, summarize
 from pvp.errors import ConfigError
 from pvp.seeding import SeedTree
-from teleop.simulated_teacher import TeacherParams, collect_simulated
+from teleop.errors import TeachingError
+from teleop.simulated_teacher import SimulatedTeacher, TeacherParams, collect_simulated
 
 
 def test_params_validate() -> None:
@@ -40,3 +41,21 @@ def test_collection_lengths_vary_and_failures_are_counted(collector, tmp_path) -
     for i in range(2):
         actions = open_dataset(path).episode(i).actions
         assert actions[0, 6] == 1.0 and actions[-1, 6] == 0.0
+
+
+def test_failed_placements_in_a_row_stop_the_teacher_with_its_demos_kept(
+    collector, tmp_path, monkeypatch
+) -> None:
+    def never_lets_go(self, session, start):  # records a moment with the plate still held
+        session.start_recording()
+        session.advance(0.5)
+        return session.stop_recording()
+
+    monkeypatch.setattr(SimulatedTeacher, "demonstrate", never_lets_go)
+    path = tmp_path / "kin.hdf5"
+    writer = DatasetWriter(path, DatasetMeta("kinesthetic", "simulated", "dishrack", False, 0, {}))
+    teacher = SeedTree(0).teaching().teacher
+    with pytest.raises(TeachingError, match="stopped after 2 failed attempts in a row") as info:
+        collect_simulated(collector, writer, 3, teacher, max_failed_in_a_row=2)
+    assert "placement: " in str(info.value) and f"{path} keeps 0 demos" in str(info.value)
+    assert open_dataset(path).interventions == 2

@@ -1,0 +1,76 @@
+"""A run whose cycles keep failing stops: one line, exit 2, the finished episodes kept.
+
+Before, a set-up that could never collect (a query whose objects the camera never sees as
+graspable) added an intervention per cycle for ever.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import pytest
+
+from pvp.collection.config import CollectionConfig
+from pvp.collection.cycle import Collector
+from pvp.collection.result import CycleResult
+from pvp.collection.run import MAX_FAILED_IN_A_ROW, collect
+from pvp.dataset import DatasetWriter, open_dataset
+from pvp.errors import StalledError
+from pvp.grasping.planner import PlannerConfig
+from workbench.cli import main
+
+NEVER_STOPS = 5 * MAX_FAILED_IN_A_ROW  # cycles after which a run is taken to run for ever
+
+
+def test_a_run_that_can_never_grasp_stops_and_counts_its_failures(tmp_path) -> None:
+    # Every point of the scene camera's cloud is below 5 m, so no grasp is ever planned.
+    blind = dataclasses.replace(PlannerConfig(), min_height=5.0)
+    out = tmp_path / "blind.hdf5"
+    with pytest.raises(StalledError, match="3 failed cycles in a row") as info:
+        collect(CollectionConfig(planner=blind), 2, out, max_failed_in_a_row=3)
+    assert "does not see" in str(info.value) and "keeps 0 episodes" in str(info.value)
+    reader = open_dataset(out)
+    assert reader.num_episodes == 0 and reader.interventions == 3
+
+
+def _fail_after(successes: int, monkeypatch) -> list[int]:
+    """Collector cycles: real until ``successes`` succeeded, then failures that never end."""
+    real = Collector.run_cycle
+    calls = [0, 0]  # successes, cycles
+
+    def run_cycle(self) -> CycleResult:
+        calls[1] += 1
+        assert calls[1] < NEVER_STOPS, "the run did not stop"
+        if calls[0] < successes:
+            result = real(self)
+            calls[0] += result.outcome == "success"
+            return result
+        return CycleResult("intervention", "no grasp: nothing graspable in view", calls[1])
+
+    monkeypatch.setattr(Collector, "run_cycle", run_cycle)
+    return calls
+
+
+def test_collect_stops_keeps_the_finished_episode_and_resumes(tmp_path, capsys, monkeypatch):
+    out = tmp_path / "stalled.hdf5"
+    _fail_after(1, monkeypatch)
+    assert main(["collect", "--episodes", "3", "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "Traceback" not in err
+    assert f"stopped after {MAX_FAILED_IN_A_ROW} failed cycles in a row" in err
+    assert "nothing graspable in view" in err and "keeps 1 episodes" in err
+    reader = open_dataset(out)
+    assert reader.num_episodes == 1 and reader.interventions == MAX_FAILED_IN_A_ROW
+    reader.episode(0)
+    writer = DatasetWriter(out, reader.meta, resume=True)  # resumable, after the kept one
+    assert writer.episodes == 1 and writer.next_index == 1
+
+
+def test_ablate_stops_and_writes_nothing(tmp_path, capsys, monkeypatch) -> None:
+    out = tmp_path / "abl"
+    _fail_after(0, monkeypatch)
+    assert main(["ablate", "robustness", "--episodes", "2", "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "Traceback" not in err
+    assert "failed cycles in a row" in err and "naive variant" in err
+    assert not out.exists()
