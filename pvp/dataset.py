@@ -27,9 +27,11 @@ from __future__ import annotations
 import json
 import logging
 import os
+import shutil
 import sys
 import tempfile
 import time
+import zlib
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field, fields
 from importlib import metadata
@@ -40,10 +42,11 @@ from typing import Any, Literal, Union
 import h5py
 import numpy as np
 
-from pvp.errors import ArrayError, DatasetError, OutputError
+from pvp.errors import ArrayError, DatasetError, OutputError, PvpError
 from pvp.reversal import ACTION_DIM
 
 LOCK_WAIT_SECONDS = 30.0  # how long an append waits for a reader to let go of the file
+READ_LOCK_WAIT_SECONDS = 2.0  # how long a reader waits for a writer: an episode's write or two
 
 log = logging.getLogger(__name__)
 
@@ -104,8 +107,12 @@ class DatasetMeta:
             raise DatasetError(
                 f"noise_augmented must be True or False, got {self.noise_augmented!r}"
             )
-        if not isinstance(self.seed, int) or isinstance(self.seed, bool):
-            raise DatasetError(f"seed must be an integer, got {self.seed!r}")
+        if (
+            not isinstance(self.seed, int)
+            or isinstance(self.seed, bool)
+            or self.seed.bit_length() > 63
+        ):
+            raise DatasetError(f"seed must be an integer (64-bit), got {self.seed!r}")
         if not isinstance(self.config, dict):
             raise DatasetError(f"config must be a dict, got {type(self.config).__name__}")
         try:
@@ -203,12 +210,30 @@ def stack_frames(frames: np.ndarray, t: int, n: int = 4) -> np.ndarray:
 
 
 def _first_line(exc: BaseException) -> str:
-    text = str(exc).strip()
+    # KeyError quotes its message; the others do not.
+    text = str(exc.args[0] if isinstance(exc, KeyError) and exc.args else exc).strip()
     return text.splitlines()[0] if text else type(exc).__name__
 
 
 def _not_dataset(path: Path, why: str) -> DatasetError:
     return DatasetError(f"{path} is not a pvp-workbench dataset: {why}")
+
+
+def _is_locked(exc: OSError) -> bool:
+    return "unable to lock file" in str(exc)
+
+
+def _open_locked(path: Path, mode: str, wait: float) -> h5py.File:
+    """``h5py.File(path, mode)``, waiting up to ``wait`` seconds for another process's
+    lock on the file (a collection holds it while it writes an episode)."""
+    deadline = time.monotonic() + wait
+    while True:
+        try:
+            return h5py.File(path, mode)
+        except OSError as exc:
+            if not (_is_locked(exc) and time.monotonic() < deadline):
+                raise
+            time.sleep(0.05)
 
 
 def _open_h5(path: Path, mode: Literal["r", "r+"]) -> h5py.File:
@@ -220,8 +245,13 @@ def _open_h5(path: Path, mode: Literal["r", "r+"]) -> h5py.File:
     try:
         if not h5py.is_hdf5(path):
             raise _not_dataset(path, "not an HDF5 file")
-        f = h5py.File(path, mode)
+        f = _open_locked(path, mode, READ_LOCK_WAIT_SECONDS)
     except OSError as exc:
+        if _is_locked(exc):
+            raise DatasetError(
+                f"{path} is held open by another process (HDF5's file lock); close it there "
+                "or wait for it to finish, then try again"
+            ) from None
         raise _not_dataset(path, f"cannot be opened ({_first_line(exc)})") from None
     try:
         data = f.get("data")
@@ -257,21 +287,64 @@ def _demo_index(name: str) -> int | None:
     return int(tail) if head == "demo" and tail.isdigit() else None
 
 
-def _complete_demos(path: Path, data: h5py.Group) -> tuple[list[int], list[str]]:
-    """Indices of complete demos (sorted) and names of incomplete ones."""
-    done, partial = [], []
-    for name, item in data.items():
+_READ_ERRORS = (OSError, RuntimeError, KeyError, ValueError, TypeError)
+
+
+@dataclass(frozen=True)
+class _DemoScan:
+    """What the demos of a file are: whole, left incomplete by a crash, or damaged.
+
+    Attributes:
+        good: Indices of the complete, readable demos, sorted.
+        partial: Names of demos without ``complete``: a crash mid-write.
+        damaged: Why each complete demo that cannot be read is damaged, by name.
+    """
+
+    good: tuple[int, ...]
+    partial: tuple[str, ...]
+    damaged: Mapping[str, str]
+
+
+def _demo_damage(group: h5py.Group, read_data: bool) -> str:
+    """Why a complete demo cannot be read ("" if it can): its arrays' presence and shapes,
+    and with ``read_data`` every stored byte (a damaged chunk fails to decompress)."""
+    steps = int(group.attrs["num_samples"])
+    arrays = {"actions": group["actions"], "states": group["states"]}
+    arrays.update({f"obs/{key}": group["obs"][key] for key in REQUIRED_OBS})
+    for name, ds in arrays.items():
+        if not isinstance(ds, h5py.Dataset) or ds.ndim < 1 or ds.shape[0] != steps:
+            return f"{name} does not have its {steps} steps"
+    if read_data:
+        for ds in arrays.values():
+            ds[()]
+    return ""
+
+
+def _scan_demos(data: h5py.Group, read_data: bool = False) -> _DemoScan:
+    """Sort the demos of ``data`` into good, partial and damaged ones."""
+    good, partial, damaged = [], [], {}
+    for name in data:
         i = _demo_index(name)
-        if i is None or not isinstance(item, h5py.Group):
+        if i is None:
             continue
-        if bool(item.attrs.get("complete", False)):
-            done.append(i)
+        try:
+            group = data[name]
+            if not bool(group.attrs.get("complete", False)):
+                partial.append(name)
+                continue
+            why = _demo_damage(group, read_data)
+        except _READ_ERRORS as exc:
+            why = f"unreadable ({_first_line(exc)})"
+        if why:
+            damaged[name] = why
         else:
-            partial.append(name)
-    done.sort()
-    if done != list(range(len(done))):
-        raise _not_dataset(path, f"demo indices are not contiguous from 0: {done[:10]}")
-    return done, partial
+            good.append(i)
+    return _DemoScan(tuple(sorted(good)), tuple(partial), MappingProxyType(damaged))
+
+
+def _describe_damage(damaged: Mapping[str, str]) -> str:
+    names = sorted(damaged, key=_demo_index)
+    return ", ".join(f"{name} ({damaged[name]})" for name in names)
 
 
 def _was_placed(attrs: h5py.AttributeManager) -> bool:
@@ -393,6 +466,77 @@ def _default_env_args(meta: DatasetMeta) -> dict[str, Any]:
     return {"env_name": meta.task, "type": "pvp-workbench", "env_kwargs": {}}
 
 
+_METADATA_BYTES = 1 << 20  # room for HDF5's metadata of one write: about 40 kB, with margin
+_GZIP_LEVEL = 4  # h5py's default for "gzip"
+
+
+def _is_image(arr: np.ndarray) -> bool:
+    return arr.ndim == 4 and arr.dtype == np.uint8
+
+
+def _episode_bytes(episode: EpisodeData) -> int:
+    """The bytes writing ``episode`` adds, plus room for HDF5's metadata.
+
+    Images are stored one deflated chunk per frame (HDF5's gzip filter at h5py's level 4 is
+    zlib's), so their size is that of the frames compressed here, about a tenth of a second
+    per episode; other arrays are stored as they are.
+    """
+    size = _METADATA_BYTES
+    for arr in (episode.actions, episode.states, *episode.obs.values()):
+        if _is_image(arr):
+            size += sum(len(zlib.compress(frame.tobytes(), _GZIP_LEVEL)) for frame in arr)
+        else:
+            size += int(arr.nbytes)
+    return size
+
+
+def _free_bytes(path: Path) -> int:
+    """Bytes free to this process on the disk ``path`` is (or will be) on."""
+    folder = path.absolute().parent
+    while not folder.exists():
+        folder = folder.parent
+    return int(shutil.disk_usage(folder).free)
+
+
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
+def _mb(n: int) -> str:
+    return f"{n / 1e6:.1f} MB"
+
+
+def _write_demo(f: h5py.File, name: str, episode: EpisodeData, attrs: Mapping[str, Any]) -> None:
+    """Write one demo group into an open file; ``complete`` last, so a crash mid-way leaves a
+    demo readers ignore. A failure leaves at most such a partial demo."""
+    data = f["data"]
+    if name in data:  # left by an earlier failed add_episode in this session
+        del data[name]
+    g = data.create_group(name)
+    g.create_dataset("actions", data=episode.actions)
+    g.create_dataset("states", data=episode.states)
+    og = g.create_group("obs")
+    for key, arr in episode.obs.items():
+        if _is_image(arr):  # one chunk per frame
+            og.create_dataset(
+                key,
+                data=arr,
+                chunks=(1, *arr.shape[1:]),
+                compression="gzip",
+                compression_opts=_GZIP_LEVEL,
+            )
+        else:
+            og.create_dataset(key, data=arr)
+    g.attrs["num_samples"] = episode.num_samples
+    for key, value in attrs.items():
+        g.attrs[key] = value
+    f.flush()
+    g.attrs["complete"] = True  # last: marks the demo as whole
+    data.attrs["total"] = int(data.attrs["total"]) + episode.num_samples
+
+
 class DatasetWriter:
     """Appends episodes to a dataset file, one durable episode at a time.
 
@@ -401,6 +545,10 @@ class DatasetWriter:
         meta: What the data is collected with.
         resume: Append to an existing file with the same ``meta`` instead of refusing it.
         env_args: robomimic's ``env_args`` (stored as JSON); a workbench default if None.
+
+    A resume deletes what a crash or a damaged write left after the last good demo and
+    continues after it; damaged demos before it stay where they are, unread (see
+    :class:`DatasetReader`).
 
     Raises:
         DatasetError: The file exists and ``resume`` is False; or on resume, it is not a
@@ -417,6 +565,7 @@ class DatasetWriter:
     ) -> None:
         self._path = Path(path)
         self._meta = meta
+        self._good: list[int] = []
         _check_output_location(self._path)
         if self._path.exists():
             if not resume:
@@ -424,12 +573,12 @@ class DatasetWriter:
                     f"{self._path} already exists; pass --resume to append to it or choose "
                     "another --out"
                 )
-            self._episodes, self._interventions = self._resume()
+            self._good, self._interventions = self._resume()
         else:
             if resume:
                 log.info("%s does not exist yet; starting a new dataset", self._path)
             self._create(dict(env_args) if env_args is not None else _default_env_args(meta))
-            self._episodes, self._interventions = 0, 0
+            self._good, self._interventions = [], 0
 
     @property
     def path(self) -> Path:
@@ -443,8 +592,13 @@ class DatasetWriter:
 
     @property
     def episodes(self) -> int:
-        """Number of complete episodes in the file."""
-        return self._episodes
+        """Number of complete, readable episodes in the file."""
+        return len(self._good)
+
+    @property
+    def next_index(self) -> int:
+        """The ``i`` of the next ``demo_<i>``: after the last good demo."""
+        return self._good[-1] + 1 if self._good else 0
 
     @property
     def interventions(self) -> int:
@@ -455,12 +609,14 @@ class DatasetWriter:
         # Build the empty file under a temporary name and rename it into place, so that a
         # failure leaves nothing behind and a reader never sees a file without metadata.
         parent = self._path.absolute().parent
+        self._require_space(_METADATA_BYTES, "a new dataset")
         try:
             parent.mkdir(parents=True, exist_ok=True)
             fd, tmp = tempfile.mkstemp(dir=parent, prefix=f".{self._path.name}.", suffix=".tmp")
         except OSError as exc:
             raise OutputError(f"cannot write {self._path}: {exc}; choose another --out") from None
         os.close(fd)
+        os.chmod(tmp, 0o666 & ~_umask())  # as open() would make it; mkstemp's is owner-only
         try:
             with h5py.File(tmp, "w") as f:
                 data = f.create_group("data")
@@ -482,18 +638,27 @@ class DatasetWriter:
             raise OutputError(f"cannot write {self._path}: {exc}; choose another --out") from None
         log.info("created dataset %s", self._path)
 
-    def _resume(self) -> tuple[int, int]:
+    def _resume(self) -> tuple[list[int], int]:
         if not os.access(self._path, os.W_OK):
             raise OutputError(f"cannot resume {self._path}: the file is not writable")
         with _open_h5(self._path, "r+") as f:
             data = f["data"]
             _check_same_meta(self._path, _meta_from_attrs(self._path, data.attrs), self._meta)
-            done, partial = _complete_demos(self._path, data)
-            for name in partial:
+            scan = _scan_demos(data, read_data=True)
+            last = scan.good[-1] if scan.good else -1
+            for name in scan.partial:
                 log.warning("%s: deleting %s, left incomplete by a crash", self._path, name)
                 del data[name]
+            for name, why in scan.damaged.items():
+                if _demo_index(name) > last:
+                    log.warning(
+                        "%s: deleting %s after the last good demo: %s", self._path, name, why
+                    )
+                    del data[name]
+                else:
+                    log.warning("%s: %s is damaged (%s); it stays unread", self._path, name, why)
             data.attrs["total"] = int(
-                sum(int(data[f"demo_{i}"].attrs["num_samples"]) for i in done)
+                sum(int(data[f"demo_{i}"].attrs["num_samples"]) for i in scan.good)
             )
             stored_versions = json.loads(data.attrs.get("versions_json", "{}"))
             if stored_versions != package_versions():
@@ -504,24 +669,24 @@ class DatasetWriter:
                     package_versions(),
                 )
             interventions = int(data.attrs.get("interventions", 0))
-        log.info("resuming %s at %d episodes", self._path, len(done))
-        return len(done), interventions
+        log.info("resuming %s at %d episodes", self._path, len(scan.good))
+        return list(scan.good), interventions
 
     def _open_append(self) -> h5py.File:
         # A reader that has the file open (``pvp-workbench info`` while a collection runs)
         # holds HDF5's file lock for a moment; wait for it rather than lose the run.
-        deadline = time.monotonic() + LOCK_WAIT_SECONDS
-        while True:
-            try:
-                return h5py.File(self._path, "a")
-            except OSError as exc:
-                msg = str(exc).splitlines()[0]
-                if "unable to lock file" in msg and time.monotonic() < deadline:
-                    time.sleep(0.05)
-                    continue
+        try:
+            return _open_locked(self._path, "a", LOCK_WAIT_SECONDS)
+        except OSError as exc:
+            if _is_locked(exc):
                 raise OutputError(
-                    f"cannot append to {self._path}: {msg}; choose another --out"
+                    f"cannot append to {self._path}: another process holds it open (HDF5's "
+                    f"file lock) for over {LOCK_WAIT_SECONDS:.0f} s; close it there and rerun "
+                    "with --resume"
                 ) from None
+            raise OutputError(
+                f"cannot append to {self._path}: {_first_line(exc)}; choose another --out"
+            ) from None
 
     def add_episode(
         self, episode: EpisodeData, extra_attrs: Mapping[str, AttrValue] | None = None
@@ -535,52 +700,72 @@ class DatasetWriter:
 
         Raises:
             DatasetError: An extra attribute is invalid; the file is not touched.
-            OutputError: The write itself failed (the partial demo is removed).
+            OutputError: The disk has no room for it (the file is not touched), or the write
+                itself failed (a partial demo left behind is ignored by readers and deleted
+                by a resume). The episodes written before stay whole either way.
         """
         attrs = {**episode.attrs, **_validated_attrs(extra_attrs or {})}
-        actions, states, arrays = episode.actions, episode.states, episode.obs
-        index = self._episodes
+        index = self.next_index
         name = f"demo_{index}"
-        with self._open_append() as f:
-            data = f["data"]
-            if name in data:  # left by an earlier failed add_episode in this session
-                del data[name]
-            try:
-                g = data.create_group(name)
-                g.create_dataset("actions", data=actions)
-                g.create_dataset("states", data=states)
-                og = g.create_group("obs")
-                for key, arr in arrays.items():
-                    if arr.ndim == 4 and arr.dtype == np.uint8:  # images: one chunk per frame
-                        og.create_dataset(
-                            key, data=arr, chunks=(1, *arr.shape[1:]), compression="gzip"
-                        )
-                    else:
-                        og.create_dataset(key, data=arr)
-                g.attrs["num_samples"] = int(actions.shape[0])
-                for key, value in attrs.items():
-                    g.attrs[key] = value
-                f.flush()
-                g.attrs["complete"] = True  # last: marks the demo as whole
-                data.attrs["total"] = int(data.attrs["total"]) + int(actions.shape[0])
-            except (OSError, TypeError, ValueError) as exc:
-                if name in data:
-                    del data[name]
-                raise OutputError(f"cannot write {name} to {self._path}: {exc}") from None
-        self._episodes += 1
-        log.debug("wrote %s (%d steps) to %s", name, actions.shape[0], self._path)
+        self._require_space(_episode_bytes(episode), name)
+        try:
+            with self._open_append() as f:
+                _write_demo(f, name, episode, attrs)
+        except PvpError:
+            raise
+        except _READ_ERRORS as exc:
+            raise self._write_failed(name, exc) from None
+        self._good.append(index)
+        log.debug("wrote %s (%d steps) to %s", name, episode.num_samples, self._path)
         return index
 
+    def _require_space(self, needed: int, what: str) -> None:
+        """Refuse, before the file is opened, a write the disk has no room for.
+
+        HDF5 does not survive running out of space inside an open file (a full disk ended
+        a run with a segmentation fault), so the room is checked first, with the arrays'
+        uncompressed size and HDF5's metadata as the need.
+        """
+        free = _free_bytes(self._path)
+        if free < needed:
+            raise OutputError(
+                f"no space for {what} in {self._path}: {_mb(free)} free on its disk, "
+                f"{_mb(needed)} needed; {self._kept()}"
+            )
+
+    def _write_failed(self, what: str, exc: BaseException) -> OutputError:
+        return OutputError(
+            f"cannot write {what} to {self._path} ({_first_line(exc)}); "
+            f"{_mb(_free_bytes(self._path))} free on its disk; {self._kept()}"
+        )
+
+    def _kept(self) -> str:
+        if not self._path.exists():
+            return "nothing was written"
+        return (
+            f"the file keeps its {self.episodes} episodes; free some space and rerun with --resume"
+        )
+
     def add_intervention(self) -> int:
-        """Count one failed, discarded episode durably; returns the new count."""
-        with self._open_append() as f:
-            attrs = f["data"].attrs
-            attrs["interventions"] = int(attrs.get("interventions", 0)) + 1
-            self._interventions = int(attrs["interventions"])
+        """Count one failed, discarded episode durably; returns the new count.
+
+        Raises:
+            OutputError: The disk has no room for the count, or writing it failed.
+        """
+        self._require_space(_METADATA_BYTES, "the intervention count")
+        try:
+            with self._open_append() as f:
+                attrs = f["data"].attrs
+                attrs["interventions"] = int(attrs.get("interventions", 0)) + 1
+                self._interventions = int(attrs["interventions"])
+        except PvpError:
+            raise
+        except _READ_ERRORS as exc:
+            raise self._write_failed("the intervention count", exc) from None
         return self._interventions
 
     def write_masks(self, sizes: Iterable[int]) -> None:
-        """Write ``mask/<N>_demos`` (the first N demos) for each N, replacing old ones.
+        """Write ``mask/<N>_demos`` (the first N good demos) for each N, replacing old ones.
 
         Raises:
             DatasetError: A size is not an integer in [1, episodes].
@@ -589,9 +774,9 @@ class DatasetWriter:
         for n in sizes:
             if not isinstance(n, (int, np.integer)) or isinstance(n, bool):
                 raise DatasetError(f"mask sizes must be integers, got {n!r}")
-            if not 1 <= n <= self._episodes:
+            if not 1 <= n <= self.episodes:
                 raise DatasetError(
-                    f"mask size {n} must be in [1, {self._episodes}] (the episodes written)"
+                    f"mask size {n} must be in [1, {self.episodes}] (the episodes written)"
                 )
         with self._open_append() as f:
             mask = f.require_group("mask")
@@ -599,35 +784,45 @@ class DatasetWriter:
                 key = f"{int(n)}_demos"
                 if key in mask:
                     del mask[key]
-                names = np.array([f"demo_{i}".encode() for i in range(int(n))], dtype="S")
+                names = np.array([f"demo_{i}".encode() for i in self._good[: int(n)]], dtype="S")
                 mask.create_dataset(key, data=names)
 
 
 class DatasetReader:
     """Read access to a dataset; the file is opened only for the duration of each call.
 
-    Only complete demos are visible; a demo left incomplete by a crash is ignored.
+    Only complete, readable demos are visible, by their index ``i`` in ``demo_<i>``
+    (:attr:`indices`). A demo left incomplete by a crash is ignored; a damaged one (its arrays
+    missing or unreadable) is listed in :attr:`damaged` and the rest are read.
+
+    Args:
+        path: The dataset file.
+        verify: Also read every stored byte, to find damage inside the arrays (a chunk that
+            no longer decompresses); without it only the demos' structure is checked.
     """
 
-    def __init__(self, path: str | os.PathLike[str]) -> None:
+    def __init__(self, path: str | os.PathLike[str], verify: bool = False) -> None:
         self._path = Path(path)
         with _open_h5(self._path, "r") as f:
             try:
-                self._load(f)
-            except (OSError, RuntimeError, KeyError, ValueError) as exc:
+                self._load(f, verify)
+            except _READ_ERRORS as exc:
                 raise _not_dataset(self._path, f"unreadable ({_first_line(exc)})") from None
 
-    def _load(self, f: h5py.File) -> None:
+    def _load(self, f: h5py.File, verify: bool) -> None:
         """Read the metadata, episode lengths and masks from an open file."""
         data = f["data"]
         self._meta = _meta_from_attrs(self._path, data.attrs)
         self._versions = json.loads(data.attrs.get("versions_json", "{}"))
         self._env_args = json.loads(data.attrs.get("env_args", "{}"))
         self._interventions = int(data.attrs.get("interventions", 0))
-        done, partial = _complete_demos(self._path, data)
-        if partial:
-            log.warning("%s: ignoring incomplete demos %s", self._path, partial)
-        demos = [data[f"demo_{i}"].attrs for i in done]
+        scan = _scan_demos(data, read_data=verify)
+        if scan.partial:
+            log.warning("%s: ignoring incomplete demos %s", self._path, list(scan.partial))
+        if scan.damaged:
+            log.warning("%s: not reading damaged %s", self._path, _describe_damage(scan.damaged))
+        self._indices, self._damaged = scan.good, scan.damaged
+        demos = [data[f"demo_{i}"].attrs for i in scan.good]
         self._lengths = tuple(int(attrs["num_samples"]) for attrs in demos)
         self._placed = tuple(_was_placed(attrs) for attrs in demos)
         masks = f.get("mask")
@@ -658,17 +853,29 @@ class DatasetReader:
 
     @property
     def num_episodes(self) -> int:
-        """Number of complete episodes."""
-        return len(self._lengths)
+        """Number of complete, readable episodes."""
+        return len(self._indices)
+
+    @property
+    def indices(self) -> tuple[int, ...]:
+        """The ``i`` of every complete, readable ``demo_<i>``, in order (0, 1, ... unless a
+        demo is damaged)."""
+        return self._indices
+
+    @property
+    def damaged(self) -> Mapping[str, str]:
+        """Why each damaged demo cannot be read, by name (``demo_<i>``)."""
+        return self._damaged
 
     @property
     def lengths(self) -> tuple[int, ...]:
-        """num_samples of each episode."""
+        """num_samples of each episode, in the order of :attr:`indices`."""
         return self._lengths
 
     @property
     def placed(self) -> tuple[bool, ...]:
-        """Whether each episode ended with its object placed (see the module docstring)."""
+        """Whether each episode ended with its object placed (see the module docstring), in
+        the order of :attr:`indices`."""
         return self._placed
 
     def placed_indices(self) -> tuple[int, ...]:
@@ -677,7 +884,7 @@ class DatasetReader:
         What a training loader reads by default: an unplaced demo shows a motion that did not
         end in a valid target.
         """
-        return tuple(i for i, placed in enumerate(self._placed) if placed)
+        return tuple(i for i, placed in zip(self._indices, self._placed, strict=True) if placed)
 
     @property
     def interventions(self) -> int:
@@ -690,9 +897,18 @@ class DatasetReader:
         return MappingProxyType(self._masks)
 
     def episode(self, i: int) -> Episode:
-        """Load episode ``i`` (0 <= i < num_episodes)."""
-        if not 0 <= i < self.num_episodes:
-            raise IndexError(f"episode index must be in [0, {self.num_episodes - 1}], got {i}")
+        """Load episode ``i`` (one of :attr:`indices`).
+
+        Raises:
+            DatasetError: ``demo_<i>`` is damaged.
+            IndexError: There is no such episode.
+        """
+        if f"demo_{i}" in self._damaged:
+            raise DatasetError(f"{self._path}: demo_{i} is damaged ({self._damaged[f'demo_{i}']})")
+        if i not in self._indices:
+            raise IndexError(
+                f"no episode {i} in {self._path}: its episodes are {_ranges(self._indices)}"
+            )
         with _open_h5(self._path, "r") as f:
             try:
                 g = f["data"][f"demo_{i}"]
@@ -716,18 +932,30 @@ class DatasetReader:
         )
 
 
+def _ranges(indices: tuple[int, ...]) -> str:
+    """``0-3, 5, 7-9`` for (0, 1, 2, 3, 5, 7, 8, 9); ``none`` for ()."""
+    parts, start = [], None
+    for k, i in enumerate(indices):
+        if start is None:
+            start = i
+        if k + 1 == len(indices) or indices[k + 1] != i + 1:
+            parts.append(str(i) if i == start else f"{start}-{i}")
+            start = None
+    return ", ".join(parts) or "none"
+
+
 def _frozen(arr: np.ndarray) -> np.ndarray:
     arr.flags.writeable = False
     return arr
 
 
-def open_dataset(path: str | os.PathLike[str]) -> DatasetReader:
-    """Open a dataset for reading.
+def open_dataset(path: str | os.PathLike[str], verify: bool = False) -> DatasetReader:
+    """Open a dataset for reading (``verify``: see :class:`DatasetReader`).
 
     Raises:
         DatasetError: The file is missing, not HDF5, or not a pvp-workbench dataset.
     """
-    return DatasetReader(path)
+    return DatasetReader(path, verify)
 
 
 @dataclass(frozen=True)
@@ -746,6 +974,7 @@ class DatasetSummary:
             (0.0 without any).
         interventions: Failed, discarded episodes.
         total_samples: Sum of num_samples over all episodes.
+        damaged: Why each damaged demo cannot be read, by name (not counted above).
     """
 
     episodes: int
@@ -758,13 +987,15 @@ class DatasetSummary:
     length_std: float
     interventions: int
     total_samples: int
+    damaged: Mapping[str, str] = field(default_factory=dict)
 
 
 def summarize(path: str | os.PathLike[str]) -> DatasetSummary:
-    """Summarise a dataset file (raises DatasetError like :func:`open_dataset`)."""
-    r = open_dataset(path)
+    """Summarise a dataset file, every stored byte read to find damaged demos (raises
+    DatasetError like :func:`open_dataset`)."""
+    r = open_dataset(path, verify=True)
     lengths = np.asarray(r.lengths, dtype=float)
-    placed = lengths[list(r.placed_indices())]
+    placed = lengths[np.asarray(r.placed, dtype=bool)]
     return DatasetSummary(
         episodes=r.num_episodes,
         unplaced=r.num_episodes - placed.size,
@@ -776,6 +1007,7 @@ def summarize(path: str | os.PathLike[str]) -> DatasetSummary:
         length_std=float(placed.std()) if placed.size else 0.0,
         interventions=r.interventions,
         total_samples=int(lengths.sum()),
+        damaged=r.damaged,
     )
 
 
@@ -794,4 +1026,5 @@ def format_summary(s: DatasetSummary) -> str:
             f"length of placed demos {s.length_mean:.2f} +- {s.length_std:.2f} steps",
             f"interventions {s.interventions}{rate}",
         ]
+        + ([f"damaged, not read: {_describe_damage(s.damaged)}"] if s.damaged else [])
     )

@@ -104,9 +104,7 @@ def select_demos(
     """
     if isinstance(n, bool) or not isinstance(n, int) or n < 1:
         raise ConfigError(f"--demos must be a positive integer, got {n!r}")
-    usable = (
-        tuple(range(reader.num_episodes)) if include_unplaced else tuple(reader.placed_indices())
-    )
+    usable = reader.indices if include_unplaced else reader.placed_indices()
     skipped = reader.num_episodes - len(usable)
     if n > len(usable):
         extra = f" ({skipped} unplaced demos left out)" if skipped else ""
