@@ -10,9 +10,24 @@ import socket
 
 import viser
 
+from pvp.errors import ConfigError
 from workbench.errors import PortInUseError
 
 logger = logging.getLogger(__name__)
+
+
+def _socket_address(host: str, port: int) -> tuple[socket.AddressFamily, tuple]:
+    """The address family and socket address ``host:port`` binds, or a one-line error."""
+    if isinstance(port, bool) or not isinstance(port, int) or not 1 <= port <= 65535:
+        raise ConfigError(f"--port must be in 1..65535 (got {port})")
+    try:
+        family, _, _, _, address = socket.getaddrinfo(host, port, type=socket.SOCK_STREAM)[0]
+    except (socket.gaierror, UnicodeError) as exc:
+        raise ConfigError(
+            f"--host {host!r} cannot be resolved ({getattr(exc, 'strerror', None) or exc}); "
+            "pass one of this machine's addresses, such as 127.0.0.1"
+        ) from None
+    return family, address
 
 
 def port_is_free(host: str, port: int) -> bool:
@@ -20,21 +35,45 @@ def port_is_free(host: str, port: int) -> bool:
 
     Args:
         host: Address to bind, e.g. "127.0.0.1".
-        port: TCP port.
+        port: TCP port, 1..65535.
 
     Returns:
         True if a listening socket could be bound (as the viser server would, with
         SO_REUSEADDR, so a port in TIME_WAIT counts as free).
+
+    Raises:
+        ConfigError: The port is out of range, or ``host`` is not an address of this machine.
     """
-    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as sock:
+    family, address = _socket_address(host, port)
+    with socket.socket(family, socket.SOCK_STREAM) as sock:
         sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
         try:
-            sock.bind((host, port))
+            sock.bind(address)
         except OSError as exc:
             if exc.errno in (errno.EADDRINUSE, errno.EACCES):
                 return False
+            if exc.errno == errno.EADDRNOTAVAIL:
+                raise ConfigError(
+                    f"--host {host} is not an address of this machine; pass 127.0.0.1 (this "
+                    "machine only) or one of its own addresses"
+                ) from None
             raise
     return True
+
+
+def check_address(host: str, port: int) -> None:
+    """Fail with one line, before anything is built, unless a view can listen on host:port.
+
+    Raises:
+        ConfigError: The port is out of range or the host not an address of this machine.
+        PortInUseError: The port is taken.
+    """
+    if not port_is_free(host, port):
+        raise PortInUseError(_in_use(host, port))
+
+
+def _in_use(host: str, port: int) -> str:
+    return f"port {port} on {host} is already in use; stop the other program or pass another --port"
 
 
 def server_on_loopback(host: str = "127.0.0.1", port: int = 8080) -> viser.ViserServer:
@@ -53,19 +92,16 @@ def server_on_loopback(host: str = "127.0.0.1", port: int = 8080) -> viser.Viser
         The running server.
 
     Raises:
+        ConfigError: The port is out of range or the host not an address of this machine.
         PortInUseError: If the port is already taken.
     """
-    message = (
-        f"port {port} on {host} is already in use; stop the other program or pass another --port"
-    )
-    if not port_is_free(host, port):
-        raise PortInUseError(message)
+    check_address(host, port)
     # viser prints a rich banner to stdout whatever `verbose` says; keep it off a TUI's screen.
     with contextlib.redirect_stdout(io.StringIO()):
         server = viser.ViserServer(host=host, port=port, verbose=False)
     if server.get_port() != port:  # someone took it between the check and the bind
         stop_server(server)
-        raise PortInUseError(message)
+        raise PortInUseError(_in_use(host, port))
     logger.info("viser server on http://%s:%d", host, port)
     return server
 
