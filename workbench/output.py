@@ -3,19 +3,36 @@
 from __future__ import annotations
 
 import os
+import shutil
 from pathlib import Path
 
 from pvp.errors import OutputError
 
 
-def check_writable_dir(path: Path) -> None:
-    """Fail early, creating nothing, if ``path`` cannot become a writable folder."""
+def check_writable_dir(path: Path, names: tuple[str, ...] = (), force: bool = True) -> None:
+    """Fail early, creating nothing, if ``path`` cannot become a writable folder.
+
+    Args:
+        path: The output folder.
+        names: The files the command will write into it.
+        force: Whether files of those names already there may be replaced.
+
+    Raises:
+        OutputError: The folder cannot be written, or (without ``force``) it already holds
+            one of ``names``.
+    """
     path = Path(path)
     if path.exists():
         if not path.is_dir():
             raise OutputError(f"--out {path} is a file, not a folder; pass a folder path")
         if not os.access(path, os.W_OK | os.X_OK):
             raise OutputError(f"--out {path} is not writable; choose a folder you can write")
+        taken = [name for name in names if (path / name).exists()]
+        if taken and not force:
+            raise OutputError(
+                f"--out {path} already holds {', '.join(taken)}; pass --force to replace "
+                "them or choose another --out"
+            )
         return
     parent = path.parent
     while not parent.exists():
@@ -34,4 +51,14 @@ def write_files(folder: Path, files: dict[str, bytes]) -> None:
             tmp.write_bytes(content)
             tmp.replace(folder / name)
     except OSError as exc:
-        raise OutputError(f"cannot write to {folder}: {exc.strerror}") from exc
+        free = _free_megabytes(folder)
+        raise OutputError(
+            f"cannot write to {folder}: {exc.strerror} ({free} free on its disk)"
+        ) from None
+
+
+def _free_megabytes(folder: Path) -> str:
+    while not folder.exists():
+        folder = folder.parent
+    return f"{shutil.disk_usage(folder).free / 1e6:.1f} MB"
+

@@ -12,6 +12,10 @@ from pvp.errors import ConfigError
 TaskName = Literal["dishrack", "table"]
 TASKS: tuple[str, ...] = ("dishrack", "table")
 PREGRASP_OFFSET = 0.15  # m back along the approach: a plate withdrawn this far clears the tines
+# How far to the side (|y|, from the robot's base) a rack slot may be: the Panda reaches the rim
+# grasp and the pregrasp of a plate there, from its home posture (mink IK to 1 mm); 0.46 m is
+# out of reach. Well inside the table's 0.9 m half-width.
+MAX_SLOT_REACH_Y = 0.44
 
 
 @dataclass(frozen=True)
@@ -126,6 +130,13 @@ class DishRackConfig:
             )
         if not 0.03 <= self.slot_pitch <= 0.12:
             raise ConfigError(f"slot_pitch must be in [0.03, 0.12] m (got {self.slot_pitch})")
+        end = abs(self.center[1]) + (self.num_slots - 1) * self.slot_pitch / 2
+        if end > MAX_SLOT_REACH_Y + 1e-9:
+            most = int((MAX_SLOT_REACH_Y - abs(self.center[1])) * 2 / self.slot_pitch + 1e-9) + 1
+            raise ConfigError(
+                f"{self.num_slots} slots put the end slots {end:.2f} m to the side, beyond the "
+                f"arm's reach ({MAX_SLOT_REACH_Y} m); use at most {most} slots (--slots {most})"
+            )
         if len(self.plate_slots) != len(self.plates):
             raise ConfigError(
                 f"plate_slots has {len(self.plate_slots)} entries for {len(self.plates)} plates"

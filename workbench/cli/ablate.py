@@ -25,6 +25,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     r.add_argument("--episodes", type=int, default=128, help="episodes per ablation")
     r.add_argument("--out", type=Path, default=Path("ablation"), help="output folder")
+    r.add_argument("--force", action="store_true", help="replace the files of an earlier run")
     add_collection_arguments(r)
     r.set_defaults(func=run)
     n = studies.add_parser(
@@ -73,7 +74,7 @@ def run(args: argparse.Namespace) -> int:
     from pvp.collection.run import check_episodes
 
     check_episodes(args.episodes)
-    check_writable_dir(args.out)
+    check_writable_dir(args.out, ("robustness.md", "robustness.png"), args.force)
     cfg = CollectionConfig(task=args.task, query=args.query, noise=args.noise, seed=args.seed)
     with Progress(
         TextColumn("[bold]{task.description}"),

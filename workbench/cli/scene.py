@@ -10,10 +10,22 @@ from pathlib import Path
 import numpy as np
 
 from pvp.errors import ConfigError, OutputError
+from pvp.seeding import check_seed
 from pvp.sim.config import TASKS, DishRackConfig, SceneConfig
 from workbench.output import check_writable_dir, write_files
 
 log = logging.getLogger(__name__)
+
+IMAGES = (
+    "overview",
+    "scene_rgb",
+    "scene_depth",
+    "scene_segmentation",
+    "wrist",
+    "tactile_left",
+    "tactile_right",
+)
+FILES = (*(f"{name}.png" for name in IMAGES), "objects.json")
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -31,7 +43,12 @@ def register(sub: argparse._SubParsersAction) -> None:
         "--task", choices=TASKS, default="dishrack", help="which scene (default dishrack)"
     )
     p.add_argument("--out", type=Path, required=True, help="output folder (created if missing)")
-    p.add_argument("--slots", type=int, default=None, help="number of rack slots (default 8)")
+    p.add_argument(
+        "--slots",
+        type=int,
+        default=None,
+        help=f"number of rack slots (dishrack; default {DishRackConfig().num_slots})",
+    )
     p.add_argument(
         "--object",
         default=None,
@@ -39,12 +56,15 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--no-grasp", action="store_true", help="leave the arm at home")
     p.add_argument("--seed", type=int, default=0, help="seed of the camera's sensing errors")
+    p.add_argument("--force", action="store_true", help="replace the files of an earlier run")
     p.set_defaults(func=run)
 
 
 def _config(args: argparse.Namespace) -> SceneConfig:
     if args.slots is None:
         return SceneConfig(task=args.task)
+    if args.task != "dishrack":
+        raise ConfigError(f"--slots sets the dish rack's slots; --task {args.task} has no rack")
     if args.slots < 1:
         raise ConfigError(f"--slots must be a positive integer (got {args.slots})")
     n_plates = min(4, args.slots)
@@ -63,8 +83,9 @@ def run(args: argparse.Namespace) -> int:
     from pvp.render.overview import render_overview
     from pvp.sim.scene import build_scene
 
+    check_seed(args.seed)
     config = _config(args)
-    check_writable_dir(args.out)
+    check_writable_dir(args.out, FILES, args.force)
     scene = build_scene(config)
     if args.object is not None:
         scene.object(args.object)  # unknown names fail here, before anything is written
@@ -75,7 +96,8 @@ def run(args: argparse.Namespace) -> int:
         seed=args.seed,
     )
     files: dict[str, bytes] = {}
-    for name, img in images.items():
+    for name in IMAGES:
+        img = images[name]
         ok, buf = cv2.imencode(".png", img[..., ::-1] if img.ndim == 3 else img)
         if not ok:
             raise OutputError(f"could not encode {name} as PNG; check the OpenCV install")
