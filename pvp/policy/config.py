@@ -22,6 +22,8 @@ PresetName = Literal["ci", "cpu", "paper"]
 HEADS: tuple[str, ...] = ("gaussian", "gmm")
 ENCODERS: tuple[str, ...] = ("conv", "resnet18")
 PRESETS: tuple[str, ...] = ("ci", "cpu", "paper")
+ModeChoice = Literal["sample", "likeliest"]  # how a mixture picks its mode at low noise
+MODE_CHOICES: tuple[str, ...] = ("sample", "likeliest")
 
 
 def _check_int(name: str, value: Any, lo: int, hi: int) -> None:

@@ -15,15 +15,18 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Literal
 
 import torch
 import torch.nn.functional as F
 from torch import nn
 
+from pvp.policy.config import MODE_CHOICES, ModeChoice
+
+__all__ = [
+    "MODE_CHOICES",
+    "ModeChoice",
+]  # defined with the settings: the CLI reads them without torch
 LOW_NOISE_STD = 1e-4  # the "arbitrarily small" rollout std, in normalised action units
-ModeChoice = Literal["sample", "likeliest"]
-MODE_CHOICES: tuple[str, ...] = ("sample", "likeliest")
 _LOG_2PI = math.log(2.0 * math.pi)
 
 

@@ -8,7 +8,7 @@ import time
 from pathlib import Path
 
 from pvp.evaluation.kinds import START_KINDS, check_kind
-from pvp.policy.heads import MODE_CHOICES
+from pvp.policy.config import MODE_CHOICES
 
 DEFAULT_OUT = {"rack": "eval.json", "table": "eval_table.json"}  # in the run folder
 
