@@ -80,3 +80,15 @@ def test_unknown_task_lists_valid_tasks_from_the_real_command(tmp_path):
     assert proc.returncode == 2
     assert "dishrack" in proc.stderr and "table" in proc.stderr
     assert not out.exists()
+
+
+def test_an_earlier_scene_is_replaced_only_with_force(tmp_path, capsys):
+    out = tmp_path / "scene"
+    assert main(["scene", "--out", str(out), "--no-grasp"]) == 0
+    first = (out / "overview.png").read_bytes()
+    (out / "overview.png").write_bytes(b"edited")
+    assert main(["scene", "--out", str(out), "--no-grasp"]) == 2
+    assert "pass --force" in capsys.readouterr().err
+    assert (out / "overview.png").read_bytes() == b"edited"
+    assert main(["scene", "--out", str(out), "--no-grasp", "--force"]) == 0
+    assert (out / "overview.png").read_bytes() == first
