@@ -6,7 +6,7 @@ import os
 import shutil
 from pathlib import Path
 
-from pvp.errors import OutputError
+from pvp.errors import OutputError, PvpError
 
 
 def check_writable_dir(path: Path, names: tuple[str, ...] = (), force: bool = True) -> None:
@@ -62,3 +62,16 @@ def _free_megabytes(folder: Path) -> str:
         folder = folder.parent
     return f"{shutil.disk_usage(folder).free / 1e6:.1f} MB"
 
+
+def dataset_kept(path: Path, noun: str) -> str:
+    """What a dataset file holds after an interrupted command, for the one-line report."""
+    from pvp.dataset import open_dataset
+
+    path = Path(path)
+    if not path.is_file():
+        return f"nothing was written to {path}"
+    try:
+        count = open_dataset(path).num_episodes
+    except PvpError as exc:
+        return f"{path} could not be read back ({exc})"
+    return f"{path} keeps {count} {noun}; rerun with --resume to continue"

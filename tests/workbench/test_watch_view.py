@@ -1,9 +1,19 @@
 """Watching PvP collection: the view follows the collector's simulation thread."""
 
+import os
+import signal
+import subprocess
+import sys
+import time
+import urllib.request
+from pathlib import Path
+
 import numpy as np
 
 from pvp.collection.config import CollectionConfig
 from pvp.collection.cycle import Collector
+from tests.workbench.conftest import free_port
+from workbench.server import port_is_free
 from workbench.watch_view import MIRROR_HZ, WatchView, attach
 
 
@@ -50,3 +60,33 @@ def test_collect_view_on_a_taken_port_is_a_one_line_error(tmp_path, capsys):
     assert code == 2
     assert "already in use" in err and "\n" not in err
     assert not out.exists()
+
+
+def test_collect_view_stays_up_after_the_run_until_ctrl_c(tmp_path):
+    port = free_port()
+    out = tmp_path / "one.hdf5"
+    root = Path(__file__).resolve().parents[2]
+    args = ["collect", "--episodes", "1", "--out", str(out), "--view", "--port", str(port)]
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "workbench.cli", *args],
+        env=dict(os.environ, MUJOCO_GL="egl", PYTHONPATH=str(root)),
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        lines = []
+        while not any("collection finished" in line for line in lines):
+            line = proc.stdout.readline()
+            assert line, f"ended before the run finished: {proc.stderr.read()}"
+            lines.append(line)
+        time.sleep(1.0)
+        assert proc.poll() is None, "the view went away with the run"
+        with urllib.request.urlopen(f"http://127.0.0.1:{port}/", timeout=10) as page:
+            assert page.status == 200
+        proc.send_signal(signal.SIGINT)  # the normal end of a watched run
+        assert proc.wait(timeout=60) == 0, proc.stderr.read()
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert port_is_free("127.0.0.1", port)

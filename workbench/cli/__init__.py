@@ -12,6 +12,7 @@ from __future__ import annotations
 import argparse
 import logging
 import os
+import signal
 import sys
 
 os.environ.setdefault("MUJOCO_GL", "egl")  # before anything imports mujoco
@@ -38,9 +39,20 @@ SUBCOMMANDS = (
 )
 
 
+class OneLineParser(argparse.ArgumentParser):
+    """An argument parser whose errors are one line naming the fix, exit code 2.
+
+    argparse prints the whole usage before the error; the usage is one ``--help`` away.
+    Sub-command parsers are of the same class (``add_subparsers`` makes them so).
+    """
+
+    def error(self, message: str):  # noqa: D102 (argparse's hook)
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The top-level parser with every sub-command registered."""
-    parser = argparse.ArgumentParser(
+    parser = OneLineParser(
         prog="pvp-workbench",
         description=(
             "A MuJoCo workbench for 'Working Backwards: Learning to Place by Picking' (PvP): "
@@ -81,6 +93,20 @@ def main(argv: list[str] | None = None) -> int:
     except PvpError as exc:
         print(f"pvp-workbench {args.command}: error: {exc}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        _report_interrupt(args)
+        return 130
+
+
+def _report_interrupt(args: argparse.Namespace) -> None:
+    """One line on stderr saying what the interrupted command kept."""
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)  # a second Ctrl-C waits for it
+    try:
+        kept = getattr(args, "kept", None)
+        what = kept(args) if kept is not None else "nothing was written"
+        print(f"pvp-workbench {args.command}: interrupted; {what}", file=sys.stderr)
+    finally:
+        signal.signal(signal.SIGINT, previous)
 
 
 if __name__ == "__main__":

@@ -27,7 +27,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     r.add_argument("--out", type=Path, default=Path("ablation"), help="output folder")
     r.add_argument("--force", action="store_true", help="replace the files of an earlier run")
     add_collection_arguments(r)
-    r.set_defaults(func=run)
+    r.set_defaults(func=run, kept=lambda args: f"nothing was written to {args.out}")
     n = studies.add_parser(
         "noise",
         help="Gaussian and 5-mode mixture policies, trained on data with and without noise",

@@ -49,27 +49,57 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--host", default="127.0.0.1", help="address the view binds (--view)")
     p.add_argument("--port", type=int, default=8080, help="port of the view (--view)")
-    p.set_defaults(func=run)
+    p.set_defaults(func=run, kept=kept)
 
 
 def run(args: argparse.Namespace) -> int:
-    """Collect with a progress bar; print a summary."""
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn
-
+    """Collect with a progress bar; print a summary. With --view, the view stays up after the
+    run, showing its final scene, until Ctrl-C."""
     from pvp.collection.config import CollectionConfig
-    from pvp.collection.run import check_episodes, collect
+    from pvp.collection.run import check_episodes
 
     check_episodes(args.episodes)
-    server = view = None
-    if args.view:
-        from workbench.server import server_on_loopback
-
-        server = server_on_loopback(args.host, args.port)  # a taken port fails here, exit 2
-        print(f"watching at http://{args.host}:{server.get_port()}")
     cfg = CollectionConfig(
         task=args.task, ablation=args.ablation, query=args.query, noise=args.noise, seed=args.seed
-    )
+    )  # every setting is checked before a view starts
+    if not args.view:
+        return _collect(args, cfg, None)
+    from workbench.server import server_on_loopback, stop_server
+
+    server = server_on_loopback(args.host, args.port)  # a bad address fails here, exit 2
+    print(f"watching at http://{args.host}:{server.get_port()}")
+    try:
+        _collect(args, cfg, server)
+        _keep_view_up(args)
+    finally:
+        stop_server(server)
+    return 0
+
+
+def kept(args: argparse.Namespace) -> str:
+    """What an interrupted ``collect`` leaves (the CLI's Ctrl-C line)."""
+    from workbench.output import dataset_kept
+
+    return dataset_kept(args.out, "episodes")
+
+
+def _keep_view_up(args: argparse.Namespace) -> None:
+    """Leave the final scene in the browser until Ctrl-C, the normal end of a watched run."""
+    print(f"collection finished; the view stays up until Ctrl-C ({args.out} is complete)")
+    try:
+        while True:
+            time.sleep(0.5)
+    except KeyboardInterrupt:
+        pass
+
+
+def _collect(args: argparse.Namespace, cfg, server) -> int:
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn
+
+    from pvp.collection.run import collect
+
     t0 = time.perf_counter()
+    view = None
     with Progress(
         TextColumn("[bold]collect"),
         BarColumn(),
@@ -100,21 +130,23 @@ def run(args: argparse.Namespace) -> int:
 
         try:
             stats = collect(
-                cfg,
-                args.episodes,
-                args.out,
-                resume=args.resume,
-                on_cycle=on_cycle,
-                on_start=on_start,
+                cfg, args.episodes, args.out, args.resume, on_cycle=on_cycle, on_start=on_start
             )
-        finally:
-            if server is not None:
-                from workbench.server import stop_server
-
-                stop_server(server)
-    print(
+        except BaseException as exc:
+            if view is not None:
+                view.set_status(f"collection stopped: {_first_line(exc)}")
+            raise
+    summary = (
         f"{args.out}: {stats.episodes} episodes, {stats.interventions} interventions, "
         f"{stats.regrasps} regrasps, {stats.misses} misses in {stats.cycles} cycles "
         f"({time.perf_counter() - t0:.0f} s)"
     )
+    if view is not None:
+        view.set_status(f"collection finished: {summary}; the view stays up until Ctrl-C")
+    print(summary)
     return 0
+
+
+def _first_line(exc: BaseException) -> str:
+    text = str(exc).strip()
+    return text.splitlines()[0] if text else "interrupted"

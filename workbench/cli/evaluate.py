@@ -56,7 +56,14 @@ def register(sub: argparse._SubParsersAction) -> None:
         default=None,
         help="results file (default CKPT/eval.json, CKPT/eval_table.json for --start table)",
     )
-    p.set_defaults(func=run)
+    p.set_defaults(func=run, kept=kept)
+
+
+def kept(args: argparse.Namespace) -> str:
+    """What an interrupted ``eval`` leaves (the CLI's Ctrl-C line)."""
+    out = args.out or args.ckpt / DEFAULT_OUT[args.start]
+    videos = f"; the videos of finished rollouts are in {args.video}" if args.video else ""
+    return f"{out} is left as it was (results are written at the end){videos}"
 
 
 def _settings(args: argparse.Namespace):

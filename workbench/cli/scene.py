@@ -57,7 +57,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--no-grasp", action="store_true", help="leave the arm at home")
     p.add_argument("--seed", type=int, default=0, help="seed of the camera's sensing errors")
     p.add_argument("--force", action="store_true", help="replace the files of an earlier run")
-    p.set_defaults(func=run)
+    p.set_defaults(func=run, kept=lambda args: f"nothing was written to {args.out}")
 
 
 def _config(args: argparse.Namespace) -> SceneConfig:

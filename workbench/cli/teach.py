@@ -8,7 +8,7 @@ import threading
 import time
 from pathlib import Path
 
-from pvp.errors import ConfigError, DatasetError
+from pvp.errors import DatasetError
 
 log = logging.getLogger(__name__)
 
@@ -33,7 +33,14 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--episodes", type=int, default=32, help="demos to record with --simulated")
     p.add_argument("--seed", type=int, default=0, help="seed of clearance noise and teacher")
     p.add_argument("--resume", action="store_true", help="append to an existing --out")
-    p.set_defaults(func=run)
+    p.set_defaults(func=run, kept=kept)
+
+
+def kept(args: argparse.Namespace) -> str:
+    """What an interrupted ``teach`` leaves (the CLI's Ctrl-C line)."""
+    from workbench.output import dataset_kept
+
+    return dataset_kept(args.out, "demos")
 
 
 def _check_out(args: argparse.Namespace) -> None:
@@ -64,22 +71,28 @@ def _config(args: argparse.Namespace, teacher: str) -> dict:
 
 def run(args: argparse.Namespace) -> int:
     """Dispatch to the simulated or the interactive teacher."""
-    if not 0 < args.port < 65536:
-        raise ConfigError(f"--port must be in 1..65535 (got {args.port})")
+    from pvp.seeding import check_seed
+
+    check_seed(args.seed)  # before anything is built or written
     _check_out(args)
-    return _run_simulated(args) if args.simulated else _run_interactive(args)
+    if args.simulated:
+        return _run_simulated(args)
+    from workbench.server import check_address
+
+    check_address(args.host, args.port)
+    return _run_interactive(args)
 
 
 def _run_simulated(args: argparse.Namespace) -> int:
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
+    from pvp.collection.run import check_episodes
     from pvp.dataset import DatasetMeta, DatasetWriter, format_summary, summarize
     from pvp.seeding import SeedTree
     from teleop.simulated_teacher import collect_simulated
     from teleop.start import teaching_collector
 
-    if not 1 <= args.episodes <= 100000:
-        raise ConfigError(f"--episodes must be a positive integer (got {args.episodes})")
+    check_episodes(args.episodes)
     meta = DatasetMeta(
         "kinesthetic", "simulated", args.task, False, args.seed, _config(args, "simulated")
     )

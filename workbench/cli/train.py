@@ -37,7 +37,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         "--include-unplaced", action="store_true", help="also train on demos that did not place"
     )
     p.add_argument("--out", type=Path, required=True, help="run folder, e.g. runs/pvp32")
-    p.set_defaults(func=run)
+    p.set_defaults(func=run, kept=kept)
 
 
 def _spec(args: argparse.Namespace):
@@ -81,12 +81,7 @@ def run(args: argparse.Namespace) -> int:
             info = f"loss {p.loss:.3f}{val}  {p.samples_per_second:.0f} samples/s"
             progress.update(bar, completed=p.step, info=info)
 
-        try:
-            result = train_policy(spec, args.out, on_progress=on_progress)
-        except KeyboardInterrupt:
-            progress.stop()
-            _say_what_was_kept(args.out)
-            return 130
+        result = train_policy(spec, args.out, on_progress=on_progress)
     meta = result.meta
     val = f", validation NLL {meta.val_loss[-1][1]:.3f}" if meta.val_loss else ""
     start = f" (resumed at step {result.resumed_from})" if result.resumed_from else ""
@@ -97,13 +92,13 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def _say_what_was_kept(out: Path) -> None:
+def kept(args: argparse.Namespace) -> str:
+    """What an interrupted ``train`` leaves (the CLI's Ctrl-C line)."""
     from pvp.errors import PvpError
     from pvp.policy.checkpoint import read_meta
 
     try:
-        step = read_meta(out).step
+        step = read_meta(args.out).step
     except PvpError:
-        print(f"interrupted before the first checkpoint; nothing kept in {out}")
-        return
-    print(f"interrupted; the checkpoint at step {step} is kept in {out} (rerun to resume)")
+        return f"stopped before the first checkpoint; nothing kept in {args.out}"
+    return f"the checkpoint at step {step} is kept in {args.out} (rerun to resume)"

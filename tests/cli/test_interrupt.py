@@ -1,0 +1,116 @@
+"""Ctrl-C in the middle of every long command: one line saying what was kept, exit code 130.
+
+Each command runs as its own process and gets SIGINT (what Ctrl-C sends) while it works.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+import pytest
+
+from pvp.dataset import DatasetWriter, open_dataset
+from tests.policy.conftest import write_demos
+from workbench.cli import main
+
+ROOT = Path(__file__).resolve().parents[2]
+INTERRUPTED = 130
+
+
+def _episodes(path: Path) -> int:
+    try:
+        return open_dataset(path).num_episodes
+    except Exception:  # not there yet, or held by the writer for a moment
+        return 0
+
+
+def _after(seconds: float) -> Callable[[], bool]:
+    start = time.monotonic()
+    return lambda: time.monotonic() - start > seconds
+
+
+def interrupt(args: list[str], ready: Callable[[], bool], cwd: Path) -> str:
+    """Start the command, send SIGINT once ``ready()``, return its one stderr line."""
+    env = dict(os.environ, MUJOCO_GL="egl", PYTHONPATH=str(ROOT))
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "workbench.cli", *args],
+        cwd=cwd,
+        env=env,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    deadline = time.monotonic() + 300
+    while not ready() and proc.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.2)
+    assert proc.poll() is None, f"ended before it could be interrupted: {proc.stderr.read()}"
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=120)
+    err = err.strip()
+    assert proc.returncode == INTERRUPTED, err
+    assert len(err.splitlines()) == 1 and "Traceback" not in err, err
+    assert "interrupted; " in err
+    return err
+
+
+def test_collect_keeps_its_finished_episodes(tmp_path) -> None:
+    out = tmp_path / "pvp.hdf5"
+    err = interrupt(
+        ["collect", "--episodes", "50", "--out", str(out)], lambda: _episodes(out) >= 1, tmp_path
+    )
+    reader = open_dataset(out)
+    assert f"{out} keeps {reader.num_episodes} episodes; rerun with --resume" in err
+    assert reader.num_episodes >= 1
+    for i in reader.indices:
+        assert reader.episode(i).num_samples > 5
+    assert DatasetWriter(out, reader.meta, resume=True).episodes == reader.num_episodes
+
+
+def test_the_simulated_teacher_keeps_its_finished_demos(tmp_path) -> None:
+    out = tmp_path / "kin.hdf5"
+    args = ["teach", "--simulated", "--episodes", "50", "--out", str(out)]
+    err = interrupt(args, lambda: _episodes(out) >= 1, tmp_path)
+    assert f"keeps {open_dataset(out).num_episodes} demos" in err
+
+
+def test_ablate_says_nothing_was_written(tmp_path) -> None:
+    out = tmp_path / "abl"
+    err = interrupt(
+        ["ablate", "robustness", "--episodes", "50", "--out", str(out)], _after(8), tmp_path
+    )
+    assert f"nothing was written to {out}" in err
+    assert not out.exists()
+
+
+@pytest.fixture(scope="module")
+def small_run(tmp_path_factory) -> tuple[Path, Path]:
+    """A dataset and a policy trained on it for a few steps (the ci preset)."""
+    folder = tmp_path_factory.mktemp("policy")
+    data = write_demos(folder / "small.hdf5", [6, 5, 7, 6])
+    run = folder / "run"
+    argv = ["train", "--data", str(data), "--demos", "2", "--preset", "ci", "--steps", "2"]
+    assert main([*argv, "--out", str(run)]) == 0
+    return data, run
+
+
+def test_train_says_which_checkpoint_it_kept(small_run, tmp_path) -> None:
+    data, _ = small_run
+    run = tmp_path / "long"
+    args = ["train", "--data", str(data), "--demos", "2", "--preset", "ci", "--steps", "100000"]
+    err = interrupt([*args, "--out", str(run)], _after(10), tmp_path)
+    assert ("checkpoint at step" in err) or ("before the first checkpoint" in err)
+
+
+def test_eval_says_what_it_left(small_run, tmp_path) -> None:
+    _, run = small_run
+    out = tmp_path / "eval.json"
+    args = ["eval", "--ckpt", str(run), "--rollouts", "50", "--out", str(out)]
+    err = interrupt(args, _after(12), tmp_path)
+    assert f"{out} is left as it was" in err
+    assert not out.exists()
