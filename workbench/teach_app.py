@@ -10,6 +10,7 @@ Stop and save judges where the demo ended with the shared placement test
 (:func:`pvp.placement.placement_now`) and records it as the episode's ``placed`` and
 ``placed_in`` attributes. An unplaced demo is not written at once: the status line says why it
 is not placed, and a second Stop and save keeps it (``placed=False``); Discard or Record drops it.
+A demo whose write fails (a full disk) is kept in memory: Stop and save tries again.
 """
 
 from __future__ import annotations
@@ -87,6 +88,7 @@ class TeachApp:
         self.writer: DatasetWriter | None = None
         self.saved = 0
         self.unconfirmed: Recording | None = None  # an unplaced demo awaiting a second save
+        self.unsaved: tuple[Recording, PlacementResult] | None = None  # its write failed
         self.message = ""
         self.sim_seconds = 0.0  # since the last reset
         self.wall_seconds = 0.0  # since the last reset, less the stalls dropped
@@ -98,7 +100,7 @@ class TeachApp:
         session = self.session
         assert session is not None
         session.discard()
-        self.unconfirmed = None
+        self.unconfirmed = self.unsaved = None
         session.release_arm()
         collector = self.collector
         assert collector is not None
@@ -129,9 +131,12 @@ class TeachApp:
     def _save(self) -> None:
         session = self.session
         assert session is not None
+        if self.unsaved is not None:  # its write failed: try again
+            self._write(*self.unsaved)
+            return
         if self.unconfirmed is not None:  # the second press: keep it as an unplaced demo
-            self._write(self.unconfirmed, PlacementResult(False, None))
-            self.unconfirmed = None  # only once written: a failed write can be retried
+            rec, self.unconfirmed = self.unconfirmed, None
+            self._write(rec, PlacementResult(False, None))
             return
         rec = session.stop_recording()
         if rec.num_steps < 1:
@@ -149,18 +154,25 @@ class TeachApp:
         )
 
     def _write(self, rec: Recording, placed: PlacementResult) -> None:
+        """Save a demo; if that fails, keep it for the next Stop and save and say why."""
         session = self.session
         assert session is not None
-        if self.writer is None:
-            self.writer = DatasetWriter(self.out, self.meta, resume=self.resume)
-            self.resume = True
         attrs: dict[str, str | int | float | bool] = {
             "placed": placed.success,
             "placed_in": placed.target or "",
         }
         if self.start is not None:
             attrs.update(plate=self.start.object_name, slot=self.start.home)
-        index = session.save(self.writer, rec, attrs)
+        try:
+            if self.writer is None:
+                self.writer = DatasetWriter(self.out, self.meta, resume=self.resume)
+                self.resume = True
+            index = session.save(self.writer, rec, attrs)
+        except PvpError as exc:
+            self.unsaved = (rec, placed)
+            self.message = f"not saved: {exc}; press Stop and save to try again, or Discard"
+            return
+        self.unsaved = None
         self.saved += 1
         where = f"placed in {placed.target}" if placed.success else "unplaced"
         self.message = f"saved demo_{index} ({rec.num_steps} steps), {where}"
@@ -176,13 +188,19 @@ class TeachApp:
                 session.set_gripper(cmd.closed)
             elif isinstance(cmd, RecordCmd):
                 session.start_recording()
-                self.message = "" if self.unconfirmed is None else "unplaced demo discarded"
-                self.unconfirmed = None
+                self.message = (
+                    "the demo that was not saved is discarded"
+                    if self.unsaved is not None
+                    else "unplaced demo discarded"
+                    if self.unconfirmed is not None
+                    else ""
+                )
+                self.unconfirmed = self.unsaved = None
             elif isinstance(cmd, StopSaveCmd):
                 self._save()
             elif isinstance(cmd, DiscardCmd):
                 session.discard()
-                self.unconfirmed = None
+                self.unconfirmed = self.unsaved = None
                 self.message = "discarded"
             elif isinstance(cmd, ResetCmd):
                 self._reset(cmd.plate, cmd.slot)
@@ -257,5 +275,7 @@ class TeachApp:
                 log.warning("stopped mid-recording: the demo in progress is not saved")
             if self.unconfirmed is not None:
                 log.warning("stopped before a second Stop and save: the unplaced demo is not saved")
+            if self.unsaved is not None:
+                log.warning("stopped with a demo whose write failed: it is not saved")
             self.session.close()
             self.collector.close()
