@@ -14,6 +14,28 @@ from pvp.errors import ConfigError
 from workbench.errors import PortInUseError
 
 logger = logging.getLogger(__name__)
+_HANDSHAKE_LOGGER = "websockets.server"  # where viser's websockets server logs a failed handshake
+
+
+class _OneLineHandshakeFailures(logging.Filter):
+    """A client that goes away during the websocket handshake is one line, not 30 of traceback.
+
+    A browser tab closed or reloaded while it connects is an ordinary event of a local view.
+    """
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        if record.exc_info and record.getMessage() == "opening handshake failed":
+            exc = record.exc_info[1]
+            record.msg, record.args = "a browser left during its connection handshake (%s)", (exc,)
+            record.exc_info = record.exc_text = None
+            record.levelno, record.levelname = logging.WARNING, "WARNING"  # not our error
+        return True
+
+
+def _quiet_handshake_failures() -> None:
+    handshake = logging.getLogger(_HANDSHAKE_LOGGER)
+    if not any(isinstance(f, _OneLineHandshakeFailures) for f in handshake.filters):
+        handshake.addFilter(_OneLineHandshakeFailures())
 
 
 def _socket_address(host: str, port: int) -> tuple[socket.AddressFamily, tuple]:
@@ -96,6 +118,7 @@ def server_on_loopback(host: str = "127.0.0.1", port: int = 8080) -> viser.Viser
         PortInUseError: If the port is already taken.
     """
     check_address(host, port)
+    _quiet_handshake_failures()
     # viser prints a rich banner to stdout whatever `verbose` says; keep it off a TUI's screen.
     with contextlib.redirect_stdout(io.StringIO()):
         server = viser.ViserServer(host=host, port=port, verbose=False)

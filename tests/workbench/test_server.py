@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import logging
 import socket
+import time
 import urllib.request
 
 import pytest
@@ -48,3 +50,17 @@ def test_taken_port_is_a_project_error() -> None:
 def test_second_server_on_same_port_is_refused(server) -> None:
     with pytest.raises(PortInUseError):
         server_on_loopback("127.0.0.1", server.get_port())
+
+
+def test_a_client_leaving_mid_handshake_is_one_log_line(server, caplog) -> None:
+    with caplog.at_level(logging.WARNING, logger="websockets.server"):
+        with socket.create_connection(("127.0.0.1", server.get_port())) as client:
+            client.sendall(b"GET / HTTP/1.1\r\nHost: x\r\nUpgrade: websocket\r\n")  # then gone
+        deadline = time.monotonic() + 10
+        while not caplog.records and time.monotonic() < deadline:
+            time.sleep(0.05)
+    records = [r for r in caplog.records if r.name == "websockets.server"]
+    assert len(records) == 1
+    assert records[0].exc_info is None and records[0].levelno == logging.WARNING
+    line = logging.Formatter("%(levelname)s %(name)s: %(message)s").format(records[0])
+    assert "handshake" in line and "\n" not in line
