@@ -102,6 +102,14 @@ class HeadlessBrowser:
         )
         logger.debug("page ready: %s", url)
 
+    def new_page(self):
+        """Another page (tab) of the same browser: to the viser server, another client.
+
+        Returns:
+            A playwright ``Page``.
+        """
+        return self._context.new_page()
+
     def click_button(self, name: str, *, exact: bool = True, timeout_s: float = 10.0) -> None:
         """Click a button by its accessible name.
 

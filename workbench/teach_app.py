@@ -267,6 +267,7 @@ class TeachApp:
                 if now >= next_wrist:
                     self.view.set_wrist_image(self.session.wrist_image())
                     self.view.set_status(self.status_line())
+                    self.view.set_recording(self.session.recording, self.session.steps_recorded)
                     next_wrist = now + 1.0 / self.wrist_hz
                 self.sim_seconds = self.robot.time - sim0
                 self.wall_seconds = time.perf_counter() - wall0

@@ -3,6 +3,14 @@
 Threading: viser runs the callbacks on its event loop. They only build a command and put it on
 :attr:`TeachView.commands`; the simulation thread drains that queue and applies the commands.
 The ``set_*``/``update_*`` methods are for the simulation thread; they only send to the browser.
+
+One browser steers: the first to connect (or, when none does, the first to act). The others
+watch: their clicks and drags are ignored with a notice, until one presses Take control. When
+the steering browser goes away, the longest connected of the others steers.
+
+The handle floats :data:`HANDLE_OFFSET` above the TCP, drawn over the scene, so that it is
+never inside the held plate; it has arrows and rings but no plane handles (a drag meant for
+one axis used to catch a plane). Dragging it moves the TCP target by the same motion.
 """
 
 from __future__ import annotations
@@ -36,6 +44,16 @@ logger = logging.getLogger(__name__)
 
 WRIST_SHAPE = (128, 128, 3)
 """Shape of the wrist-camera image the panel shows (H, W, RGB), dtype uint8."""
+HANDLE_OFFSET = np.array([0.0, 0.0, 0.22])
+"""Where the handle sits relative to the TCP (world frame, m): above the hand and its plate."""
+LOOK_AT = (0.5, 0.0, 0.25)
+VIEWS: dict[str, tuple[tuple[float, float, float], tuple[float, float, float]]] = {
+    "oblique": ((1.4, -1.2, 1.0), LOOK_AT),
+    "front": ((1.7, 0.0, 0.6), LOOK_AT),
+    "side": ((0.5, -1.6, 0.5), LOOK_AT),
+    "top": ((0.45, -0.05, 1.9), (0.5, 0.0, 0.0)),
+}
+"""The camera choices of the View dropdown: (position, look-at) in the world frame."""
 
 
 def gripper_label(closed: bool) -> str:
@@ -66,7 +84,7 @@ class TeachView:
         tcp_position: Sequence[float] = (0.4, 0.0, 0.4),
         tcp_wxyz: Sequence[float] = (0.0, 1.0, 0.0, 0.0),
         groups: Collection[int] = DEFAULT_GROUPS,
-        handle_scale: float = 0.15,
+        handle_scale: float = 0.3,
         camera_position: Sequence[float] = (1.4, -1.2, 1.0),
     ) -> None:
         """Build the scene mirror and the GUI.
@@ -76,10 +94,11 @@ class TeachView:
             model: The compiled MuJoCo model to mirror.
             plates: Plate names offered in the plate dropdown; at least one.
             slots: Slot names offered in the slot dropdown; at least one.
-            tcp_position: Initial handle position (m), world frame.
+            tcp_position: Initial TCP position (m), world frame; the handle floats above it.
             tcp_wxyz: Initial handle orientation (w, x, y, z). Default: gripper pointing down.
             groups: Geom groups the mirror draws.
-            handle_scale: Size of the gizmo in metres.
+            handle_scale: Size of the gizmo in metres (0.3: about 150 px across at the
+                default camera).
             camera_position: Where a newly connected browser's camera starts (world frame);
                 it looks at the initial handle position.
 
@@ -94,20 +113,38 @@ class TeachView:
         self.commands: queue.Queue[TeachCommand] = queue.Queue()
         self._lock = threading.Lock()
         self._gripper_closed = False
+        self._controller: int | None = None  # the client id of the browser that steers
+        self._clients: dict[int, tuple[viser.GuiMarkdownHandle, viser.GuiButtonHandle]] = {}
+        self._tcp = (np.asarray(tcp_position, dtype=float), np.asarray(tcp_wxyz, dtype=float))
 
         self.mirror = SceneMirror(server, model, root="/scene", groups=groups)
         self.handle = server.scene.add_transform_controls(
             "/teach/tcp",
             scale=handle_scale,
-            position=np.asarray(tcp_position, dtype=float),
-            wxyz=np.asarray(tcp_wxyz, dtype=float),
+            line_width=4.0,
+            disable_sliders=True,
+            depth_test=False,
+            position=self._tcp[0] + HANDLE_OFFSET,
+            wxyz=self._tcp[1],
+        )
+        # Red, around the handle, while a demo records: seen wherever the eye is.
+        self._recording_marker = server.scene.add_icosphere(
+            "/teach/tcp/recording",
+            radius=0.06,
+            color=(230, 30, 30),
+            opacity=0.45,
+            material="toon3",
+            visible=False,
         )
         self.handle.on_update(self._on_handle)
         server.scene.set_up_direction("+z")  # MuJoCo's world is z-up
         server.initial_camera.position = np.asarray(camera_position, dtype=float)
         server.initial_camera.look_at = np.asarray(tcp_position, dtype=float)
+        server.on_client_connect(self._on_connect)
+        server.on_client_disconnect(self._on_disconnect)
 
         gui = server.gui
+        self._recording = gui.add_markdown(_recording_text(False, 0))
         self._status = gui.add_markdown("**Status:** ready")
         self.buttons: dict[str, viser.GuiButtonHandle] = {
             "record": gui.add_button("Record", color="red"),
@@ -118,6 +155,8 @@ class TeachView:
         self.plate_dropdown = gui.add_dropdown("Plate", tuple(plates), initial_value=plates[0])
         self.slot_dropdown = gui.add_dropdown("Slot", tuple(slots), initial_value=slots[0])
         self.buttons["reset"] = gui.add_button("Reset scene")
+        self.view_dropdown = gui.add_dropdown("View", tuple(VIEWS), initial_value="oblique")
+        self.view_dropdown.on_update(self._on_view)
         self._wrist = gui.add_image(np.zeros(WRIST_SHAPE, dtype=np.uint8), label="Wrist camera")
 
         # async callbacks run on viser's event loop in arrival order; plain `def` callbacks run
@@ -133,27 +172,113 @@ class TeachView:
     def _make_simple(
         self, command: TeachCommand
     ) -> Callable[[viser.GuiEvent], Coroutine[Any, Any, None]]:
-        async def callback(_event: viser.GuiEvent) -> None:
-            self.commands.put_nowait(command)
+        async def callback(event: viser.GuiEvent) -> None:
+            if self._steers(event):
+                self.commands.put_nowait(command)
 
         return callback
 
-    async def _on_gripper(self, _event: viser.GuiEvent) -> None:
+    async def _on_gripper(self, event: viser.GuiEvent) -> None:
+        if not self._steers(event):
+            return
         with self._lock:
             self._gripper_closed = not self._gripper_closed
             closed = self._gripper_closed
         self.buttons["gripper"].label = gripper_label(closed)
         self.commands.put_nowait(GripperCmd(closed=closed))
 
-    async def _on_reset(self, _event: viser.GuiEvent) -> None:
+    async def _on_reset(self, event: viser.GuiEvent) -> None:
+        if not self._steers(event):
+            return
         plate = str(self.plate_dropdown.value)
         slot = str(self.slot_dropdown.value)
         self.commands.put_nowait(ResetCmd(plate=plate, slot=slot))
 
     async def _on_handle(self, event: viser.TransformControlsEvent) -> None:
-        position = tuple(float(v) for v in event.target.position)
-        wxyz = tuple(float(v) for v in event.target.wxyz)
-        self.commands.put_nowait(HandleCmd(position=position, wxyz=wxyz))
+        if not self._steers(event):
+            self._show_tcp()  # undo a watcher's drag
+            return
+        tcp = np.asarray(event.target.position, dtype=float) - HANDLE_OFFSET
+        wxyz = np.asarray(event.target.wxyz, dtype=float)
+        with self._lock:
+            self._tcp = (tcp, wxyz)
+        self.commands.put_nowait(
+            HandleCmd(position=tuple(float(v) for v in tcp), wxyz=tuple(float(v) for v in wxyz))
+        )
+
+    async def _on_view(self, event: viser.GuiEvent) -> None:
+        if event.client is None:
+            return
+        position, look_at = VIEWS[str(self.view_dropdown.value)]
+        with event.client.atomic():
+            event.client.camera.position = np.asarray(position, dtype=float)
+            event.client.camera.look_at = np.asarray(look_at, dtype=float)
+
+    # ---- who steers ----
+
+    @property
+    def controller(self) -> int | None:
+        """The client id of the browser that steers (None before any connects)."""
+        with self._lock:
+            return self._controller
+
+    def _steers(self, event: viser.GuiEvent | viser.TransformControlsEvent) -> bool:
+        """Whether an event comes from the steering browser; tells a watcher why not."""
+        if event.client_id is None:  # sent by the server itself
+            return True
+        with self._lock:
+            if self._controller is None:
+                self._controller = event.client_id
+            steers = event.client_id == self._controller
+        if not steers and event.client is not None:
+            event.client.add_notification(
+                "Watching",
+                "Another browser steers the arm; press Take control first.",
+                auto_close_seconds=4.0,
+            )
+        self._show_roles()
+        return steers
+
+    def _on_connect(self, client: viser.ClientHandle) -> None:
+        role = client.gui.add_markdown("")
+        take = client.gui.add_button("Take control")
+        take.on_click(lambda _event, cid=client.client_id: self._take_control(cid))
+        with self._lock:
+            self._clients[client.client_id] = (role, take)
+            if self._controller is None:
+                self._controller = client.client_id
+        self._show_roles()
+
+    def _on_disconnect(self, client: viser.ClientHandle) -> None:
+        with self._lock:
+            self._clients.pop(client.client_id, None)
+            if self._controller == client.client_id:
+                self._controller = min(self._clients, default=None)
+        self._show_roles()
+
+    def _take_control(self, client_id: int) -> None:
+        with self._lock:
+            self._controller = client_id
+        self._show_roles()
+
+    def _show_roles(self) -> None:
+        with self._lock:
+            clients, controller = dict(self._clients), self._controller
+        for cid, (role, take) in clients.items():
+            steers = cid == controller
+            role.content = (
+                "**Control:** you steer the arm"
+                if steers
+                else "**Control:** watching; another browser steers the arm"
+            )
+            take.visible = not steers
+
+    def _show_tcp(self) -> None:
+        with self._lock:
+            tcp, wxyz = self._tcp
+        with self._server.atomic():
+            self.handle.position = tcp + HANDLE_OFFSET
+            self.handle.wxyz = wxyz
 
     # ---- simulation thread -> browser ----
 
@@ -179,12 +304,24 @@ class TeachView:
         Does not fire the handle's callback, so it enqueues no :class:`HandleCmd`.
 
         Args:
-            position: (3,) metres, world frame.
+            position: (3,) the TCP's position, metres, world frame (the handle floats
+                :data:`HANDLE_OFFSET` above it).
             wxyz: (4,) unit quaternion.
         """
-        with self._server.atomic():
-            self.handle.position = np.asarray(position, dtype=float)
-            self.handle.wxyz = np.asarray(wxyz, dtype=float)
+        with self._lock:
+            self._tcp = (np.asarray(position, dtype=float), np.asarray(wxyz, dtype=float))
+        self._show_tcp()
+
+    def set_recording(self, recording: bool, steps: int) -> None:
+        """Show whether a demo records: a banner at the top of the panel, a red ball on the
+        handle.
+
+        Args:
+            recording: True while recording.
+            steps: Steps recorded so far.
+        """
+        self._recording.content = _recording_text(recording, steps)
+        self._recording_marker.visible = bool(recording)
 
     def update_scene(self, xpos: np.ndarray, xquat: np.ndarray) -> None:
         """Pose the mirrored bodies; see :meth:`SceneMirror.update`.
@@ -218,3 +355,9 @@ class TeachView:
             text: One line of plain text (markdown is rendered).
         """
         self._status.content = f"**Status:** {text}"
+
+
+def _recording_text(recording: bool, steps: int) -> str:
+    if recording:
+        return f"## 🔴 RECORDING: {steps} steps\nStop and save when the plate is placed."
+    return "## Not recording\nPress Record to start a demo."

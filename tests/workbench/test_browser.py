@@ -1,16 +1,22 @@
-"""Real clicks from headless chromium reach the command queue; the page renders."""
+"""Real clicks and drags from headless chromium: commands reach the queue, the arm follows the
+handle, one browser steers."""
 
 from __future__ import annotations
 
 import queue
+import threading
 import time
 
 import cv2
 import numpy as np
 import pytest
 
+from pvp.dataset import DatasetMeta
+from pvp.se3 import quat_to_matrix
+from pvp.sim.scene import build_scene
 from workbench.browser import HeadlessBrowser, chromium_available
 from workbench.commands import GripperCmd, HandleCmd, RecordCmd, StopSaveCmd
+from workbench.teach_app import TeachApp
 from workbench.teach_view import TeachView
 
 pytestmark = [
@@ -49,3 +55,91 @@ def test_clicks_reach_queue_and_screenshot_is_not_blank(server, toy_model, tmp_p
     pixels = pixels.astype(float)
     assert pixels.shape[0] > 100 and pixels.shape[1] > 100
     assert pixels.std() > 5.0, "screenshot is blank"
+
+
+def _pixel(point, camera_position, look_at, fov: float, box: dict) -> tuple[float, float]:
+    """Where a world point shows on the page, for a camera looking from ``camera_position`` at
+    ``look_at`` with the world's z up and vertical field of view ``fov`` (radians)."""
+    forward = np.subtract(look_at, camera_position)
+    forward /= np.linalg.norm(forward)
+    right = np.cross(forward, (0.0, 0.0, 1.0))
+    right /= np.linalg.norm(right)
+    up = np.cross(right, forward)
+    d = np.subtract(point, camera_position)
+    x, y, z = d @ right, d @ up, d @ forward
+    half = np.tan(fov / 2)
+    aspect = box["width"] / box["height"]
+    return (
+        box["x"] + box["width"] / 2 * (1 + x / z / half / aspect),
+        box["y"] + box["height"] / 2 * (1 - y / z / half),
+    )
+
+
+def test_dragging_the_handle_with_the_mouse_moves_the_arm(server, tmp_path) -> None:
+    scene = build_scene()
+    plates = [n for n, o in scene.objects.items() if o.category == "plate"]
+    view = TeachView(server, scene.model, plates, [s.name for s in scene.slots])
+    meta = DatasetMeta("kinesthetic", "human", "dishrack", False, 0, {})
+    app = TeachApp(scene, view, tmp_path / "human.hdf5", meta)
+    stop = threading.Event()
+    thread = threading.Thread(target=app.run, args=(stop,), daemon=True)
+    thread.start()
+    try:
+        assert app.ready.wait(60) and app.start is not None, app.message
+        with HeadlessBrowser() as browser:
+            browser.open(f"http://127.0.0.1:{server.get_port()}", timeout_s=60)
+            (client,) = server.get_clients().values()
+            handle = np.array(view.handle.position)
+            axis = quat_to_matrix(np.array(view.handle.wxyz))[:, 0]  # the red arrow
+            eye = handle + np.array([0.9, -0.9, 0.6])
+            client.camera.position, client.camera.look_at = eye, handle
+            time.sleep(2.0)  # the camera reaches the page
+            box = browser.page.locator("canvas").first.bounding_box()
+            centre = _pixel(handle, eye, handle, client.camera.fov, box)
+            grab = _pixel(handle + 0.2 * axis, eye, handle, client.camera.fov, box)
+            along = np.subtract(grab, centre) / np.linalg.norm(np.subtract(grab, centre))
+            start = scene.tcp_pose()[:3, 3]
+            mouse = browser.page.mouse
+            mouse.move(*grab)
+            mouse.down()
+            mouse.move(grab[0] + 50 * along[0], grab[1] + 50 * along[1], steps=15)
+            mouse.up()
+            deadline = time.monotonic() + 15
+            while np.dot(scene.tcp_pose()[:3, 3] - start, axis) < 0.05:
+                assert time.monotonic() < deadline, "the arm did not follow the handle"
+                time.sleep(0.1)
+        moved = scene.tcp_pose()[:3, 3] - start
+        assert np.linalg.norm(moved - np.dot(moved, axis) * axis) < 0.02  # along that arrow
+    finally:
+        stop.set()
+        thread.join(timeout=10)
+    assert app.error is None
+
+
+def test_a_second_browser_watches_until_it_takes_control(server, toy_model) -> None:
+    view = TeachView(server, toy_model, ["green_plate"], ["slot_0"])
+    url = f"http://127.0.0.1:{server.get_port()}"
+    watching = "watching; another browser steers the arm"
+
+    def button(page, name: str):
+        return page.get_by_role("button", name=name, exact=True)
+
+    with HeadlessBrowser() as browser:
+        browser.open(url, timeout_s=30)
+        first = browser.page
+        second = browser.new_page()
+        second.goto(url)
+        second.get_by_text(watching).wait_for(timeout=30000)
+        button(second, "Gripper: open").click()
+        second.get_by_text("press Take control first").wait_for(timeout=5000)
+        button(first, "Record").click()
+        assert _next_command(view.commands) == RecordCmd()  # the gripper click did nothing
+        button(second, "Take control").click()
+        first.get_by_text(watching).wait_for(timeout=5000)
+        button(second, "Gripper: open").click()
+        assert _next_command(view.commands) == GripperCmd(closed=True)
+        button(first, "Stop and save").click()
+        button(second, "Stop and save").click()
+        assert _next_command(view.commands) == StopSaveCmd()
+        with pytest.raises(queue.Empty):
+            _next_command(view.commands, timeout_s=1.0)

@@ -26,7 +26,7 @@ from workbench.commands import (
     StopSaveCmd,
     drain,
 )
-from workbench.teach_view import TeachView
+from workbench.teach_view import HANDLE_OFFSET, TeachView
 
 PLATES = ["green_plate", "blue_plate"]
 SLOTS = ["slot_0", "slot_1", "slot_2"]
@@ -89,7 +89,9 @@ def test_reset_uses_dropdown_choices(view) -> None:
 
 def test_handle_drag_enqueues_pose_and_server_move_does_not(view) -> None:
     view.set_handle_pose((0.1, 0.2, 0.3), (1.0, 0.0, 0.0, 0.0))
-    np.testing.assert_allclose(view.handle.position, (0.1, 0.2, 0.3))
+    # The handle floats above the TCP, clear of the held plate; commands are TCP poses.
+    np.testing.assert_allclose(view.handle.position, np.add((0.1, 0.2, 0.3), HANDLE_OFFSET))
+    assert HANDLE_OFFSET[2] >= 0.15
     assert _drain(view.commands) == []
 
     callbacks = view.handle._impl_aux.update_cb
@@ -143,3 +145,45 @@ def test_drain_coalesces_runs_of_handle_moves() -> None:
         q.put(cmd)
     assert drain(q) == [b, GripperCmd(closed=True), b]
     assert drain(q) == []
+
+
+def _click_from(button: viser.GuiButtonHandle, client_id: int) -> None:
+    event = viser.GuiEvent(client=None, client_id=client_id, target=button)
+    for cb in button._impl.update_cb:
+        result = cb(event)
+        if asyncio.iscoroutine(result):
+            asyncio.run(result)
+
+
+def test_one_browser_steers_the_others_watch_until_they_take_control(view) -> None:
+    _click_from(view.buttons["record"], 7)  # the first to act steers when none connected
+    _click_from(view.buttons["gripper"], 8)  # another browser: ignored
+    _click_from(view.buttons["reset"], 8)
+    assert view.controller == 7 and not view.gripper_closed
+    assert _drain(view.commands) == [RecordCmd()]
+    view._take_control(8)
+    _click_from(view.buttons["gripper"], 8)
+    _click_from(view.buttons["discard"], 7)  # now 7 watches
+    assert _drain(view.commands) == [GripperCmd(closed=True)]
+
+
+def test_a_watchers_drag_moves_nothing(view) -> None:
+    view.set_handle_pose((0.1, 0.2, 0.3), (1.0, 0.0, 0.0, 0.0))
+    _click_from(view.buttons["record"], 1)
+    _drain(view.commands)
+    view.handle.position = np.array([0.5, 0.5, 0.5])  # as a watcher's browser moved it
+    event = viser.TransformControlsEvent(
+        client=None, client_id=2, target=view.handle, phase="update"
+    )
+    for cb in view.handle._impl_aux.update_cb:
+        asyncio.run(cb(event))
+    assert _drain(view.commands) == []
+    np.testing.assert_allclose(view.handle.position, np.add((0.1, 0.2, 0.3), HANDLE_OFFSET))
+
+
+def test_recording_is_shown_in_the_panel_and_on_the_handle(view) -> None:
+    view.set_recording(True, 12)
+    assert "RECORDING: 12 steps" in view._recording.content
+    assert view._recording_marker.visible
+    view.set_recording(False, 0)
+    assert "Not recording" in view._recording.content and not view._recording_marker.visible
