@@ -990,10 +990,15 @@ class DatasetSummary:
     damaged: Mapping[str, str] = field(default_factory=dict)
 
 
-def summarize(path: str | os.PathLike[str]) -> DatasetSummary:
-    """Summarise a dataset file, every stored byte read to find damaged demos (raises
-    DatasetError like :func:`open_dataset`)."""
-    r = open_dataset(path, verify=True)
+def summarize(path: str | os.PathLike[str], verify: bool = False) -> DatasetSummary:
+    """Summarise a dataset file (raises DatasetError like :func:`open_dataset`).
+
+    Args:
+        path: The file.
+        verify: Read every stored byte, to find damage inside the arrays too (see
+            :class:`DatasetReader`); without it only the demos' structure is checked.
+    """
+    r = open_dataset(path, verify)
     lengths = np.asarray(r.lengths, dtype=float)
     placed = lengths[np.asarray(r.placed, dtype=bool)]
     return DatasetSummary(

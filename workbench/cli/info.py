@@ -25,5 +25,5 @@ def run(args: argparse.Namespace) -> int:
     from pvp.dataset import format_summary, summarize
 
     print(f"{args.file}")
-    print(format_summary(summarize(args.file)))
+    print(format_summary(summarize(args.file, verify=True)))  # every byte read: damage shows
     return 0

@@ -67,7 +67,7 @@ def read_row(path: Path) -> DatasetRow:
 
     summary = summarize(path)
     reader = open_dataset(path)
-    lengths = tuple(reader.lengths[i] for i in reader.placed_indices())
+    lengths = tuple(n for n, placed in zip(reader.lengths, reader.placed, strict=True) if placed)
     return DatasetRow(
         path,
         summary.source,
