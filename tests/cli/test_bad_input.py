@@ -65,7 +65,10 @@ CASES = {
     "scene over an earlier scene": (["scene", "--out", "{dir}/scene"], "pass --force"),
     "scene seed not a number": (["scene", "--out", "{dir}/s", "--seed", "x"], "invalid int"),
     # collect
-    "collect empty query": (["collect", "--out", "{dir}/c.hdf5", "--query", ""], "--query is"),
+    "collect empty query": (
+        ["collect", "--out", "{dir}/c.hdf5", "--query", ""],
+        "argument --query: is empty",
+    ),
     "collect the table's plate": (
         ["collect", "--task", "table", "--query", "plate", "--out", "{dir}/c.hdf5"],
         "never picked up",

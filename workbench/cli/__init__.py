@@ -103,7 +103,10 @@ def _report_interrupt(args: argparse.Namespace) -> None:
     previous = signal.signal(signal.SIGINT, signal.SIG_IGN)  # a second Ctrl-C waits for it
     try:
         kept = getattr(args, "kept", None)
-        what = kept(args) if kept is not None else "nothing was written"
+        try:
+            what = kept(args) if kept is not None else "nothing was written"
+        except Exception as exc:  # the report must not end in a traceback of its own
+            what = f"what was kept could not be read back ({type(exc).__name__}: {exc})"
         print(f"pvp-workbench {args.command}: interrupted; {what}", file=sys.stderr)
     finally:
         signal.signal(signal.SIGINT, previous)

@@ -15,12 +15,23 @@ def add_collection_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--task", choices=TASKS, default="dishrack", help="scene (default dishrack)")
     p.add_argument(
         "--query",
-        default="",
+        type=_query,
+        default=None,  # the task's default (CollectionConfig takes None or "" for it)
         help='objects to collect with, e.g. "plates", "green plate", "bowl and mug" '
         "(default: plates on dishrack, objects on table)",
     )
     p.add_argument("--noise", action="store_true", help="noise-augment the place poses")
     p.add_argument("--seed", type=int, default=0, help="seed of every random choice")
+
+
+def _query(text: str) -> str:
+    """``--query``: left out it means the task's default; given, it must name something."""
+    if not text.strip():
+        raise argparse.ArgumentTypeError(
+            "is empty: name the objects to collect with, e.g. 'plates', or leave --query out "
+            "for the task's default"
+        )
+    return text
 
 
 def register(sub: argparse._SubParsersAction) -> None:

@@ -95,10 +95,13 @@ def run(args: argparse.Namespace) -> int:
 def kept(args: argparse.Namespace) -> str:
     """What an interrupted ``train`` leaves (the CLI's Ctrl-C line)."""
     from pvp.errors import PvpError
-    from pvp.policy.checkpoint import read_meta
 
     try:
+        from pvp.policy.checkpoint import read_meta
+
         step = read_meta(args.out).step
     except PvpError:
         return f"stopped before the first checkpoint; nothing kept in {args.out}"
+    except Exception:  # torch's import was cut short: it does not import again in this process
+        return f"the checkpoints written so far stay in {args.out} (rerun to resume)"
     return f"the checkpoint at step {step} is kept in {args.out} (rerun to resume)"
