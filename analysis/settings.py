@@ -14,8 +14,7 @@ from dataclasses import dataclass
 from typing import Any, Literal
 
 from pvp.errors import ConfigError
-from pvp.policy.config import HEADS, PRESETS
-from pvp.policy.heads import MODE_CHOICES
+from pvp.policy.config import HEADS, MODE_CHOICES, PRESETS
 
 Study = Literal["compare", "noise"]
 Source = Literal["pvp", "kinesthetic"]

@@ -6,8 +6,7 @@ import argparse
 import os
 from pathlib import Path
 
-from pvp.policy.config import HEADS, PRESETS
-from pvp.policy.heads import MODE_CHOICES
+from pvp.policy.config import HEADS, MODE_CHOICES, PRESETS
 
 
 def add_sweep_arguments(p: argparse.ArgumentParser, default_out: str) -> None:
