@@ -59,7 +59,7 @@ class NetworkConfig:
     image_size: int = 64
     frames: int = 4
     conv_channels: tuple[int, int, int, int] = (32, 32, 64, 64)
-    conv_strides: tuple[int, int, int, int] = (2, 1, 2, 1)
+    conv_strides: tuple[int, int, int, int] = (2, 2, 2, 1)
     keypoints: int = 32
     mlp: tuple[int, ...] = (256, 256)
     head: HeadKind = "gmm"
@@ -168,7 +168,13 @@ def preset(name: str, head: str = "gmm") -> Preset:
         net = NetworkConfig(encoder="resnet18", image_size=128, mlp=(1024, 1024), head=head)
         return Preset(name, net, TrainConfig(steps=20_000, batch_size=32, threads=2))
     if name == "ci":
-        net = NetworkConfig(image_size=32, conv_channels=(8, 8, 16, 16), keypoints=8, mlp=(32,))
+        net = NetworkConfig(
+            image_size=32,
+            conv_channels=(8, 8, 16, 16),
+            conv_strides=(2, 1, 2, 1),  # 32 px frames keep an 8x8 map for the keypoints
+            keypoints=8,
+            mlp=(32,),
+        )
         net = dataclasses.replace(net, head=head)
         train = TrainConfig(steps=40, batch_size=16, eval_every=10, checkpoint_every=20, shift=2)
         return Preset(name, net, train)
