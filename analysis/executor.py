@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import logging
 import multiprocessing
+import os
 import signal
 import socket
 from collections.abc import Callable, Iterator, Sequence
@@ -59,9 +60,14 @@ class Executor(Protocol):
         durably (checkpoints and dataset episodes are written whole or not at all)."""
 
 
-def _ignore_sigint() -> None:
+def _start_worker(output: str | None) -> None:
     # Ctrl-C reaches the whole process group: the parent alone handles it and ends the workers.
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    if output is not None:
+        fd = os.open(output, os.O_WRONLY | os.O_CREAT | os.O_APPEND, 0o644)
+        os.dup2(fd, 1)
+        os.dup2(fd, 2)
+        os.close(fd)
 
 
 class LocalPool:
@@ -69,14 +75,19 @@ class LocalPool:
 
     Args:
         workers: Processes (each task uses the threads its own settings fix).
+        output: A file the workers' stdout and stderr append to (None: the parent's), for a
+            parent whose terminal is a full-screen app.
     """
 
-    def __init__(self, workers: int) -> None:
+    def __init__(self, workers: int, output: str | None = None) -> None:
         if isinstance(workers, bool) or not isinstance(workers, int) or not 1 <= workers <= 256:
             raise ConfigError(f"--workers must be an integer in [1, 256], got {workers!r}")
         self.workers = workers
         self._pool = ProcessPoolExecutor(
-            workers, mp_context=multiprocessing.get_context("spawn"), initializer=_ignore_sigint
+            workers,
+            mp_context=multiprocessing.get_context("spawn"),
+            initializer=_start_worker,
+            initargs=(output,),
         )
 
     def run(self, fn: Callable[[Any], Any], tasks: Sequence[Any]) -> Iterator[tuple[int, Any]]:
@@ -209,6 +220,11 @@ class RayCluster:
 
     def __exit__(self, *exc: object) -> None:
         self.close()
+
+
+def default_workers(threads_per_task: int) -> int:
+    """One worker per group of cores a task's torch threads use (at least one)."""
+    return max(1, (os.cpu_count() or 1) // threads_per_task)
 
 
 def make_executor(workers: int, ray_address: str | None, use_ray: bool, cpus_per_task: int = 1):

@@ -170,6 +170,7 @@ def _wall_time(timing: dict[str, Any]) -> list[str]:
 TITLES = {
     "compare": "PvP against kinesthetic teaching: success by dataset size",
     "noise": "Noise augmentation ablation (the paper's Table I)",
+    "sizes": "One dataset: success by dataset size",
 }
 
 

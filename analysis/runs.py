@@ -81,16 +81,20 @@ def fixed_threads(threads: int) -> Iterator[None]:
         torch.use_deterministic_algorithms(old[1])
 
 
-def cached_result(folder: Path, key: str) -> RunResult | None:
-    """The finished run in ``folder`` if its key is ``key``, else None."""
+def read_result(folder: Path) -> RunResult | None:
+    """The finished run in ``folder``, whatever its key; None if it has no readable result."""
     path = Path(folder) / RESULT_FILE
     try:
         data = json.loads(path.read_text())
-    except (OSError, ValueError):
+        return RunResult(data["key"], data["record"], data["train_seconds"], data["eval_seconds"])
+    except (OSError, ValueError, KeyError, TypeError):
         return None
-    if not isinstance(data, dict) or data.get("key") != key:
-        return None
-    return RunResult(key, data["record"], data["train_seconds"], data["eval_seconds"])
+
+
+def cached_result(folder: Path, key: str) -> RunResult | None:
+    """The finished run in ``folder`` if its key is ``key``, else None."""
+    result = read_result(folder)
+    return result if result is not None and result.key == key else None
 
 
 def _record(cfg: RunConfig, meta, records) -> dict[str, Any]:

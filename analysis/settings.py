@@ -1,8 +1,9 @@
 """What a study asks for: the datasets, the policies, the sizes, seeds and rollouts.
 
-Two studies share one engine. ``compare`` trains one head on PvP and on kinesthetic demos
+Three studies share one engine. ``compare`` trains one head on PvP and on kinesthetic demos
 across dataset sizes (the paper's comparison figure); ``noise`` trains both heads on PvP
-demos collected with and without noise augmentation at one size (the paper's Table I).
+demos collected with and without noise augmentation at one size (the paper's Table I);
+``sizes`` trains one head on one given dataset across sizes (how far its demos carry).
 Every setting that shapes a result is here and is stored with the report; an output folder
 that holds a report made with other settings is refused.
 """
@@ -11,13 +12,14 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any, Literal
 
 from pvp.errors import ConfigError
 from pvp.policy.config import HEADS, PRESETS
 from pvp.policy.heads import MODE_CHOICES
 
-Study = Literal["compare", "noise"]
+Study = Literal["compare", "noise", "sizes"]
 Source = Literal["pvp", "kinesthetic"]
 MAX_SIZE = 100_000
 MAX_SEEDS = 100
@@ -85,7 +87,7 @@ class StudySettings:
     """Everything a study's results depend on (the executor and worker count are not here).
 
     Attributes:
-        study: ``"compare"`` or ``"noise"``.
+        study: ``"compare"``, ``"noise"`` or ``"sizes"``.
         task: The scene.
         datasets: The datasets, in report order.
         arms: The policies, in report order.
@@ -235,6 +237,35 @@ def noise_settings(
         ),
         arms=arms,
         sizes=(demos,),
+        seeds=seeds,
+        rollouts=rollouts,
+        preset=preset,
+        **rest,
+    )
+
+
+def sizes_settings(
+    data: str,
+    source: Source,
+    task: str,
+    noise: bool,
+    sizes: tuple[int, ...],
+    seeds: int,
+    rollouts: int,
+    head: str = "gmm",
+    preset: str = "cpu",
+    **rest: Any,
+) -> StudySettings:
+    """One head on one given dataset across sizes; ``source``, ``task`` and ``noise`` are the
+    file's own (:func:`analysis.data.check_given` holds the file to them)."""
+    _scale(preset)
+    label = Path(data).stem
+    return StudySettings(
+        study="sizes",
+        task=task,
+        datasets=(DataSpec(label, source, noise, data),),
+        arms=(ArmSpec(label, label, head),),
+        sizes=tuple(sizes),
         seeds=seeds,
         rollouts=rollouts,
         preset=preset,

@@ -38,7 +38,7 @@ from .data import (
 from .executor import Executor
 from .plan import demos_needed, plan_runs, val_demos
 from .report import report_markdown
-from .runs import RESULT_FILE, RunResult, RunTask, cached_result, run_policy
+from .runs import RESULT_FILE, RunResult, RunTask, cached_result, read_result, run_policy
 from .settings import StudySettings
 from .starts import STARTS_FILE, starts_digest, study_starts
 
@@ -53,6 +53,7 @@ RUNS_FOLDER = "runs"
 _OUTPUTS = (SETTINGS_FILE, RESULTS_FILE, REPORT_FILE, STARTS_FILE)
 
 ProgressHook = Callable[[str, int, int], None]  # (what is running, units done, units in all)
+RunHook = Callable[[dict[str, Any]], None]  # a finished run's record, as results.json lists it
 
 
 @dataclass(frozen=True)
@@ -153,7 +154,7 @@ def _datasets(settings: StudySettings, out: Path) -> tuple[list[dict], dict]:
 
 
 def _run_all(
-    tasks: list[RunTask], executor: Executor, track: _Tracker
+    tasks: list[RunTask], executor: Executor, track: _Tracker, on_run: RunHook | None
 ) -> tuple[dict[str, RunResult], int]:
     done: dict[str, RunResult] = {}
     todo = []
@@ -161,11 +162,15 @@ def _run_all(
         cached = cached_result(Path(task.folder), task.config.key)
         if cached is not None:
             done[cached.key] = cached
+            if on_run is not None:
+                on_run(cached.record)
         else:
             todo.append(task)
     track.tell(f"runs ({len(done)} reused)", track.done + len(done))
     for index, result in executor.run(run_policy, todo):
         done[result.key] = result
+        if on_run is not None:
+            on_run(result.record)
         cfg = todo[index].config
         track.tell(f"trained {cfg.arm} on {cfg.demos} (seed {cfg.seed})", track.done + 1)
     return done, len(tasks) - len(todo)
@@ -177,8 +182,14 @@ def run_study(
     executor: Executor,
     on_progress: ProgressHook | None = None,
     executor_name: str = "a local process pool",
+    on_run: RunHook | None = None,
 ) -> StudyOutcome:
-    """Run the study into ``out`` (see the module docstring); call :func:`check_study` first."""
+    """Run the study into ``out`` (see the module docstring); call :func:`check_study` first.
+
+    ``on_progress`` hears of every unit of work done, ``on_run`` gets each run's record as
+    it finishes (reused runs first); an exception raised in either stops the study there,
+    leaving what finished.
+    """
     t0 = time.perf_counter()
     out = Path(out)
     (out / RUNS_FOLDER).mkdir(parents=True, exist_ok=True)
@@ -209,7 +220,7 @@ def run_study(
         )
         for cfg in configs
     ]
-    finished, cached = _run_all(tasks, executor, track)
+    finished, cached = _run_all(tasks, executor, track, on_run)
     t3 = time.perf_counter()
     results = {
         "format": FORMAT,
@@ -253,7 +264,7 @@ def _charts(results: dict[str, Any]) -> dict[str, bytes]:
     lengths = {d["label"]: d["lengths"] for d in results["datasets"]}
     title = f"{results['settings']['preset']} preset"
     charts = {"lengths.png": plots.length_histograms(lengths, f"Demo lengths, {title}")}
-    if results["study"] == "compare":
+    if results["study"] in ("compare", "sizes"):
         chart = plots.success_vs_size(cells, arms, f"Success by dataset size, {title}")
         charts["success_vs_size.png"] = chart
     else:
@@ -277,3 +288,20 @@ def _write_outputs(out: Path, results: dict[str, Any], timing: dict[str, Any]) -
 def finished_runs(out: Path) -> int:
     """Runs with a result in ``out`` (what an interrupted study keeps)."""
     return sum(1 for _ in (Path(out) / RUNS_FOLDER).glob(f"*/{RESULT_FILE}"))
+
+
+def finished_records(out: Path) -> list[dict[str, Any]]:
+    """The records of the runs with a readable result in ``out``, by folder name."""
+    results = (
+        read_result(p.parent) for p in sorted((Path(out) / RUNS_FOLDER).glob(f"*/{RESULT_FILE}"))
+    )
+    return [r.record for r in results if r is not None]
+
+
+def read_results(out: Path) -> dict[str, Any] | None:
+    """The results.json of the study in ``out``; None if there is none, or it is not one."""
+    try:
+        results = json.loads((Path(out) / RESULTS_FILE).read_text())
+    except (OSError, ValueError):
+        return None
+    return results if isinstance(results, dict) and results.get("format") == FORMAT else None

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import os
 from pathlib import Path
 
 from pvp.policy.config import HEADS, PRESETS
@@ -83,26 +82,19 @@ def _settings(args: argparse.Namespace):
     )
 
 
-def default_workers(preset_name: str) -> int:
-    """One worker per group of cores a run's torch threads use."""
-    from pvp.policy.config import preset
-
-    return max(1, (os.cpu_count() or 1) // preset(preset_name).train.threads)
-
-
 def run_study_command(args: argparse.Namespace, settings) -> int:
     """Check everything, then run the study with one progress bar; print where the report is."""
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
-    from analysis.executor import make_executor
+    from analysis.executor import default_workers, make_executor
     from analysis.sweep import REPORT_FILE, check_study, finished_runs, run_study
     from pvp.policy.config import preset
     from workbench.output import check_writable_dir
 
     check_writable_dir(args.out)
     check_study(settings, args.out)
-    workers = default_workers(settings.preset) if args.workers is None else args.workers
     threads = preset(settings.preset).train.threads
+    workers = default_workers(threads) if args.workers is None else args.workers
     use_ray = args.ray is not None
     executor = make_executor(workers, args.ray or None, use_ray, threads)
     name = f"Ray ({args.ray or 'local instance'})" if use_ray else "a local process pool"
