@@ -61,3 +61,15 @@ def test_a_fault_fails_in_one_line_and_logs_its_traceback(caplog) -> None:
         outcome = run_job(Job("divide"), work)
     assert outcome.status == "failed" and outcome.message == "ZeroDivisionError: division by zero"
     assert caplog.records[0].exc_info is not None
+
+
+def test_a_cancel_hook_runs_once_on_cancel_or_at_once_if_already_cancelled() -> None:
+    job = Job("wait")
+    calls = []
+    job.on_cancel(lambda: calls.append("first"))
+    assert calls == []
+    job.cancel()
+    job.cancel()
+    assert calls == ["first"]
+    job.on_cancel(lambda: calls.append("late"))
+    assert calls == ["first", "late"]

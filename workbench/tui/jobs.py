@@ -4,8 +4,10 @@ A job's function takes its :class:`Job` and calls :meth:`Job.report` between uni
 (a collection cycle, a training report, a rollout). Reporting is where cancellation takes
 effect: once :meth:`Job.cancel` was called, the next report raises :class:`JobCancelled`, so
 the library function unwinds through its own ``finally`` blocks and leaves its files as they
-were after the last finished unit. :func:`run_job` turns every way a job can end into a
-:class:`JobOutcome`, so no exception ever reaches the UI's event loop.
+were after the last finished unit. Work that waits on something other than its own reports
+(worker processes) registers :meth:`Job.on_cancel` to cut that wait short. :func:`run_job`
+turns every way a job can end into a :class:`JobOutcome`, so no exception ever reaches the
+UI's event loop.
 """
 
 from __future__ import annotations
@@ -55,10 +57,30 @@ class Job:
         self.title = title
         self.stop = threading.Event()
         self._on_report = on_report
+        self._lock = threading.Lock()
+        self._cancel_hooks: list[Callable[[], None]] = []
 
     def cancel(self) -> None:
-        """Ask the job to stop at its next report (it finishes the unit it is in)."""
-        self.stop.set()
+        """Ask the job to stop at its next report (it finishes the unit it is in), and run
+        its cancel hooks once."""
+        with self._lock:
+            if self.stop.is_set():
+                return
+            self.stop.set()
+            hooks, self._cancel_hooks = self._cancel_hooks, []
+        for hook in hooks:
+            hook()
+
+    def on_cancel(self, hook: Callable[[], None]) -> None:
+        """Call ``hook`` when the job is cancelled (at once if it already was).
+
+        The hook runs on the cancelling thread, often the UI's, so it must return at once.
+        """
+        with self._lock:
+            if not self.stop.is_set():
+                self._cancel_hooks.append(hook)
+                return
+        hook()
 
     @property
     def cancelled(self) -> bool:
