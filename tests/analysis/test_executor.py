@@ -32,6 +32,19 @@ def test_a_tasks_own_error_reaches_the_parent_unchanged():
         list(pool.run(fail_on_three, [1, 3]))
 
 
+def shout(x: int) -> int:
+    print(f"stdout {x}", flush=True)
+    os.write(2, f"stderr {x}\n".encode())
+    return x
+
+
+def test_workers_print_into_the_output_file(tmp_path):
+    out = tmp_path / "workers.log"
+    with LocalPool(1, output=str(out)) as pool:
+        assert dict(pool.run(shout, [7])) == {0: 7}
+    assert out.read_text().splitlines() == ["stdout 7", "stderr 7"]
+
+
 def test_pool_refuses_a_bad_worker_count():
     with pytest.raises(ConfigError, match="--workers"):
         LocalPool(0)

@@ -7,7 +7,14 @@ import dataclasses
 import pytest
 
 from analysis.plan import demos_needed, plan_runs
-from analysis.settings import compare_settings, noise_settings, parse_sizes
+from analysis.settings import (
+    ArmSpec,
+    DataSpec,
+    compare_settings,
+    noise_settings,
+    parse_sizes,
+    sizes_settings,
+)
 from pvp.errors import ConfigError
 from pvp.policy.config import preset
 
@@ -86,3 +93,10 @@ def test_noise_study_has_both_heads_on_both_datasets():
 def test_bad_study_settings_name_the_option(kwargs, message):
     with pytest.raises(ConfigError, match=message):
         compare_settings(**kwargs)
+
+
+def test_a_sizes_study_trains_one_head_on_the_given_file():
+    s = sizes_settings("data/demos.hdf5", "pvp", "dishrack", False, (2, 4), 1, 3, head="gaussian")
+    assert s.study == "sizes" and s.sizes == (2, 4)
+    assert s.datasets == (DataSpec("demos", "pvp", False, "data/demos.hdf5"),)
+    assert s.arms == (ArmSpec("demos", "demos", "gaussian"),)
