@@ -25,36 +25,35 @@ async def test_a_sweep_trains_evaluates_and_tabulates_every_run(workdir: Path) -
             {
                 "train-data": "demos.hdf5",
                 "train-sizes": "1,2",
-                "train-steps": "10",
                 "train-rollouts": "1",
                 "train-horizon": "2",
+                "train-workers": "1",
             },
         )
         await pilot.press("ctrl+r")
         await wait_for_job(pilot, "train")
-        assert text_of(app, "#train .status").startswith("done: 2 policies")
+        assert text_of(app, "#train .status").startswith("report: train/report.md (2 policies")
 
         table = app.query_one("#train-results", DataTable)
         rows = [table.get_row_at(i) for i in range(table.row_count)]
-        assert [r[:4] for r in rows] == [
-            ["demos.hdf5", "1", "0", "10"],
-            ["demos.hdf5", "2", "0", "10"],
-        ]
-        for n, row in zip((1, 2), rows, strict=True):
-            report = json.loads((workdir / f"runs/demos-ci-gmm-n{n}-s0/eval.json").read_text())
-            assert report["policy"]["demos"] == n and len(report["rollouts"]) == 1
-            assert report["settings"]["rollout"] == {"dt": 0.2, "horizon": 2, "release_steps": 5}
-            assert report["rollouts"][0]["steps"] <= 2
-            assert row[5] == f"{report['summary']['successes']}/1"  # the table shows eval.json
+        assert [r[:3] for r in rows] == [["demos", "1", "1"], ["demos", "2", "1"]]
+        results = json.loads((workdir / "train/results.json").read_text())
+        assert results["study"] == "sizes"
+        assert results["datasets"][0]["file"] == str(workdir / "demos.hdf5")
+        for row, run in zip(rows, results["runs"], strict=True):
+            assert run["config"]["demos"] == int(row[1]) and len(run["rollouts"]) == 1
+            assert run["config"]["rollout"]["horizon"] == 2
+            assert row[4] == f"{run['summary']['successes']}/1"  # the table shows the records
         bar = app.query_one("#train-progress")
         assert bar.progress == bar.total  # the bar covered the whole sweep
 
-    # A new session lists the same results, read back from the run folders.
+    # A new session lists the same results, read back from the output folder.
     again = WorkbenchApp(workdir)
     async with again.run_test() as pilot:
         table = again.query_one("#train-results", DataTable)
         await wait_until(pilot, lambda: table.row_count == 2, "the earlier results")
         assert [table.get_row_at(i) for i in range(2)] == rows
+        assert "(finished earlier)" in text_of(again, "#train .status")
 
 
 @drive
@@ -77,4 +76,4 @@ async def test_sizes_that_do_not_parse_are_refused_in_the_form(workdir: Path) ->
         fill(app, {"train-sizes": "8", "train-data": "missing.hdf5"})
         await pilot.press("ctrl+r")
         assert "collect or teach one first" in text_of(app, "#train .form-error")
-        assert not (workdir / "runs").exists()
+        assert not (workdir / "train").exists()

@@ -11,7 +11,7 @@ from pathlib import Path
 from rich.cells import cell_len
 from textual.containers import Horizontal
 from textual.widget import Widget
-from textual.widgets import Checkbox, DataTable, Input, Label
+from textual.widgets import Checkbox, DataTable, Input, Label, Select
 
 from pvp.errors import ConfigError
 
@@ -105,6 +105,11 @@ def field_row(label: str, widget: Widget) -> Horizontal:
 def text_input(field: str, value: str, placeholder: str = "") -> Input:
     """A one-line text input as every form uses it."""
     return Input(value, placeholder=placeholder, id=field, compact=True, select_on_focus=False)
+
+
+def choice_field(field: str, values: tuple[str, ...], value: str) -> Select:
+    """A compact one-line choice list of ``values``."""
+    return Select([(v, v) for v in values], value=value, allow_blank=False, compact=True, id=field)
 
 
 def check_dataset_out(field: str, path: Path, resume: bool) -> None:

@@ -1,0 +1,276 @@
+"""What the Train and Compare tabs share: a study run from a form, its progress bar over the
+whole sweep, the results per arm and size, success against dataset size drawn in the
+terminal, and the report's path.
+
+The table and the chart are computed by :func:`analysis.stats.cells` from run records (as
+the report is), so they show what report.md will say: the mean over seeds and its standard
+deviation per arm and size. They fill as runs finish and are replaced by results.json when
+the study ends; what the output folder holds is shown when the app starts.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+from textual import on, work
+from textual.app import ComposeResult
+from textual.widgets import DataTable, Input, ProgressBar
+from textual.worker import get_current_worker
+from textual_plotext import PlotextPlot
+
+from analysis.settings import StudySettings
+from pvp.errors import PvpError
+from workbench.tui.forms import FieldError, fill_table, parse_int, parse_path, shown_path
+from workbench.tui.jobs import Job, JobOutcome
+from workbench.tui.pane import WorkPane
+from workbench.tui.study_work import (
+    RunRecorded,
+    StoredStudy,
+    StudyDone,
+    StudyProgress,
+    StudyRequest,
+    run_study_job,
+    stored_study,
+)
+
+RESULT_COLUMNS = ("data", "N", "seeds", "success %", "placed")
+MAX_WORKERS = 256
+
+
+def parse_workers(field: str, text: str, preset_name: str) -> int:
+    """Worker processes from a field; blank: one per group of cores a run's threads use.
+
+    Raises:
+        FieldError: Not an integer in [1, 256].
+    """
+    from analysis.executor import default_workers
+    from pvp.policy.config import preset
+
+    if not text.strip():
+        return default_workers(preset(preset_name).train.threads)
+    return parse_int(field, text, "workers", 1, MAX_WORKERS)
+
+
+def check_placed(field: str, path: Path, largest: int, shown: str) -> None:
+    """Refuse a dataset file that is missing, not a dataset, or holds fewer placed demos than
+    the largest size (read from its metadata).
+
+    Raises:
+        FieldError: On ``field``, with the fix.
+    """
+    from pvp.dataset import open_dataset
+    from pvp.errors import DatasetError
+
+    if not path.is_file():
+        raise FieldError(field, f"{shown} is not a file; collect or teach one first")
+    try:
+        placed = len(open_dataset(path).placed_indices())
+    except DatasetError as exc:
+        raise FieldError(field, str(exc)) from None
+    if largest > placed:
+        raise FieldError(
+            field,
+            f"size {largest} is more than {shown} holds ({placed} placed demos); "
+            "collect more or give smaller sizes",
+        )
+
+
+class StudyPane(WorkPane):
+    """A tab that runs one kind of study into an output folder.
+
+    Subclasses compose their form, then :meth:`compose_side`; implement :meth:`read_request`;
+    and bind their run action to :meth:`start_study`. Widget ids start with the tab's id.
+
+    Args:
+        study: The kind of study this tab runs (``compare``, ``sizes``).
+        verb: What the job does, for its title ("compare", "train").
+    """
+
+    def __init__(self, name: str, key: str, id: str, study: str, verb: str) -> None:
+        super().__init__(name, key, id=id)
+        self.study = study
+        self.verb = verb
+        self.arms: tuple[str, ...] = ()
+        self.records: dict[str, dict[str, Any]] = {}
+        self.drawn: dict[str, tuple[list[int], list[float]]] = {}  # the chart: arm -> (N, mean)
+        self.out: Path | None = None
+
+    def widget_id(self, name: str) -> str:
+        """The id of one of this tab's widgets."""
+        return f"{self.id}-{name}"
+
+    def compose_side(self) -> ComposeResult:
+        """The progress bar, the results table and the chart."""
+        yield ProgressBar(total=1, show_eta=False, id=self.widget_id("progress"))
+        yield DataTable(id=self.widget_id("results"), cursor_type="row", zebra_stripes=True)
+        yield PlotextPlot(id=self.widget_id("chart"))
+
+    def on_mount(self) -> None:
+        self.show_records((), {})
+        self.load_stored()
+
+    # ----- the output folder's study -------------------------------------------------------------
+    def out_path(self) -> Path:
+        """The output folder the form names.
+
+        Raises:
+            FieldError: The field is empty, or names a file.
+        """
+        field = self.widget_id("out")
+        out = parse_path(field, self.query_one(f"#{field}", Input).value, "out", self.app.workdir)
+        if out.exists() and not out.is_dir():
+            raise FieldError(field, f"{shown_path(out, self.app.workdir)} is a file; give a folder")
+        return out
+
+    def load_stored(self) -> None:
+        """Show the study the output folder holds (read on a worker)."""
+        try:
+            out = self.out_path()
+        except FieldError:
+            return
+        self._load(out)
+
+    @work(thread=True, exclusive=True, group="study-results", exit_on_error=False)
+    def _load(self, out: Path) -> None:
+        stored = stored_study(out)
+        if stored is not None and not get_current_worker().is_cancelled:
+            self.app.call_from_thread(self._show_stored, out, stored)
+
+    def _show_stored(self, out: Path, stored: StoredStudy) -> None:
+        if self.job is not None or stored.study != self.study:
+            return
+        self.out = out
+        self.show_records(stored.arms, {r["key"]: r for r in stored.records})
+        where = shown_path(out, self.app.workdir)
+        if stored.finished:
+            self.set_status(f"report: {where}/report.md (finished earlier)")
+        else:
+            self.set_status(
+                f"{where} holds an unfinished study: {len(stored.records)} runs kept; "
+                "ctrl+r with its settings continues it"
+            )
+
+    @on(Input.Submitted)
+    def _out_changed(self, event: Input.Submitted) -> None:
+        if event.input.id == self.widget_id("out"):
+            self.load_stored()
+
+    # ----- running -------------------------------------------------------------------------------
+    def read_request(self) -> StudyRequest:
+        """The study the form asks for, checked; or a :class:`FieldError`."""
+        raise NotImplementedError
+
+    def check_out(self, settings: StudySettings, out: Path) -> None:
+        """Refuse an output folder that holds another study (the engine's own check).
+
+        Raises:
+            FieldError: On the out field.
+        """
+        from analysis.sweep import check_study
+        from pvp.errors import OutputError
+
+        try:
+            check_study(settings, out)
+        except OutputError as exc:
+            raise FieldError(self.widget_id("out"), str(exc)) from None
+
+    def start_study(self) -> None:
+        """Check the form, then run the study on a worker thread."""
+        try:
+            request = self.read_request()
+        except FieldError as exc:
+            self.form_error(exc)
+            return
+        except PvpError as exc:  # a rule of the study's settings that no field checks itself
+            self.form_error(FieldError(self.widget_id("form"), str(exc)))
+            return
+        self.clear_form_error()
+        s = request.settings
+        self.out = request.out
+        self.show_records(tuple(a.label for a in s.arms), {})
+        self.query_one(f"#{self.widget_id('progress')}", ProgressBar).update(total=None, progress=0)
+        policies = len(s.arms) * len(s.sizes) * s.seeds
+        self.start_job(f"{self.verb} {policies} policies", lambda job: run_study_job(job, request))
+
+    def show_progress(self, update: object) -> None:
+        if isinstance(update, StudyProgress):
+            bar = self.query_one(f"#{self.widget_id('progress')}", ProgressBar)
+            bar.update(total=update.total, progress=update.done)
+            self.set_status(f"{update.done}/{update.total}: {update.what}")
+        elif isinstance(update, RunRecorded):
+            self.records[update.record["key"]] = update.record
+            self.show_records(self.arms, self.records)
+
+    def job_finished(self, job: Job, outcome: JobOutcome) -> None:
+        from analysis.sweep import finished_runs
+
+        where = shown_path(self.out, self.app.workdir) if self.out is not None else "the folder"
+        if outcome.status == "done":
+            done: StudyDone = outcome.value
+            results = done.results
+            arms = tuple(a["label"] for a in results["settings"]["arms"])
+            self.show_records(arms, {r["key"]: r for r in results["runs"]})
+            report = shown_path(done.report, self.app.workdir)
+            self.set_status(
+                f"report: {report} ({len(results['runs'])} policies, {done.reused} reused; "
+                f"{done.seconds:.0f} s)"
+            )
+            self.app.notify(f"report written: {report}", title=self.tab_name)
+        elif outcome.status == "cancelled":
+            kept = finished_runs(self.out) if self.out is not None else 0
+            self.set_status(
+                f"cancelled: {kept} finished runs and the data are kept in {where}; no report "
+                "yet (ctrl+r continues)"
+            )
+        if self.out is not None and (self.out / "data").is_dir():
+            self.app.datasets_changed()
+
+    # ----- table and chart -----------------------------------------------------------------------
+    def show_records(self, arms: tuple[str, ...], records: dict[str, dict[str, Any]]) -> None:
+        """Show run records in the table and the chart, per arm (in ``arms`` order) and size."""
+        from analysis.stats import cells
+
+        self.arms, self.records = arms, dict(records)
+        order = {arm: i for i, arm in enumerate(arms)}
+        found = sorted(
+            cells(list(self.records.values())),
+            key=lambda c: (order.get(c.arm, len(order)), c.demos),
+        )
+        rows = [
+            (
+                f"{c.arm}/{c.demos}",
+                (
+                    c.arm,
+                    str(c.demos),
+                    str(len(c.rates)),
+                    f"{100 * c.mean:.0f}±{100 * c.std:.0f}",
+                    f"{c.successes}/{c.rollouts}",
+                ),
+            )
+            for c in found
+        ]
+        fill_table(self.query_one(f"#{self.widget_id('results')}", DataTable), RESULT_COLUMNS, rows)
+        self.drawn = {}
+        for c in found:
+            sizes, means = self.drawn.setdefault(c.arm, ([], []))
+            sizes.append(c.demos)
+            means.append(c.mean)
+        self._draw()
+
+    def _draw(self) -> None:
+        plot = self.query_one(f"#{self.widget_id('chart')}", PlotextPlot)
+        plt = plot.plt
+        plt.clear_data()
+        plt.clear_figure()
+        plt.title("success rate against training demos")
+        every_size: set[int] = set()
+        for arm, (sizes, means) in self.drawn.items():
+            every_size.update(sizes)
+            plt.plot(sizes, means, marker="dot", label=arm)
+        if every_size:
+            plt.xticks(sorted(every_size))
+        plt.ylim(0, 1)
+        plt.yticks([0, 0.5, 1])
+        plt.xlabel("demos (mean success over seeds)")
+        plot.refresh()
