@@ -21,6 +21,7 @@ MAIN_ACTION = {
     "collect": "Collect",
     "datasets": "Refresh",
     "train": "Train and evaluate",
+    "compare": "Compare",
 }
 
 
@@ -67,7 +68,7 @@ async def test_every_tab_fits_the_terminal_with_its_keys_in_the_footer(
         footer = app.query_one(Footer).region
         log = app.query_one(LogPane).region
         tab_labels = app.query_one(TabbedContent).query("Tab")
-        assert all(screen.contains_region(t.region) for t in tab_labels)  # all five tabs show
+        assert all(screen.contains_region(t.region) for t in tab_labels)  # every tab shows
         for i, tab in enumerate(TABS, start=1):
             await pilot.press(f"f{i}")
             assert app.query_one(TabbedContent).active == tab

@@ -17,6 +17,7 @@ from textual.screen import Screen
 from textual.widgets import Footer, TabbedContent, Tabs
 
 from workbench.tui.collect_tab import CollectPane
+from workbench.tui.compare_tab import ComparePane
 from workbench.tui.confirm import ConfirmQuit
 from workbench.tui.datasets_tab import DatasetsPane
 from workbench.tui.log_pane import LogCapture, LogPane
@@ -27,11 +28,11 @@ from workbench.tui.train_tab import TrainPane
 
 log = logging.getLogger(__name__)
 
-TABS = ("scene", "teach", "collect", "datasets", "train")  # F1 to F5, in this order
+TABS = ("scene", "teach", "collect", "datasets", "train", "compare")  # F1 to F6, in order
 
 
 class WorkbenchApp(App[None]):
-    """Scenes, teaching, PvP collection, datasets, training and evaluation in one terminal.
+    """Scenes, teaching, PvP collection, datasets, training and the comparison in one terminal.
 
     Args:
         workdir: The working folder: relative paths in forms start here, and the Datasets
@@ -58,7 +59,14 @@ class WorkbenchApp(App[None]):
         self.stopping = False
 
     def compose(self) -> ComposeResult:
-        self._panes = [ScenePane(), TeachPane(), CollectPane(), DatasetsPane(), TrainPane()]
+        self._panes = [
+            ScenePane(),
+            TeachPane(),
+            CollectPane(),
+            DatasetsPane(),
+            TrainPane(),
+            ComparePane(),
+        ]
         with TabbedContent(id="tabs"):
             yield from self._panes
         yield LogPane()
