@@ -54,6 +54,7 @@ async def test_a_sweep_trains_evaluates_and_tabulates_every_run(workdir: Path) -
         await wait_until(pilot, lambda: table.row_count == 2, "the earlier results")
         assert [table.get_row_at(i) for i in range(2)] == rows
         assert "(finished earlier)" in text_of(again, "#train .status")
+        assert again.query_one("#train-progress").percentage == 1.0
 
 
 @drive

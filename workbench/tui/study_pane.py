@@ -142,6 +142,8 @@ class StudyPane(WorkPane):
             return
         self.out = out
         self.show_records(stored.arms, {r["key"]: r for r in stored.records})
+        bar = self.query_one(f"#{self.widget_id('progress')}", ProgressBar)
+        bar.update(total=1, progress=1 if stored.finished else 0)
         where = shown_path(out, self.app.workdir)
         if stored.finished:
             self.set_status(f"report: {where}/report.md (finished earlier)")
