@@ -2,9 +2,10 @@
 
 python -m workbench.tui.screenshots WORKDIR OUT_FOLDER
 
-WORKDIR is the app's working folder (its datasets and runs fill the tabs); the Collect shot
-adds 3 episodes to WORKDIR/data/screenshot.hdf5 (cancelled after the first) and the Teach
-shot serves the teach view on a free port, so use a scratch folder.
+WORKDIR is the app's working folder (its datasets fill the Datasets tab, the studies in
+WORKDIR/train and WORKDIR/report the Train and Compare tabs); the Collect shot adds 3
+episodes to WORKDIR/data/screenshot.hdf5 (cancelled after the first) and the Teach shot
+serves the teach view on a free port, so use a scratch folder.
 """
 
 from __future__ import annotations
@@ -75,9 +76,10 @@ async def take(workdir: Path, out: Path) -> list[Path]:
         await pilot.pause(1.0)
         shot("datasets")
 
-        await pilot.press("f5")
-        await pilot.pause(1.0)
-        shot("train")
+        for key, tab in (("f5", "train"), ("f6", "compare")):
+            await pilot.press(key)
+            await pilot.pause(1.0)
+            shot(tab)
     return shots
 
 
