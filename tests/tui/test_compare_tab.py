@@ -3,13 +3,15 @@ finished, the report's path at the end, and bad input refused in the form."""
 
 from __future__ import annotations
 
+import asyncio
 import json
+import multiprocessing
 from pathlib import Path
 
 from textual.widgets import DataTable, Select
 
 from tests.policy.conftest import write_demos
-from tests.tui.conftest import drive, fill, text_of, wait_for_job, wait_until
+from tests.tui.conftest import GUARD_SECONDS, drive, fill, text_of, wait_for_job, wait_until
 from workbench.tui.app import WorkbenchApp
 
 DEMOS = [6, 5, 7, 6, 5, 6]
@@ -87,6 +89,33 @@ async def test_a_cancelled_comparison_keeps_its_runs_and_a_rerun_finishes_the_re
         assert set(pane.drawn) == {"pvp", "kinesthetic"}  # one line per arm in the chart
         bar = app.query_one("#compare-progress")
         assert bar.progress == bar.total
+
+
+@drive
+async def test_quitting_mid_study_ends_its_workers_and_writes_no_report(workdir: Path) -> None:
+    _given(workdir)
+    app = WorkbenchApp(workdir)
+    async with app.run_test() as pilot:
+        await pilot.pause()  # the first tab settles before any key
+        await pilot.press("f6")
+        pane = app.query_one("#compare")
+        _tiny(app, "1,2")
+        await pilot.press("ctrl+r")
+        # Quit while a worker process trains.
+        await wait_until(pilot, lambda: "runs (" in text_of(app, "#compare .status"), "runs")
+        assert multiprocessing.active_children()
+        job, worker = pane.job, pane.worker
+        await pilot.press("ctrl+q")
+        await pilot.press("y")
+        loop = asyncio.get_running_loop()
+        deadline = loop.time() + GUARD_SECONDS
+        while app.is_running and loop.time() < deadline:
+            await asyncio.sleep(0.05)
+        assert not app.is_running
+    assert job is not None and job.cancelled and worker.is_finished
+    assert not multiprocessing.active_children()
+    assert (workdir / "report/study.json").exists()
+    assert not (workdir / "report/report.md").exists()
 
 
 @drive
