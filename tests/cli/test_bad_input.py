@@ -162,6 +162,12 @@ def test_bad_input_is_one_line_exit_2_and_changes_nothing(folder, capsys, case) 
     assert message in refused(capsys, folder, argv)
 
 
+def test_info_of_a_file_that_is_not_a_dataset_prints_only_the_error(folder, capsys) -> None:
+    """info printed the file's name on stdout before finding it was not a dataset."""
+    assert main(["info", str(folder / "junk.hdf5")]) == 2
+    assert capsys.readouterr().out == ""
+
+
 def test_a_taken_port_is_named_as_taken(folder, capsys) -> None:
     with socket.socket() as taken:
         taken.bind(("127.0.0.1", 0))

@@ -24,6 +24,7 @@ def run(args: argparse.Namespace) -> int:
     """Print the summary."""
     from pvp.dataset import format_summary, summarize
 
-    print(f"{args.file}")
-    print(format_summary(summarize(args.file, verify=True)))  # every byte read: damage shows
+    summary = summarize(args.file, verify=True)  # every byte read: damage shows
+    print(f"{args.file}")  # only once it is known to be a dataset: an error stays one line
+    print(format_summary(summary))
     return 0
