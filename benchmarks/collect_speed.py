@@ -20,6 +20,7 @@ import time
 os.environ.setdefault("MUJOCO_GL", "egl")
 
 import mujoco  # noqa: E402
+from timing import Timer  # noqa: E402  (benchmarks/ is the script folder)
 
 import pvp.collection.start as start_mod  # noqa: E402
 from pvp.collection.config import CollectionConfig  # noqa: E402
@@ -27,21 +28,6 @@ from pvp.collection.cycle import Collector  # noqa: E402
 from pvp.sim import sensors  # noqa: E402
 
 TARGET_PER_MINUTE = 128 / 5.0  # the collection target: 128 episodes in under 5 minutes
-
-
-class Timer:
-    """Accumulates the time spent inside a wrapped function."""
-
-    def __init__(self, fn):
-        self.fn, self.seconds, self.calls = fn, 0.0, 0
-
-    def __call__(self, *a, **k):
-        t = time.perf_counter()
-        try:
-            return self.fn(*a, **k)
-        finally:
-            self.seconds += time.perf_counter() - t
-            self.calls += 1
 
 
 def main() -> None:

@@ -29,6 +29,7 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
 import torch  # noqa: E402
+from timing import Timer  # noqa: E402  (benchmarks/ is the script folder)
 
 from pvp.collection.config import CollectionConfig  # noqa: E402
 from pvp.collection.run import collect  # noqa: E402
@@ -42,21 +43,6 @@ from pvp.policy.runner import LearnedPolicy  # noqa: E402
 from pvp.sim import sensors  # noqa: E402
 
 TARGET_RATIO = 0.9
-
-
-class Timer:
-    """Accumulates the time spent inside a wrapped function."""
-
-    def __init__(self, fn):
-        self.fn, self.seconds, self.calls = fn, 0.0, 0
-
-    def __call__(self, *a, **k):
-        t = time.perf_counter()
-        try:
-            return self.fn(*a, **k)
-        finally:
-            self.seconds += time.perf_counter() - t
-            self.calls += 1
 
 
 def _steps_per_second(net, opt, batches, steps: int) -> float:
