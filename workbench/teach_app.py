@@ -154,7 +154,7 @@ class TeachApp:
         )
 
     def _write(self, rec: Recording, placed: PlacementResult) -> None:
-        """Save a demo; if that fails, keep it for the next Stop and save and say why."""
+        """Save a demo; if that fails, keep it in memory for the following save and say why."""
         session = self.session
         assert session is not None
         attrs: dict[str, str | int | float | bool] = {
