@@ -72,7 +72,7 @@ def _draw(clouds, rgb: np.ndarray, bounds, holes: int) -> np.ndarray:
             ax.set_title(f"{label}: {int(keep.sum())} points")
             ax.set_xlabel("world y (m)")
             ax.set_aspect("equal")
-        axes[0].set_ylabel("world x (m); the camera looks from +x")
+        axes[0].set_ylabel("world x (m); the camera looks from +x, +y")
         fig.suptitle(f"The rack from above ({holes} pixels of the sensed image have no depth)")
         fig.tight_layout()
         buffer = io.BytesIO()

@@ -237,8 +237,10 @@ def _add_cameras(spec: mujoco.MjSpec, hand_body: mujoco.MjsBody, config: SceneCo
         name="wrist", pos=[0.0, -0.11, 0.045], quat=matrix_to_quat(r).tolist(), fovy=70.0
     )
     if config.task == "dishrack":
+        # The plates lean with their faces towards +y: from the +y side the camera sees every
+        # plate's face, where from the rack's middle it saw the backs of those right of it.
         cx, cy = config.rack.center
-        eye, target = np.array([cx + 0.55, cy + 0.0, 0.75]), np.array([cx, cy, 0.14])
+        eye, target = np.array([cx + 0.40, cy + 0.40, 0.85]), np.array([cx, cy, 0.14])
     else:
         eye, target = np.array([0.95, 0.0, 0.85]), np.array([0.5, 0.0, 0.03])
     spec.worldbody.add_camera(

@@ -11,7 +11,13 @@ from pvp.errors import UnknownObjectError
 from pvp.grasping import planner
 from pvp.grasping.antipodal import NoGraspError
 from pvp.grasping.planner import plan_grasp
-from pvp.grasping.pointcloud import drop_depth_discontinuities
+from pvp.grasping.pointcloud import (
+    CameraIntrinsics,
+    camera_position,
+    depth_to_points,
+    drop_depth_discontinuities,
+    estimate_normals,
+)
 from pvp.sim.depth_model import stereo_depth
 from pvp.sim.scene import build_scene
 from pvp.sim.sensors import SceneCamera
@@ -75,6 +81,34 @@ def test_the_red_plate_seen_edge_on_by_the_stereo_camera_is_graspable() -> None:
                 np.random.default_rng(k),
             )
             assert plan.object_name == "red_plate"
+
+
+def _face_errors(frame, scene, name: str) -> np.ndarray:
+    """Degrees between the estimated normals of a plate's sensed points and its true normal."""
+    h, w = frame.depth.shape
+    points = depth_to_points(
+        drop_depth_discontinuities(frame.depth, 0.02),
+        CameraIntrinsics(w, h, frame.fovy_deg),
+        frame.cam_to_world,
+    )
+    seg = frame.segmentation.reshape(-1)
+    keep = np.isfinite(points[:, 0]) & (points[:, 2] > 0.02)
+    points, seg = points[keep], seg[keep]
+    normals = estimate_normals(points, camera_position(frame.cam_to_world), 16)
+    own = seg == frame.object_names.index(name)
+    cos = np.abs(normals[own] @ scene.object_pose(name)[:3, 2])
+    return np.degrees(np.arccos(np.clip(cos, 0.0, 1.0)))
+
+
+def test_the_scene_camera_sees_every_plates_face_and_plans_across_it(frame_and_objects) -> None:
+    # From the rack's middle the camera saw the backs of the plates right of it nearly edge-on
+    # (the red and wheat-straw plates' normals 50-75 degrees off, no grasp on ideal depth).
+    frame, objects, scene = frame_and_objects
+    for k, name in enumerate(n for n, o in scene.objects.items() if o.movable):
+        assert np.median(_face_errors(frame, scene, name)) < 25.0, name
+        plan = plan_grasp(frame, objects, name, np.random.default_rng(k))
+        closing = abs(plan.grasp[:3, 1] @ scene.object_pose(name)[:3, 2])
+        assert np.degrees(np.arccos(min(closing, 1.0))) < 25.0, name
 
 
 def test_pixels_beside_a_depth_discontinuity_are_dropped_and_smooth_surfaces_kept() -> None:

@@ -34,11 +34,6 @@ def _wait(predicate, timeout_s: float = 30.0, what: str = "condition") -> None:
         time.sleep(0.05)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="known: after Reset stands blue_plate in another slot, the planner finds no grasp "
-    "on it with the stereo camera and the hand-body collision check (no start is picked up)",
-)
 def test_reset_puts_the_chosen_plate_in_the_chosen_slot(server, tmp_path) -> None:
     scene = build_scene()
     plates = [n for n, o in scene.objects.items() if o.category == "plate"]
