@@ -19,7 +19,7 @@ Ablation = Literal["naive", "ccg", "ccg+tr"]
 ABLATIONS: tuple[str, ...] = ("naive", "ccg", "ccg+tr")
 Schedule = Literal["best", "round-robin"]
 SCHEDULES: tuple[str, ...] = ("best", "round-robin")
-DEFAULT_SCHEDULE: Schedule = "best"
+DEFAULT_SCHEDULE: Schedule = "round-robin"
 MAX_SHUFFLE_EVERY = 100_000  # the most episodes a run collects
 DEFAULT_QUERIES = {"dishrack": "plates", "table": "objects"}
 DEFAULT_PLANNERS = {"dishrack": PlannerConfig, "table": table_planner}
@@ -71,10 +71,9 @@ class CollectionConfig:
         noise: Perturb the first 75 % of the place poses (``pvp.noise``).
         seed: Seed of everything random: camera errors, grasp choice, clearance, noise.
         schedule: Which object each cycle collects (:mod:`pvp.collection.schedule`):
-            ``"best"``, the planner's choice among the grasps on all of them (the default),
-            or ``"round-robin"``, the objects the query names in turn. Round-robin is not
-            the default while the stereo camera's view of the wheat-straw plate leaves TR
-            reading partial contact in most grasps: a run that must take it stalls.
+            ``"round-robin"``, the objects the query names in turn (the default, so that
+            every object is covered), or ``"best"``, the planner's choice among the grasps
+            on all of them (the easiest object dominates).
         shuffle_every: Every this many episodes, between cycles, the plates are re-stood in
             a random arrangement of the rack's slots (a reset of the scene, drawn from the
             seed); 0: never, every plate stays in its own slot.

@@ -57,7 +57,7 @@ def test_coverage_options_reach_the_collection_config(command: str) -> None:
     parse = build_parser().parse_args
     settings = pick_up_config if command == "teach" else collection_config
     default = settings(parse(COMMANDS[command]))
-    assert (default.schedule, default.shuffle_every) == ("best", 0)
+    assert (default.schedule, default.shuffle_every) == ("round-robin", 0)
     args = parse([*COMMANDS[command], "--schedule", "best", "--shuffle-every", "8", *VARIANT])
     cfg = settings(args)
     assert (cfg.schedule, cfg.shuffle_every) == ("best", 8)

@@ -53,7 +53,7 @@ def add_coverage_arguments(p: argparse.ArgumentParser) -> None:
         choices=SCHEDULES,
         default=None,  # left out: the collection's default; given, even as best, it is asked for
         help="best: the planner's pick among the grasps on all the objects the query names; "
-        "round-robin: those objects in turn, one episode each (default best)",
+        "round-robin: those objects in turn, one episode each (default round-robin)",
     )
     p.add_argument(
         "--shuffle-every",
