@@ -54,9 +54,12 @@ def test_collection_lengths_vary_and_failures_are_counted(collector, tmp_path, m
 def test_failed_placements_in_a_row_stop_the_teacher_with_its_demos_kept(
     collector, tmp_path, monkeypatch
 ) -> None:
-    def never_lets_go(self, session, start):  # records a moment with the plate still held
+    def never_lets_go(self, session, start):  # carries the plate off the rack, still held
         session.start_recording()
-        session.advance(0.5)
+        beside = session.target.copy()
+        beside[:3, 3] += (0.0, -0.35, -0.2)  # past the rack's end and down: over the table
+        session.set_target(beside)
+        session.advance(1.5)
         return session.stop_recording()
 
     monkeypatch.setattr(SimulatedTeacher, "demonstrate", never_lets_go)
