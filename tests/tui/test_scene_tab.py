@@ -66,3 +66,19 @@ async def test_listed_objects_are_drawn_whole_at_once(workdir: Path) -> None:
         screen = app.export_screenshot().replace("&#160;", " ")  # drawn now, before idle
         for o in pane.objects:
             assert re.search(rf">\s*{o.name}\s*<", screen), f"{o.name} is cut off"
+
+
+@drive
+async def test_a_fault_while_listing_the_objects_is_shown_not_lost(workdir, monkeypatch) -> None:
+    def broken(task, slots):
+        raise RuntimeError("mesh missing")
+
+    monkeypatch.setattr("workbench.tui.scene_tab.list_objects", broken)
+    app = WorkbenchApp(workdir)
+    async with app.run_test() as pilot:
+        await pilot.pause()
+        message = "could not build the scene (RuntimeError: mesh missing)"
+        await wait_until(
+            pilot, lambda: message in text_of(app, "#scene .form-error"), "the fault's message"
+        )
+        assert _objects(app) == []

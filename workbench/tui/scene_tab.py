@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import logging
+
 from rich.text import Text
 from textual import on, work
 from textual.app import ComposeResult
@@ -24,6 +26,8 @@ from workbench.tui.forms import (
 from workbench.tui.jobs import Job, JobOutcome
 from workbench.tui.pane import WorkPane
 from workbench.tui.scene_work import PreviewSettings, SceneObjectRow, list_objects, render_preview
+
+log = logging.getLogger(__name__)
 
 MAX_SLOTS = 64
 OBJECT_COLUMNS = ("object", "category", "colour")
@@ -112,6 +116,11 @@ class ScenePane(WorkPane):
             objects = list_objects(task, slots)
         except PvpError as exc:
             self.app.call_from_thread(self.form_error, FieldError("scene-slots", str(exc)))
+            return
+        except Exception as exc:  # noqa: BLE001 - a fault is shown, not lost with the thread
+            log.exception("listing the %s scene's objects failed", task)
+            why = f"could not build the scene ({type(exc).__name__}: {exc}); see the log"
+            self.app.call_from_thread(self.form_error, FieldError("scene-task", why))
             return
         self.app.call_from_thread(self._show_objects, objects)
 
