@@ -5,7 +5,7 @@ from __future__ import annotations
 import urllib.request
 from pathlib import Path
 
-from textual.widgets import Checkbox, DataTable, Input, TabbedContent
+from textual.widgets import Checkbox, DataTable, Input, Select, TabbedContent
 
 from pvp.dataset import open_dataset, summarize
 from tests.tui.conftest import drive, fill, messages, text_of, wait_for_job, wait_until
@@ -108,3 +108,18 @@ async def test_a_negative_episode_count_is_refused_in_the_form(workdir: Path) ->
         assert not (workdir / "data").exists()  # nothing created
         await pilot.press("backspace", "backspace", "4")
         assert text_of(app, "#collect .form-error") == ""  # editing clears the refusal
+
+
+@drive
+async def test_the_schedule_and_the_depth_model_reach_the_collection(workdir: Path) -> None:
+    app = WorkbenchApp(workdir)
+    async with app.run_test() as pilot:
+        await pilot.pause()  # the first tab settles before any key
+        await pilot.press("f3")
+        pane = app.query_one("#collect")
+        default = pane.read_form().config
+        assert (default.schedule, default.scene.camera.depth_model) == ("round-robin", "stereo")
+        app.query_one("#collect-schedule", Select).value = "best"
+        app.query_one("#collect-depth", Select).value = "ideal"
+        config = pane.read_form().config
+        assert (config.schedule, config.scene.camera.depth_model) == ("best", "ideal")

@@ -7,10 +7,10 @@ from textual.binding import Binding
 from textual.containers import Horizontal, Vertical
 from textual.widgets import Checkbox, Input, Label, ProgressBar, Select, Static
 
-from pvp.collection.config import ABLATIONS, CollectionConfig
+from pvp.collection.config import ABLATIONS, DEFAULT_SCHEDULE, SCHEDULES, CollectionConfig
 from pvp.collection.run import MAX_EPISODES
 from pvp.errors import ConfigError
-from pvp.sim.config import TASKS
+from pvp.sim.config import DEPTH_MODELS, TASKS, CameraConfig, SceneConfig
 from workbench.tui.collect_work import (
     CollectProgress,
     CollectSettings,
@@ -29,6 +29,8 @@ from workbench.tui.forms import (
 )
 from workbench.tui.jobs import Job, JobOutcome
 from workbench.tui.pane import WorkPane
+
+DEFAULT_DEPTH = CameraConfig().depth_model
 
 
 def _select(field: str, values: tuple[str, ...], value: str) -> Select:
@@ -54,6 +56,10 @@ class CollectPane(WorkPane):
                 yield field_row("Ablation", _select("collect-ablation", ABLATIONS, "ccg+tr"))
                 yield field_row("Task", _select("collect-task", TASKS, "dishrack"))
                 yield field_row("Query", text_input("collect-query", "", "plates / objects"))
+                yield field_row(
+                    "Schedule", _select("collect-schedule", SCHEDULES, DEFAULT_SCHEDULE)
+                )
+                yield field_row("Depth", _select("collect-depth", DEPTH_MODELS, DEFAULT_DEPTH))
                 yield field_row("Seed", text_input("collect-seed", "0"))
                 with Horizontal(classes="field-row"):
                     yield Label("", classes="field-label")
@@ -80,13 +86,16 @@ class CollectPane(WorkPane):
         episodes = parse_int("collect-episodes", value("episodes"), "episodes", 1, MAX_EPISODES)
         seed = parse_int("collect-seed", value("seed"), "seed", 0, 2**31 - 1)
         port = parse_int("collect-port", value("port"), "port", 1, 65535)
+        task = choice("task")
         try:
             config = CollectionConfig(
-                task=choice("task"),
+                task=task,
                 ablation=choice("ablation"),
                 query=value("query").strip(),
                 noise=checked("noise"),
                 seed=seed,
+                schedule=choice("schedule"),
+                scene=SceneConfig(task=task, camera=CameraConfig(depth_model=choice("depth"))),
             )
         except ConfigError as exc:
             raise FieldError("collect-query", str(exc)) from None
