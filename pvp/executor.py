@@ -20,7 +20,7 @@ import socket
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
-from typing import Any, Protocol
+from typing import Any, Protocol, TypeVar
 
 from pvp.errors import ConfigError, PvpError
 
@@ -28,6 +28,35 @@ log = logging.getLogger(__name__)
 
 PROBE_SECONDS = 3.0  # how long a cluster address may take to accept a TCP connection
 DEFAULT_RAY_PORT = 6379
+
+
+class Closable(Protocol):
+    def close(self) -> None: ...
+
+
+Built = TypeVar("Built", bound=Closable)
+
+
+class WorkerCache:
+    """What a worker process builds once and reuses for task after task (a scene costs
+    seconds): at most ``size`` objects, the oldest closed and dropped to make room."""
+
+    def __init__(self, size: int) -> None:
+        if size < 1:
+            raise ConfigError(f"a worker cache holds at least one object, got size {size}")
+        self.size = size
+        self._held: dict[str, Closable] = {}
+
+    def get(self, key: str, build: Callable[[], Built]) -> Built:
+        """The object cached under ``key``, built by ``build()`` if there is none."""
+        if key not in self._held:
+            while len(self._held) >= self.size:
+                self._held.pop(next(iter(self._held))).close()
+            self._held[key] = build()
+        return self._held[key]  # type: ignore[return-value]
+
+    def __len__(self) -> int:
+        return len(self._held)
 
 
 class ClusterError(PvpError, ConnectionError):

@@ -16,7 +16,7 @@ from pvp.collection.chunks import CHUNK_EPISODES, chunk_spans
 from pvp.collection.config import CollectionConfig
 from pvp.collection.cycle import Collector
 from pvp.dataset import AttrValue, DatasetWriter, EpisodeData
-from pvp.executor import Executor, in_order
+from pvp.executor import Executor, WorkerCache, in_order
 from pvp.seeding import SeedTree
 from teleop.errors import TeachingStalled
 from teleop.simulated_teacher import CollectionStats, collect_simulated
@@ -105,17 +105,18 @@ def _record(world: Collector, chunk: TeachChunk, writer, on_attempt=None) -> Col
     return collect_simulated(world, writer, chunk.episodes, streams.teacher, on_attempt=on_attempt)
 
 
-_worlds: dict[str, Collector] = {}
+_worlds = WorkerCache(size=2)  # a teaching run has one scene; a second spares a rebuild
 
 
 def run_teach_chunk(chunk: TeachChunk) -> TeachChunkResult:
     """The executor's task: one chunk, on this process's scene for the task and seed."""
     key = json.dumps(chunk.pick_up.to_json_dict(), sort_keys=True)
-    if key not in _worlds:
-        _worlds[key] = teaching_collector(SeedTree(chunk.seed).teaching(), cfg=chunk.pick_up)
+    world = _worlds.get(
+        key, lambda: teaching_collector(SeedTree(chunk.seed).teaching(), cfg=chunk.pick_up)
+    )
     log = EpisodeLog()
     try:
-        stats = _record(_worlds[key], chunk, log)
+        stats = _record(world, chunk, log)
         stalled = None
     except TeachingStalled as exc:
         lengths = tuple(w.num_samples for w in log.writes if w is not None)

@@ -8,7 +8,7 @@ import socket
 import pytest
 
 from pvp.errors import ConfigError, DatasetError
-from pvp.executor import ClusterError, LocalPool, WorkerError, probe
+from pvp.executor import ClusterError, LocalPool, WorkerCache, WorkerError, probe
 
 
 def square(x: int) -> int:
@@ -83,3 +83,29 @@ def die(_: int) -> int:
 def test_a_worker_that_dies_is_one_clear_error():
     with LocalPool(1) as pool, pytest.raises(WorkerError, match="a worker process died"):
         list(pool.run(die, [0]))
+
+
+class _Scene:
+    def __init__(self, name: str, closed: list[str]) -> None:
+        self.name, self._closed = name, closed
+
+    def close(self) -> None:
+        self._closed.append(self.name)
+
+
+def test_a_worker_cache_builds_once_per_key_and_closes_the_oldest_to_make_room() -> None:
+    closed: list[str] = []
+    built: list[str] = []
+
+    def build(name: str):
+        built.append(name)
+        return _Scene(name, closed)
+
+    cache = WorkerCache(size=2)
+    a = cache.get("a", lambda: build("a"))
+    assert cache.get("a", lambda: build("a")) is a
+    cache.get("b", lambda: build("b"))
+    cache.get("c", lambda: build("c"))
+    assert built == ["a", "b", "c"] and closed == ["a"] and len(cache) == 2
+    with pytest.raises(ConfigError):
+        WorkerCache(size=0)

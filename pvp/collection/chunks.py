@@ -13,6 +13,7 @@ import json
 from collections.abc import Iterator
 from dataclasses import dataclass
 
+from pvp.executor import WorkerCache
 from pvp.seeding import SeedTree
 
 from .config import CollectionConfig
@@ -24,7 +25,8 @@ CHUNK_EPISODES = 8  # episodes per chunk: part of what a seed means, so a consta
 # cycle in twenty, so twenty in a row means the set-up cannot collect (nothing to grasp in view).
 # A chunk stops there too, and the parent, counting across chunks, then stops the run.
 MAX_FAILED_IN_A_ROW = 20
-_CACHED_COLLECTORS = 4  # scenes a worker keeps (the robustness ablation runs three settings)
+# Scenes a worker keeps (the robustness ablation runs three settings at once).
+_runners = WorkerCache(size=4)
 
 
 @dataclass(frozen=True)
@@ -94,15 +96,8 @@ class ChunkRunner:
         self.collector.close()
 
 
-_runners: dict[str, ChunkRunner] = {}
-
-
 def run_chunk(chunk: Chunk) -> list[CycleResult]:
     """The executor's task: one chunk on this process's runner for its settings."""
     key = json.dumps(chunk.cfg.to_json_dict(), sort_keys=True)
-    runner = _runners.get(key)
-    if runner is None:
-        while len(_runners) >= _CACHED_COLLECTORS:
-            _runners.pop(next(iter(_runners))).close()
-        runner = _runners[key] = ChunkRunner(chunk.cfg)
+    runner = _runners.get(key, lambda: ChunkRunner(chunk.cfg))
     return list(runner.cycles(chunk))

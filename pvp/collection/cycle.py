@@ -135,12 +135,11 @@ class Collector:
     def restart(self, streams: CollectionStreams, first_episode: int = 0) -> None:
         """Start over on new streams from the scene's initial state, as a new collector would
         (the next chunk of a run, from episode ``first_episode`` of the schedule); the camera
-        keeps its calibration, which the seed fixes."""
+        keeps its renderer and draws its errors from the new streams."""
         self.reset_scene()
         self.episodes = first_episode
         self.rng = streams.cycles
-        self.camera.close()
-        self.camera = SceneCamera(self.scene, streams.calibration, streams.depth_noise)
+        self.camera.draw_errors(streams.calibration, streams.depth_noise)
         self.cycles = 0
 
     def _all_placed(self) -> tuple[bool, str]:

@@ -136,11 +136,19 @@ class SceneCamera(_Camera):
         cfg = scene.config.camera
         super().__init__(scene, "scene", cfg.width, cfg.height)
         self.config = cfg
+        self.object_names = tuple(scene.objects)
+        self.draw_errors(calibration, depth_noise)
+
+    def draw_errors(
+        self, calibration: np.random.Generator, depth_noise: np.random.Generator | None = None
+    ) -> None:
+        """Draw the calibration error and take the depth noise's source (the constructor's
+        arguments), as a new camera would, keeping the renderer."""
+        cfg = self.config
         dt = calibration.normal(0.0, cfg.extrinsic_translation_error, 3)
         dr = calibration.normal(0.0, np.deg2rad(cfg.extrinsic_rotation_error_deg), 3)
         self._depth_noise = calibration if depth_noise is None else depth_noise
         self.calibration_error = make_pose(dt, rotvec_to_matrix(dr))
-        self.object_names = tuple(scene.objects)
 
     def believed_pose(self) -> np.ndarray:
         """The camera pose as calibrated: truth composed with the calibration error."""
