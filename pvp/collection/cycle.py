@@ -4,8 +4,8 @@ A cycle that leaves every object at a valid target yields an episode and the nex
 from the scene as it is, as the real system does. One that does not is a failure a person
 would have had to fix: it counts an intervention, the scene is reset, the episode discarded.
 A grasp that lifts nothing and disturbs nothing is a miss: discarded, no intervention. So is
-a grasp tactile regrasping gave up on (the hand lets go before retrieving), if the scene is
-still in order.
+a grasp tactile regrasping gave up on (the hand lets go before retrieving), and a scan on which
+the planner finds no grasp (the robot scans again), if the scene is still in order.
 """
 
 from __future__ import annotations
@@ -179,9 +179,7 @@ class Collector:
         )
         if isinstance(picked, Unretrieved):
             if picked.plan is None:
-                logger.warning("cycle %d: %s; resetting", result.cycle, picked.reason)
-                self.reset_scene()
-                return dataclasses.replace(result, outcome="intervention", reason=picked.reason)
+                logger.warning("cycle %d: %s", result.cycle, picked.reason)
             return self._unretrieved(result, picked.reason)
         result = dataclasses.replace(result, home=picked.home, retrieval=picked.retrieval)
         return self._place(result, picked.clearance, picked.retrieval)

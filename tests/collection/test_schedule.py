@@ -101,7 +101,7 @@ def test_a_failed_cycle_is_counted_and_the_same_object_is_tried_again(monkeypatc
     monkeypatch.setattr(cycle, "pick_up", no_grasp)
     with Collector(CollectionConfig(seed=0, schedule="round-robin"), first_episode=5) as collector:
         results = [collector.run_cycle() for _ in range(2)]
-        assert [r.outcome for r in results] == ["intervention", "intervention"]
+        assert [r.outcome for r in results] == ["miss", "miss"]  # nothing was disturbed
         assert collector.episodes == 5  # no episode: the turn stays
         collector.episodes = 6
         collector.run_cycle()

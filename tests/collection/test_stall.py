@@ -31,7 +31,7 @@ def test_a_run_that_can_never_grasp_stops_and_counts_its_failures(tmp_path) -> N
         collect(CollectionConfig(planner=blind), 2, out, max_failed_in_a_row=3)
     assert "does not see" in str(info.value) and "keeps 0 episodes" in str(info.value)
     reader = open_dataset(out)
-    assert reader.num_episodes == 0 and reader.interventions == 3
+    assert reader.num_episodes == 0 and reader.interventions == 0  # the scene was in order
 
 
 def test_a_run_on_workers_that_can_never_grasp_stops_too(tmp_path) -> None:
@@ -39,7 +39,7 @@ def test_a_run_on_workers_that_can_never_grasp_stops_too(tmp_path) -> None:
     out = tmp_path / "blind.hdf5"
     with LocalPool(2) as pool, pytest.raises(StalledError, match="3 failed cycles in a row"):
         collect(CollectionConfig(planner=blind), 20, out, max_failed_in_a_row=3, executor=pool)
-    assert open_dataset(out).interventions == 3
+    assert open_dataset(out).interventions == 0
 
 
 def _fail_after(successes: int, monkeypatch) -> list[int]:
@@ -54,7 +54,7 @@ def _fail_after(successes: int, monkeypatch) -> list[int]:
             result = real(self)
             calls[0] += result.outcome == "success"
             return result
-        return CycleResult("intervention", "no grasp: nothing graspable in view", calls[1])
+        return CycleResult("intervention", "plate tilted 90 deg from upright", calls[1])
 
     monkeypatch.setattr(Collector, "run_cycle", run_cycle)
     return calls
@@ -67,7 +67,7 @@ def test_collect_stops_keeps_the_finished_episode_and_resumes(tmp_path, capsys, 
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "Traceback" not in err
     assert f"stopped after {MAX_FAILED_IN_A_ROW} failed cycles in a row" in err
-    assert "nothing graspable in view" in err and "keeps 1 episodes" in err
+    assert "plate tilted 90 deg from upright" in err and "keeps 1 episodes" in err
     reader = open_dataset(out)
     assert reader.num_episodes == 1 and reader.interventions == MAX_FAILED_IN_A_ROW
     reader.episode(0)
