@@ -21,6 +21,7 @@ from pvp.collection.ablation import run_variant  # noqa: E402
 from pvp.collection.config import CollectionConfig  # noqa: E402
 from pvp.collection.result import CycleResult  # noqa: E402
 from pvp.collection.run import RunStats  # noqa: E402
+from pvp.errors import StalledError  # noqa: E402
 from pvp.sim.config import DEFAULT_PLATES, DishRackConfig, SceneConfig  # noqa: E402
 
 
@@ -39,20 +40,28 @@ VARIANTS: dict[str, DishRackConfig] = {
 
 
 def run(name: str, rack: DishRackConfig, episodes: int, seed: int) -> str:
-    """One table row: the variant's counts from ``episodes`` episodes of CCG+TR."""
+    """One table row: the variant's counts from ``episodes`` episodes of CCG+TR (or from the
+    cycles before the run stopped, when it could not finish)."""
     cfg = CollectionConfig(ablation="ccg+tr", seed=seed, scene=SceneConfig(rack=rack))
+    outcomes: Counter[str] = Counter()
     gave_up = 0
     per_plate: Counter[str] = Counter({p.name: 0 for p in rack.plates})
 
     def count(result: CycleResult, _stats: RunStats) -> None:
         nonlocal gave_up
+        outcomes[result.outcome] += 1
         gave_up += result.reason.startswith("TR gave up")
         if result.object_name in per_plate:
             per_plate[result.object_name] += result.outcome == "success"
 
-    row = run_variant(cfg, episodes, count)
+    try:
+        run_variant(cfg, episodes, count)
+        got = str(outcomes["success"])
+    except StalledError as exc:  # a variant the method cannot finish is a result too
+        got = f"{outcomes['success']}, then {str(exc).split('; ')[0]}"
     plates = ", ".join(f"{n.removesuffix('_plate')} {k}" for n, k in per_plate.items())
-    return f"| {name} | {row.episodes} | {row.failures} | {row.misses} | {gave_up} | {plates} |"
+    failures, misses = outcomes["intervention"], outcomes["miss"]
+    return f"| {name} | {got} | {failures} | {misses} | {gave_up} | {plates} |"
 
 
 def main() -> None:
