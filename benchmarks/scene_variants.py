@@ -21,7 +21,6 @@ from pvp.collection.ablation import run_variant  # noqa: E402
 from pvp.collection.config import CollectionConfig  # noqa: E402
 from pvp.collection.result import CycleResult  # noqa: E402
 from pvp.collection.run import RunStats  # noqa: E402
-from pvp.errors import StalledError  # noqa: E402
 from pvp.sim.config import DEFAULT_PLATES, DishRackConfig, SceneConfig  # noqa: E402
 
 
@@ -54,11 +53,8 @@ def run(name: str, rack: DishRackConfig, episodes: int, seed: int) -> str:
         if result.object_name in per_plate:
             per_plate[result.object_name] += result.outcome == "success"
 
-    try:
-        run_variant(cfg, episodes, count)
-        got = str(outcomes["success"])
-    except StalledError as exc:  # a variant the method cannot finish is a result too
-        got = f"{outcomes['success']}, then {str(exc).split('; ')[0]}"
+    row = run_variant(cfg, episodes, count)  # a variant that cannot finish is a result too
+    got = f"{row.episodes}, then {row.stopped}" if row.stopped else str(row.episodes)
     plates = ", ".join(f"{n.removesuffix('_plate')} {k}" for n, k in per_plate.items())
     failures, misses = outcomes["intervention"], outcomes["miss"]
     return f"| {name} | {got} | {failures} | {misses} | {gave_up} | {plates} |"

@@ -2,6 +2,8 @@
 
 Each variant collects the same number of episodes from the same seed; the failures
 (interventions) and the mean number of episodes collected between interventions are compared.
+A variant whose cycles fail too often in a row stops there, and its row says so; the others
+run on, so one variant that cannot finish does not take the others' results with it.
 """
 
 from __future__ import annotations
@@ -12,6 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from pvp.errors import StalledError
 from pvp.executor import Executor, InOrder
 
 from .chunks import ChunkRunner, plan_chunks, run_chunk
@@ -33,6 +36,7 @@ class AblationRow:
         cycles: Cycles run.
         length_mean: Mean demo length (steps).
         length_std: Its standard deviation.
+        stopped: Why the variant stopped before collecting every episode ("" when it did).
     """
 
     ablation: str
@@ -43,6 +47,7 @@ class AblationRow:
     cycles: int
     length_mean: float
     length_std: float
+    stopped: str = ""
 
     @property
     def episodes_between_interventions(self) -> float:
@@ -62,8 +67,12 @@ class _Tally:
         self.cfg, self.on_cycle, self.limit = cfg, on_cycle, max_failed_in_a_row
         self.stats = RunStats()
         self.streak = 0
+        self.stopped = ""
 
     def add(self, result: CycleResult) -> None:
+        """Count a cycle; after the variant stopped, its later cycles are not counted."""
+        if self.stopped:
+            return
         stats = self.stats
         result = dataclasses.replace(result, cycle=stats.cycles + 1)
         stats.episodes += result.outcome == "success"
@@ -71,8 +80,10 @@ class _Tally:
         stats.add(result)
         if self.on_cycle is not None:
             self.on_cycle(result, stats)
-        kept = f"the {self.cfg.ablation} variant cannot collect; nothing was written"
-        self.streak = check_failure_streak(self.streak, result, kept, self.limit)
+        try:
+            self.streak = check_failure_streak(self.streak, result, "", self.limit)
+        except StalledError as exc:
+            self.stopped = str(exc).removesuffix("; ")
 
     def row(self) -> AblationRow:
         stats = self.stats
@@ -86,6 +97,7 @@ class _Tally:
             stats.cycles,
             float(lengths.mean()) if lengths.size else 0.0,
             float(lengths.std()) if lengths.size else 0.0,
+            self.stopped,
         )
 
 
@@ -98,8 +110,8 @@ def run_variant(
     """Collect ``episodes`` episodes in memory, in this process (nothing written), and count
     the failures; the cycles are those of a collection run with the same settings.
 
-    Raises:
-        StalledError: ``max_failed_in_a_row`` cycles in a row failed.
+    A variant whose cycles fail ``max_failed_in_a_row`` times in a row stops there; its row
+    says why (:attr:`AblationRow.stopped`).
     """
     check_episodes(episodes)
     tally = _Tally(cfg, on_cycle, max_failed_in_a_row)
@@ -108,6 +120,8 @@ def run_variant(
         for chunk in plan_chunks(cfg, episodes, max_failed_in_a_row=max_failed_in_a_row):
             for result in runner.cycles(chunk):
                 tally.add(result)
+            if tally.stopped:
+                break
     finally:
         runner.close()
     return tally.row()
@@ -128,7 +142,7 @@ def run_robustness(
         return None if on_cycle is None else (lambda r, s: on_cycle(name, r, s))
 
     if executor is None:
-        return [run_variant(v, episodes, hook(v.ablation)) for v in variants]
+        return _unless_all_stopped([run_variant(v, episodes, hook(v.ablation)) for v in variants])
     tallies = [_Tally(v, hook(v.ablation), MAX_FAILED_IN_A_ROW) for v in variants]
     orders = [InOrder() for _ in variants]
     tasks = [(i, chunk) for i, v in enumerate(variants) for chunk in plan_chunks(v, episodes)]
@@ -137,7 +151,18 @@ def run_robustness(
         for due in orders[variant].push(chunk.index, results):
             for result in due:
                 tallies[variant].add(result)
-    return [tally.row() for tally in tallies]
+    return _unless_all_stopped([tally.row() for tally in tallies])
+
+
+def _unless_all_stopped(rows: list[AblationRow]) -> list[AblationRow]:
+    """The rows, or a :class:`StalledError` when no variant could finish (nothing to compare)."""
+    if rows and all(r.stopped for r in rows):
+        first = rows[0]
+        raise StalledError(
+            f"every variant stopped, the {first.ablation} variant {first.stopped}; nothing was "
+            "written"
+        )
+    return rows
 
 
 def format_table(rows: list[AblationRow]) -> str:
@@ -153,6 +178,7 @@ def format_table(rows: list[AblationRow]) -> str:
             f"{r.episodes_between_interventions:.1f} | {r.misses} | {r.regrasps} | "
             f"{r.length_mean:.2f} +- {r.length_std:.2f} |"
         )
+    lines += [f"\nThe {r.ablation} variant {r.stopped}." for r in rows if r.stopped]
     return "\n".join(lines)
 
 

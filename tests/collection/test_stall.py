@@ -85,3 +85,26 @@ def test_ablate_stops_and_writes_nothing(tmp_path, capsys, monkeypatch) -> None:
     assert len(err.splitlines()) == 1 and "Traceback" not in err
     assert "failed cycles in a row" in err and "naive variant" in err
     assert not out.exists()
+
+
+def test_a_variant_that_stalls_keeps_its_row_and_the_others_finish(tmp_path, capsys, monkeypatch):
+    real = Collector.run_cycle
+    tries = [0]
+
+    def run_cycle(self) -> CycleResult:
+        if self.cfg.ablation != "ccg+tr":
+            return real(self)
+        tries[0] += 1
+        assert tries[0] < NEVER_STOPS, "the run did not stop"
+        return CycleResult("intervention", "plate tilted 90 deg from upright", tries[0])
+
+    monkeypatch.setattr(Collector, "run_cycle", run_cycle)
+    out = tmp_path / "abl"
+    args = ["ablate", "robustness", "--episodes", "2", "--workers", "1", "--out", str(out)]
+    assert main(args) == 0
+    err = capsys.readouterr().err
+    assert f"the ccg+tr variant stopped after {MAX_FAILED_IN_A_ROW} failed cycles" in err
+    report = (out / "robustness.md").read_text()
+    assert "| naive | 2 |" in report and "| ccg | 2 |" in report
+    assert f"| ccg+tr | 0 | {MAX_FAILED_IN_A_ROW} |" in report
+    assert "The ccg+tr variant stopped after" in report and (out / "robustness.png").exists()

@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 
 from workbench.cli.collect import add_collection_arguments, collection_config
@@ -139,4 +140,11 @@ def _report(args: argparse.Namespace, cfg, rows, failures) -> None:
         },
     )
     print(table)
+    for r in rows:
+        if r.stopped:
+            print(
+                f"pvp-workbench ablate: the {r.ablation} variant {r.stopped}; its row counts "
+                f"its {r.episodes} episodes",
+                file=sys.stderr,
+            )
     print(f"wrote robustness.md and robustness.png to {args.out}")
