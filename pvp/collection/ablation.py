@@ -9,7 +9,7 @@ run on, so one variant that cannot finish does not take the others' results with
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -132,11 +132,14 @@ def run_robustness(
     episodes: int,
     on_cycle: Callable[[str, CycleResult, RunStats], None] | None = None,
     executor: Executor | None = None,
+    ablations: Sequence[str] = ABLATIONS,
 ) -> list[AblationRow]:
-    """Run every ablation with otherwise identical settings: one after another in this
-    process, or all their chunks at once on ``executor``'s workers (the same rows)."""
+    """Run each of ``ablations`` with otherwise identical settings: one after another in this
+    process, or all their chunks at once on ``executor``'s workers (the same rows). A
+    variant's cycles depend on its own settings alone, so its row is the same whichever
+    others run beside it."""
     check_episodes(episodes)
-    variants = [dataclasses.replace(cfg, ablation=ablation) for ablation in ABLATIONS]
+    variants = [dataclasses.replace(cfg, ablation=ablation) for ablation in ablations]
 
     def hook(name: str) -> Callable[[CycleResult, RunStats], None] | None:
         return None if on_cycle is None else (lambda r, s: on_cycle(name, r, s))

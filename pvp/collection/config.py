@@ -92,6 +92,10 @@ class CollectionConfig:
             the demonstration length.
         pose_log_hz: Rate of the retrieval pose log (120 Hz, the paper's encoder rate).
         max_regrasps: TR tries at most this many regrasps per grasp.
+        misses_before_help: After this many misses in a row a person steps in, as one
+            watching the robot would: a plate it keeps failing on without moving it (one it
+            sees edge-on, say) is re-stood with the rest of the scene, and the cycle counts
+            an intervention. 0: nobody steps in (a miss never resets the scene).
         scan_backoff: How far the hand backs out along its approach before it returns to
             the scan pose (m), so that it leaves the object it let go of straight.
         scan_tolerance: A TCP this close to the scan pose is already there (m).
@@ -120,6 +124,7 @@ class CollectionConfig:
     retrieve_speed: float = 0.08
     pose_log_hz: float = 120.0
     max_regrasps: int = 3
+    misses_before_help: int = 5
     scan_backoff: float = 0.08
     scan_tolerance: float = 0.01
     settle: SettleTimes = field(default_factory=SettleTimes)
@@ -160,6 +165,8 @@ class CollectionConfig:
             raise ConfigError("pose_log_hz must be in [30, 1000] Hz")
         if not 0 <= self.max_regrasps <= 10:
             raise ConfigError("max_regrasps must be in [0, 10]")
+        if not 0 <= self.misses_before_help <= 100:
+            raise ConfigError("misses_before_help must be in [0, 100]")
         if not (0.0 <= self.scan_backoff <= 0.3 and 0.001 <= self.scan_tolerance <= 0.1):
             raise ConfigError(
                 "scan_backoff must be in [0, 0.3] m and scan_tolerance in [0.001, 0.1] m"

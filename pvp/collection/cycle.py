@@ -5,7 +5,8 @@ from the scene as it is, as the real system does. One that does not is a failure
 would have had to fix: it counts an intervention, the scene is reset, the episode discarded.
 A grasp that lifts nothing and disturbs nothing is a miss: discarded, no intervention. So is
 a grasp tactile regrasping gave up on (the hand lets go before retrieving), and a scan on which
-the planner finds no grasp (the robot scans again), if the scene is still in order.
+the planner finds no grasp (the robot scans again), if the scene is still in order. After
+``misses_before_help`` misses in a row a person steps in: an intervention, and a reset.
 """
 
 from __future__ import annotations
@@ -93,6 +94,7 @@ class Collector:
         self.wrist = WristCamera(self.scene)
         self.tactile = TactileSensor(self.scene)
         self.cycles = 0
+        self.misses_in_a_row = 0
         self.episodes = first_episode  # the schedule's counter; each success adds one
         self.arrangement = 0  # the rack stands as built
         self.start_state = self.scene.initial_state  # what an intervention resets to
@@ -141,6 +143,7 @@ class Collector:
         self.rng = streams.cycles
         self.camera.draw_errors(streams.calibration, streams.depth_noise)
         self.cycles = 0
+        self.misses_in_a_row = 0
 
     def _all_placed(self) -> tuple[bool, str]:
         for name, obj in self.scene.objects.items():
@@ -160,6 +163,7 @@ class Collector:
         start = CycleResult("success", "", self.cycles, arrangement=self.arrangement)
         result = self._attempt(start, self.query_for(self.episodes))
         self.episodes += result.outcome == "success"
+        self.misses_in_a_row = self.misses_in_a_row + 1 if result.outcome == "miss" else 0
         return dataclasses.replace(result, seconds=time.perf_counter() - t0)
 
     def cycles_until(self, successes: int) -> Iterator[CycleResult]:
@@ -208,10 +212,16 @@ class Collector:
         return dataclasses.replace(result, outcome="intervention", reason=reason)
 
     def _unretrieved(self, result: CycleResult, reason: str) -> CycleResult:
-        """The object was not carried off: a miss if the scene is in order, else an intervention."""
+        """The object was not carried off: a miss if the scene is in order and the robot has
+        not missed too often in a row, else an intervention."""
         ok, why = self._all_placed()
-        outcome: Outcome = "miss" if ok else "intervention"
+        limit = self.cfg.misses_before_help
+        helped = ok and limit > 0 and self.misses_in_a_row + 1 >= limit
+        outcome: Outcome = "miss" if ok and not helped else "intervention"
         if not ok:
             reason = f"{reason}; {why}"
+        if helped:
+            reason = f"{reason}; {limit} misses in a row, a person stepped in"
+        if outcome == "intervention":
             self.reset_scene()
         return dataclasses.replace(result, outcome=outcome, reason=reason)

@@ -15,7 +15,7 @@ from workbench.cli import main
 def test_ablate_robustness_measures_with_the_named_model(monkeypatch, tmp_path, model) -> None:
     seen = []
 
-    def measured(cfg, episodes, on_cycle=None, executor=None):
+    def measured(cfg, episodes, on_cycle=None, executor=None, ablations=()):
         seen.append(cfg.scene.camera.depth_model)
         return [AblationRow("naive", episodes, 0, 0, 0, episodes, 10.0, 0.0)]
 
@@ -30,13 +30,13 @@ def test_ablate_robustness_measures_with_the_named_model(monkeypatch, tmp_path, 
 def test_ablate_robustness_defaults_to_the_stereo_model(monkeypatch, tmp_path) -> None:
     seen = []
 
-    def measured(cfg, episodes, on_cycle=None, executor=None):
-        seen.append(cfg.scene.camera.depth_model)
+    def measured(cfg, episodes, on_cycle=None, executor=None, ablations=()):
+        seen.append((cfg.scene.camera.depth_model, ablations))
         return [AblationRow("naive", episodes, 0, 0, 0, episodes, 10.0, 0.0)]
 
     monkeypatch.setattr(ablation, "run_robustness", measured)
     assert main(["ablate", "robustness", "--episodes", "1", "--out", str(tmp_path / "a")]) == 0
-    assert seen == ["stereo"]
+    assert seen == [("stereo", ("naive", "ccg", "ccg+tr"))]  # and every variant
 
 
 def test_collect_stores_the_depth_model_with_its_settings(monkeypatch, tmp_path) -> None:

@@ -64,6 +64,7 @@ def test_arrangements_come_from_the_seed_and_their_index_alone() -> None:
         ({"shuffle_every": -1}, "--shuffle-every must be a whole number"),
         ({"shuffle_every": True}, "--shuffle-every must be a whole number"),
         ({"shuffle_every": 2, "task": "table"}, "--task table has no rack"),
+        ({"misses_before_help": -1}, "misses_before_help must be in"),
     ],
 )
 def test_bad_coverage_settings_are_refused(settings, message) -> None:
@@ -106,6 +107,27 @@ def test_a_failed_cycle_is_counted_and_the_same_object_is_tried_again(monkeypatc
         collector.episodes = 6
         collector.run_cycle()
     assert asked == ["blue_plate", "blue_plate", "red_plate"]  # episodes 5, 5, 6 of the turn
+
+
+@pytest.mark.parametrize("limit", [3, 0])
+def test_a_person_steps_in_after_misses_in_a_row_and_the_count_starts_again(
+    limit: int, monkeypatch
+) -> None:
+    # Without it a plate the robot keeps failing on (the ideal camera sees it edge-on after
+    # a place, and every rescan is the same) stopped the run after 20 misses in a row.
+    resets = []
+    monkeypatch.setattr(cycle, "pick_up", lambda c, q, r: Unretrieved("", "no grasp: edge-on"))
+    reset = Collector.reset_scene
+    monkeypatch.setattr(Collector, "reset_scene", lambda self: resets.append(1) or reset(self))
+    with Collector(CollectionConfig(seed=0, misses_before_help=limit)) as collector:
+        resets.clear()
+        results = [collector.run_cycle() for _ in range(4)]
+    if limit:
+        assert [r.outcome for r in results] == ["miss", "miss", "intervention", "miss"]
+        assert "3 misses in a row, a person stepped in" in results[2].reason
+        assert len(resets) == 1  # the plates are re-stood
+    else:
+        assert [r.outcome for r in results] == ["miss"] * 4 and not resets
 
 
 @pytest.fixture(scope="module")

@@ -22,13 +22,20 @@ def register(sub: argparse._SubParsersAction) -> None:
         "robustness",
         help="interventions of naive, CCG and CCG+TR over the same number of episodes",
         description=(
-            "Collect --episodes episodes with each ablation (in memory), then write "
+            "Collect --episodes episodes with each ablation of --variants (in memory), then write "
             "robustness.md (table) and robustness.png (bar chart) into --out."
         ),
     )
     r.add_argument("--episodes", type=int, default=128, help="episodes per ablation")
     r.add_argument("--out", type=Path, default=Path("ablation"), help="output folder")
     r.add_argument("--force", action="store_true", help="replace the files of an earlier run")
+    r.add_argument(
+        "--variants",
+        default="naive,ccg,ccg+tr",
+        metavar="LIST",
+        help="the ablations to run, comma-separated (default naive,ccg,ccg+tr); a variant's "
+        "row is the same whichever others run beside it",
+    )
     add_collection_arguments(r)
     r.set_defaults(func=run, kept=lambda args: f"nothing was written to {args.out}")
     n = studies.add_parser(
@@ -74,17 +81,32 @@ def run(args: argparse.Namespace) -> int:
     from pvp.collection.run import check_episodes
 
     check_episodes(args.episodes)
+    variants = _variants(args.variants, ABLATIONS)
     check_writable_dir(args.out, ("robustness.md", "robustness.png"), args.force)
     cfg = collection_config(args)
-    chunks = len(ABLATIONS) * -(-args.episodes // CHUNK_EPISODES)
+    chunks = len(variants) * -(-args.episodes // CHUNK_EPISODES)
     with running(collection_executor(args, chunks)) as executor:
-        rows, failures = _run_variants(args, cfg, executor)
+        rows, failures = _run_variants(args, cfg, executor, variants)
     _report(args, cfg, rows, failures)
     return 0
 
 
-def _run_variants(args: argparse.Namespace, cfg, executor):
-    """Run the three variants with a progress bar each; their rows and interventions."""
+def _variants(text: str, known: tuple[str, ...]) -> tuple[str, ...]:
+    """The ``--variants`` list, in the order given, each known and named once."""
+    from pvp.errors import ConfigError
+
+    names = tuple(v.strip() for v in text.split(","))
+    unknown = [v for v in names if v not in known]
+    if unknown or not names or len(set(names)) != len(names):
+        raise ConfigError(
+            f"--variants must name some of {', '.join(known)} once each, comma-separated, "
+            f"got {text!r}"
+        )
+    return names
+
+
+def _run_variants(args: argparse.Namespace, cfg, executor, variants: tuple[str, ...]):
+    """Run the variants with a progress bar each; their rows and interventions."""
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn
 
     from pvp.collection.ablation import run_robustness
@@ -109,7 +131,7 @@ def _run_variants(args: argparse.Namespace, cfg, executor):
                 info=f"interventions {stats.interventions}  regrasps {stats.regrasps}",
             )
 
-        rows = run_robustness(cfg, args.episodes, on_cycle, executor)
+        rows = run_robustness(cfg, args.episodes, on_cycle, executor, variants)
     return rows, failures
 
 
