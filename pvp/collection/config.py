@@ -8,7 +8,7 @@ from dataclasses import dataclass, field
 from typing import Any, Literal
 
 from pvp.errors import ConfigError
-from pvp.grasping.planner import PlannerConfig, table_planner
+from pvp.grasping.planner import PlannerConfig, dishrack_planner, table_planner
 from pvp.grasping.tactile import TactileConfig
 from pvp.noise import NoiseConfig
 from pvp.reversal import ReversalConfig
@@ -22,7 +22,11 @@ SCHEDULES: tuple[str, ...] = ("best", "round-robin")
 DEFAULT_SCHEDULE: Schedule = "round-robin"
 MAX_SHUFFLE_EVERY = 100_000  # the most episodes a run collects
 DEFAULT_QUERIES = {"dishrack": "plates", "table": "objects"}
-DEFAULT_PLANNERS = {"dishrack": PlannerConfig, "table": table_planner}
+# Each task's planner, from the scene: the rack's approach limit follows its slots' lean.
+DEFAULT_PLANNERS = {
+    "dishrack": lambda scene: dishrack_planner(scene.rack),
+    "table": lambda scene: table_planner(),
+}
 # Above the rack's centre (anchored on the rails) high enough that the largest plate, held by
 # its rim, clears the rims of the plates standing in the rack by 3 sigma of clearance noise;
 # above the table setting at the height of its per-object clearance poses.
@@ -100,7 +104,9 @@ class CollectionConfig:
             the scan pose (m), so that it leaves the object it let go of straight.
         scan_tolerance: A TCP this close to the scan pose is already there (m).
         settle: Rest times of the cycle's motions.
-        planner: Grasp planner settings. None: the task's default (``DEFAULT_PLANNERS``: the
+        planner: Grasp planner settings. None: the task's default for the scene
+            (``DEFAULT_PLANNERS``: a rack's approach limit follows how far its plates lean,
+            see :func:`~pvp.grasping.planner.dishrack_planner`; the
             table's bowl and cup are grasped on a flared or upright rim, see
             :func:`~pvp.grasping.planner.table_planner`).
         tactile: TR thresholds.
@@ -148,12 +154,12 @@ class CollectionConfig:
         if len(self.clearance_offset) != 3:
             raise ConfigError("clearance_offset must be three numbers (x, y, z) in metres")
         object.__setattr__(self, "clearance_offset", tuple(map(float, self.clearance_offset)))
-        if self.planner is None:
-            object.__setattr__(self, "planner", DEFAULT_PLANNERS[self.task]())
         if self.scene is None:
             object.__setattr__(self, "scene", SceneConfig(task=self.task))
         elif self.scene.task != self.task:
             raise ConfigError(f"scene config is for task {self.scene.task!r}, not {self.task!r}")
+        if self.planner is None:
+            object.__setattr__(self, "planner", DEFAULT_PLANNERS[self.task](self.scene))
         check_seed(self.seed)
         self._check_coverage()
         if not 0.0 <= self.clearance_sigma <= 0.1:

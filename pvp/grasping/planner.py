@@ -36,9 +36,10 @@ from pvp.grasping.pointcloud import (
 )
 from pvp.grasping.query import describe_scene, select_objects
 from pvp.se3 import pregrasp_of
-from pvp.sim.config import PREGRASP_OFFSET
+from pvp.sim.config import PREGRASP_OFFSET, DishRackConfig
 from pvp.sim.labels import SceneObject
 from pvp.sim.panda import hand_boxes
+from pvp.sim.tableware import slot_max_lean
 
 logger = logging.getLogger(__name__)
 
@@ -122,6 +123,24 @@ def table_planner() -> PlannerConfig:
         base.sampler, max_approach_angle_deg=35.0, grasp_depth=(0.014, 0.018)
     )
     return dataclasses.replace(base, sampler=sampler, normal_neighbours=32)
+
+
+def dishrack_planner(rack: DishRackConfig) -> PlannerConfig:
+    """Planner settings for a dish rack: the approach limit follows how far its plates lean.
+
+    A pad pair lies flat on a plate's faces only if the approach lies in the plate's plane,
+    so on a plate leaning further than the approach limit no grasp is square. The default
+    limit (20 degrees) was set on the default rack; a rack whose slots let a plate lean
+    further (:func:`~pvp.sim.tableware.slot_max_lean`: wide slots, thin rims) widens it by as
+    many degrees. A narrower rack keeps 20.
+    """
+    base = PlannerConfig()
+    further = np.degrees(slot_max_lean(rack) - slot_max_lean(DishRackConfig()))
+    if further <= 0.0:
+        return base
+    limit = min(base.sampler.max_approach_angle_deg + float(further), 90.0)
+    sampler = dataclasses.replace(base.sampler, max_approach_angle_deg=limit)
+    return dataclasses.replace(base, sampler=sampler)
 
 
 def _balanced(candidates, points: np.ndarray, ids: np.ndarray, max_offset: float):

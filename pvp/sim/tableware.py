@@ -34,6 +34,7 @@ RACK_RGBA = (0.62, 0.64, 0.68, 1.0)
 TABLE_RGBA = (0.55, 0.42, 0.3, 1.0)
 RIM_SEGMENTS = 24
 PLATE_BAND_WIDTH = 0.028  # radial width of the flat band the finger pads grip, metres
+PLATE_CORE_HALF = 0.4  # the core disc's half-thickness, as a fraction of the rim radius
 VESSEL_SEGMENTS = 32  # sides of a bowl's or cup's polygonal wall (see _Vessel)
 VESSEL_BOTTOM_HALF = 0.004  # half the thickness of a vessel's bottom disc, metres
 
@@ -104,7 +105,7 @@ def add_plate(
         plate.friction,
         name=f"{plate.name}_core",
         type=mujoco.mjtGeom.mjGEOM_CYLINDER,
-        size=[ring - band + 0.002, rc * 0.4, 0],
+        size=[ring - band + 0.002, rc * PLATE_CORE_HALF, 0],
         rgba=rgba,
     )
     _set_disc_inertia(body, plate.mass, radius, rc)
@@ -182,6 +183,27 @@ def plate_rest_height(plate: PlateSpec, rack: RackGeometry) -> float:
     """Height of a plate's centre when its rim rests on both rails (the rack's geometry)."""
     reach = plate.diameter / 2 + rack.rail_radius
     return rack.rail_height + float(np.sqrt(reach**2 - rack.rail_offset**2))
+
+
+def slot_max_lean(rack: DishRackConfig) -> float:
+    """The furthest from vertical (radians) a plate of ``rack`` can rest in one of its slots:
+    its rim's foot on the rails against one tine, its face on the top of the tine across.
+
+    In the plane of a row of tines: with the foot's rim axis a distance ``a`` across from the
+    far tine's top and ``b`` below it, the face touches that top when
+    ``a cos(lean) - b sin(lean)`` equals the tine's radius plus the face's half-thickness. The
+    tine's top meets a plate near its centre, on the thin core, and the thinnest rim leans
+    furthest.
+    """
+
+    def lean(plate: PlateSpec) -> float:
+        rc = plate.rim_radius
+        a = rack.slot_pitch - RACK_TINE_RADIUS - rc
+        b = RACK_TINE_HEIGHT - rc - RACK_RAIL_RADIUS
+        reach = RACK_TINE_RADIUS + rc * PLATE_CORE_HALF
+        return float(np.arccos(min(reach / np.hypot(a, b), 1.0)) - np.arctan2(b, a))
+
+    return max(0.0, max(lean(p) for p in rack.plates))
 
 
 STAND_RGBA = (0.36, 0.38, 0.42, 1.0)
