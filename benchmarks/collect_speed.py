@@ -9,6 +9,9 @@ rest (our controller, hooks and loop code), and prints loop time per physics ste
 
     python benchmarks/collect_speed.py --episodes 48 --workers 1,2
 
+``--sleep-baseline`` first collects the same episodes on one worker with bodies at rest kept
+awake (``PhysicsConfig(sleep=False)``) and prints the speed-up of sleeping over it.
+
 Fewer episodes are not representative: TR's misses come in runs, which a short run may catch
 or miss entirely.
 """
@@ -16,6 +19,7 @@ or miss entirely.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import os
 import tempfile
 import time
@@ -31,6 +35,7 @@ from pvp.collection.config import CollectionConfig  # noqa: E402
 from pvp.collection.run import collect  # noqa: E402
 from pvp.executor import LocalPool  # noqa: E402
 from pvp.sim import sensors  # noqa: E402
+from pvp.sim.config import PhysicsConfig  # noqa: E402
 
 TARGET_PER_MINUTE = 100.0  # with two workers on a two-core machine
 
@@ -41,15 +46,30 @@ def main() -> None:
     p.add_argument("--workers", default="1,2", help="worker counts, e.g. 1,2 (1 comes first)")
     p.add_argument("--ablation", default="ccg+tr")
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument(
+        "--sleep-baseline", action="store_true", help="also time one worker without sleeping"
+    )
     args = p.parse_args()
     counts = sorted({int(w) for w in args.workers.split(",")})
     cfg = CollectionConfig(ablation=args.ablation, seed=args.seed)
     rates = {}
     with tempfile.TemporaryDirectory() as folder:
+        if args.sleep_baseline:
+            awake = dataclasses.replace(cfg.scene, physics=PhysicsConfig(sleep=False))
+            print("without sleeping:")
+            rates["awake"] = _one_worker(
+                dataclasses.replace(cfg, scene=awake), args.episodes, Path(folder) / "awake.hdf5"
+            )
         for workers in counts:
             out = Path(folder) / f"workers{workers}.hdf5"
             run = _one_worker if workers == 1 else _pooled
             rates[workers] = run(cfg, args.episodes, out, workers)
+    awake_rate = rates.pop("awake", None)
+    if awake_rate is not None and 1 in rates:
+        print(
+            f"1 worker without sleeping: {awake_rate:.1f} episodes/min; sleeping: speed-up "
+            f"{rates[1] / awake_rate:.2f}"
+        )
     for workers, rate in rates.items():
         line = f"{workers} workers: {rate:.1f} episodes/min"
         if 1 in rates and workers > 1:
@@ -69,6 +89,16 @@ def _pooled(cfg: CollectionConfig, episodes: int, out: Path, workers: int) -> fl
 
 def _one_worker(cfg: CollectionConfig, episodes: int, out: Path, workers: int = 1) -> float:
     """Collect in this process with every phase timed; print the split; episodes per minute."""
+    originals = (mujoco.mj_step, sensors._Camera.rgb, sensors.SceneCamera.capture)
+    plan_grasp = start_mod.plan_grasp
+    try:
+        return _timed(cfg, episodes, out)
+    finally:  # a second timed run wraps the functions themselves, not these timers
+        mujoco.mj_step, sensors._Camera.rgb, sensors.SceneCamera.capture = originals
+        start_mod.plan_grasp = plan_grasp
+
+
+def _timed(cfg: CollectionConfig, episodes: int, out: Path) -> float:
     step = Timer(mujoco.mj_step)
     mujoco.mj_step = step  # robot.py looks it up on the module at call time
     render = Timer(sensors._Camera.rgb)

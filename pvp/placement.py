@@ -24,6 +24,7 @@ ON_TOP_MAX_GAP = 0.025  # vertical gap between a vessel's bottom and its support
 MAX_REST_SPEED = 0.02  # m/s: slower counts as resting
 TABLE_TARGETS = {"bowl": "dinner_plate", "cup": "coaster"}
 MIN_LIFT = 0.05  # m an object must rise with the hand to count as carried off
+TOUCH_GAP = 0.001  # m: geoms this close touch (resting contacts sit at about zero)
 
 
 @dataclass(frozen=True)
@@ -87,13 +88,23 @@ def _plate_in_slot(scene: Scene, name: str) -> PlacementResult:
     return PlacementResult(False, None, "plate is outside every slot")
 
 
-def _touching(scene: Scene, a: str, b: str) -> bool:
-    """Whether any geom of body ``a`` is in contact with any geom of body ``b``."""
+def bodies_touch(scene: Scene, a: str, b: str, within: float = TOUCH_GAP) -> bool:
+    """Whether a colliding geom of body ``a`` lies within ``within`` (m) of one of body ``b``.
+
+    Measured between the geoms, not read from the contacts: two bodies at rest against each
+    other sleep, and a sleeping body has no contacts.
+    """
     m, d = scene.model, scene.data
-    ia, ib = m.body(a).id, m.body(b).id
-    b1 = m.geom_bodyid[d.contact.geom1[: d.ncon]]
-    b2 = m.geom_bodyid[d.contact.geom2[: d.ncon]]
-    return bool(np.any(((b1 == ia) & (b2 == ib)) | ((b1 == ib) & (b2 == ia))))
+    ga, gb = (_colliding_geoms(m, m.body(name).id) for name in (a, b))
+    return any(mujoco.mj_geomDistance(m, d, i, j, within, None) < within for i in ga for j in gb)
+
+
+def _colliding_geoms(m: mujoco.MjModel, body: int) -> list[int]:
+    return [
+        g
+        for g in range(m.ngeom)
+        if m.geom_bodyid[g] == body and (m.geom_contype[g] or m.geom_conaffinity[g])
+    ]
 
 
 def _on_top(scene: Scene, name: str, support: str) -> PlacementResult:
@@ -109,7 +120,7 @@ def _on_top(scene: Scene, name: str, support: str) -> PlacementResult:
     geoms = [g for g in range(m.ngeom) if m.geom_bodyid[g] == base]
     sup_radius = max(float(m.geom_size[g][0]) for g in geoms)
     com_xy = d.xipos[m.body(name).id][:2]
-    if np.linalg.norm(com_xy - sup_xy) > sup_radius or not _touching(scene, name, support):
+    if np.linalg.norm(com_xy - sup_xy) > sup_radius or not bodies_touch(scene, name, support):
         return PlacementResult(False, None, f"{name} is not over the {support}")
     sup_top = max(float(scene.data.geom_xpos[g][2] + scene.model.geom_size[g][1]) for g in geoms)
     if pose[2, 3] - sup_top > ON_TOP_MAX_GAP:

@@ -401,11 +401,15 @@ class PhysicsConfig:
         timestep: Physics step, seconds (500 Hz or faster).
         iterations: Newton solver iterations per step.
         noslip_iterations: No-slip iterations per step (without them a grasp creeps).
+        sleep: Let a body at rest sleep (MuJoCo's island sleeping): no dynamics and no
+            contacts of its own until something awake touches it. The arm never sleeps; the
+            plates standing in the rack, most of every cycle, do.
     """
 
     timestep: float = 0.002
     iterations: int = 100
     noslip_iterations: int = 10
+    sleep: bool = True
 
     def __post_init__(self) -> None:
         if not 0.0005 <= self.timestep <= 0.002:

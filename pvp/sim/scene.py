@@ -205,6 +205,8 @@ def _configure(spec: mujoco.MjSpec, config: SceneConfig) -> None:
     opt.solver = mujoco.mjtSolver.mjSOL_NEWTON
     opt.iterations = config.physics.iterations
     opt.noslip_iterations = config.physics.noslip_iterations
+    if config.physics.sleep:
+        opt.enableflags |= int(mujoco.mjtEnableBit.mjENBL_SLEEP)
     vis = spec.visual
     vis.quality.offsamples = 0  # multisampling multiplies a frame's cost on a software renderer
     vis.quality.shadowsize = 0

@@ -12,8 +12,9 @@ from pvp.grasping.planner import PlannerConfig, plan_grasp
 from pvp.placement import TABLE_TARGETS, placement_status
 from pvp.sim.config import SceneConfig
 from pvp.sim.scene import build_scene
+from tests.awake import awake_data
 
-MAX_CYCLES = 5  # per object; a miss (TR let go) is retried, as in a collection run
+MAX_CYCLES = 10  # per object; a miss (TR let go) is retried: on the cup, most cycles miss
 
 
 def test_table_task_has_its_own_planner_and_dishrack_keeps_the_default() -> None:
@@ -36,6 +37,7 @@ def test_vessels_rest_on_their_bottoms_with_walls_flaring_outward() -> None:
     ]
     assert radii[0] < radii[1] < radii[2]
     mujoco.mj_step(m, d, 200)
+    d = awake_data(scene)  # at rest they sleep, without contacts
     for name in ("bowl", "cup"):
         body = m.body(name).id
         touching = {
@@ -65,13 +67,14 @@ def test_objects_query_plans_grasps_on_both_vessels() -> None:
 
 @pytest.mark.parametrize("query", ["bowl", "cup"])
 def test_table_cycle_collects_and_places_back(query: str) -> None:
-    cfg = CollectionConfig(task="table", query=query, seed=0)
+    # Nobody steps in: the cycles retry until the first placement.
+    cfg = CollectionConfig(task="table", query=query, seed=0, misses_before_help=0)
     with Collector(cfg) as collector:
         scene = collector.scene
         name = query
-        start = scene.object_pose(name)
         outcomes = []
         for _ in range(MAX_CYCLES):
+            start = scene.object_pose(name)  # a miss can nudge it: back where it was picked
             result = collector.run_cycle()
             outcomes.append((result.outcome, result.reason))
             if result.outcome != "miss":

@@ -17,7 +17,7 @@ from pvp.evaluation.evaluate import evaluate
 from pvp.evaluation.kinds import TABLE_HOME
 from pvp.evaluation.rollout import RolloutConfig, restore
 from pvp.evaluation.starts import draw_start, load_starts, make_starts, save_starts
-from pvp.placement import plate_bottom, touches_fingers
+from pvp.placement import bodies_touch, plate_bottom, touches_fingers
 from pvp.seeding import SeedTree
 from pvp.sim.config import DEFAULT_PLATES, SceneConfig
 from pvp.sim.robot import SimRobot
@@ -56,13 +56,7 @@ def test_each_plate_is_picked_up_from_the_stand_and_held_at_the_clearance_pose(t
 
 
 def _touches_stand(scene, name: str) -> bool:
-    m, d = scene.model, scene.data
-    stand, body = m.body("plate_stand").id, m.body(name).id
-    pairs = {
-        frozenset((int(m.geom_bodyid[d.contact.geom1[i]]), int(m.geom_bodyid[d.contact.geom2[i]])))
-        for i in range(d.ncon)
-    }
-    return frozenset((stand, body)) in pairs
+    return bodies_touch(scene, name, "plate_stand")
 
 
 def test_a_start_restores_only_in_the_scene_it_was_drawn_in(table_starts):

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from pvp.errors import ConfigError
-from pvp.placement import MAX_REST_SPEED, placement_status
+from pvp.placement import MAX_REST_SPEED, bodies_touch, placement_status
 from pvp.sim.config import DEFAULT_PLATES, DishRackConfig, PlateStandConfig, SceneConfig
 from pvp.sim.robot import SimRobot
 from pvp.sim.scene import build_scene
@@ -14,15 +14,10 @@ PLATES = [p.name for p in DEFAULT_PLATES]
 
 
 def _bodies_touching(scene, name: str) -> set[str]:
-    """Names of the bodies in contact with an object."""
-    m, d = scene.model, scene.data
-    body = m.body(name).id
-    out = set()
-    for i in range(d.ncon):
-        b1, b2 = (int(m.geom_bodyid[g]) for g in (d.contact.geom1[i], d.contact.geom2[i]))
-        if body in (b1, b2):
-            out.add(m.body(b2 if b1 == body else b1).name)
-    return out
+    """Names of the bodies an object touches (measured: bodies at rest sleep, contactless)."""
+    m = scene.model
+    names = {m.body(b).name for b in range(1, m.nbody)} - {name}
+    return {b for b in names if bodies_touch(scene, name, b)}
 
 
 def _speed(scene, name: str) -> float:

@@ -6,14 +6,16 @@ import pytest
 
 from pvp.errors import ConfigError, UnknownObjectError
 from pvp.placement import placement_status
-from pvp.sim.config import DEFAULT_PLATES, DishRackConfig, PlateSpec, SceneConfig
+from pvp.sim.arrangement import shift_plates
+from pvp.sim.config import DEFAULT_PLATES, DishRackConfig, PhysicsConfig, PlateSpec, SceneConfig
 from pvp.sim.robot import SimRobot
 from pvp.sim.scene import build_scene
 from pvp.sim.tableware import PLATE_BAND_WIDTH
+from tests.awake import awake_data
 
 
 def _deepest_penetration(scene) -> float:
-    d = scene.data
+    d = awake_data(scene)  # plates at rest sleep, without contacts
     return -min([0.0, *(float(d.contact.dist[i]) for i in range(d.ncon))])
 
 
@@ -151,3 +153,33 @@ def test_the_band_the_pads_grip_has_no_holes():
             if not _inside_plate_geom(model, body, np.array([r * np.cos(phi), r * np.sin(phi), z]))
         ]
         assert not holes, f"{plate.name}: {len(holes)} holes, e.g. r, phi = {holes[0]}"
+
+
+def _plate_trees(scene) -> list[int]:
+    m = scene.model
+    return [int(m.body_treeid[m.body(name).id]) for name in scene.objects]
+
+
+def test_plates_at_rest_sleep_and_the_arm_never_does() -> None:
+    for sleep, asleep in ((True, True), (False, False)):
+        scene = build_scene(SceneConfig(physics=PhysicsConfig(sleep=sleep)))
+        robot = SimRobot(scene)
+        robot.hold_current_pose()
+        robot.wait(1.0)
+        d = scene.data
+        assert all((d.tree_asleep[t] >= 0) == asleep for t in _plate_trees(scene))
+        arm = int(scene.model.body_treeid[scene.model.body("hand").id])
+        assert d.tree_asleep[arm] < 0  # awake
+
+
+def test_a_sleeping_plate_moved_along_the_rack_stands_where_it_was_put() -> None:
+    scene = build_scene()
+    robot = SimRobot(scene)
+    robot.hold_current_pose()
+    robot.wait(1.0)  # asleep
+    before = scene.object_pose("green_plate")[:3, 3].copy()
+    shift_plates(scene, {"green_plate": 0.04})  # from slot 0 to slot 1
+    robot.wait(0.5)
+    moved = scene.object_pose("green_plate")[:3, 3] - before
+    assert moved[1] == pytest.approx(0.04, abs=0.005)
+    assert placement_status(scene, "green_plate").target == "slot_1"
