@@ -18,6 +18,7 @@ import numpy as np
 
 from pvp.grasping.antipodal import GraspPlan, NoGraspError
 from pvp.grasping.planner import plan_grasp
+from pvp.grasping.query import select_objects
 from pvp.placement import MIN_LIFT, TABLE_TARGETS, placement_status, touches_fingers
 from pvp.se3 import pregrasp_of
 from pvp.sim.controller import ROTATION_COMPLIANT, STIFF
@@ -120,7 +121,8 @@ class Unretrieved:
     """A pick-up that did not end with the object held.
 
     Attributes:
-        object_name: The object planned on ("" when no grasp was found).
+        object_name: The object planned on; when no grasp was found, the one object the
+            query names ("" when it names several).
         reason: What went wrong.
         plan: The plan, when there was one.
         grasp: The grasping phase's outcome, when it ran.
@@ -156,7 +158,7 @@ def pick_up(collector, query: str, rng: np.random.Generator) -> PickUp | Unretri
     try:
         plan = plan_grasp(frame, list(scene.objects.values()), query, rng, cfg.planner)
     except NoGraspError as exc:
-        return Unretrieved("", f"no grasp: {exc}")
+        return Unretrieved(_only_object(query, scene), f"no grasp: {exc}")
     name = plan.object_name
     home = placement_status(scene, name).target or ""
     goal = scene.object_pose(name)
@@ -175,3 +177,9 @@ def pick_up(collector, query: str, rng: np.random.Generator) -> PickUp | Unretri
         robot.wait(cfg.settle.drop)
         return Unretrieved(name, f"{name} not lifted ({lifted * 100:.1f} cm)", plan, grasp)
     return PickUp(name, home, plan, grasp, clearance, goal, log)
+
+
+def _only_object(query: str, scene) -> str:
+    """The one object ``query`` names, or "" when it names several."""
+    named = select_objects(query, list(scene.objects.values()))
+    return named[0].name if len(named) == 1 else ""

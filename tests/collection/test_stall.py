@@ -108,3 +108,12 @@ def test_a_variant_that_stalls_keeps_its_row_and_the_others_finish(tmp_path, cap
     assert "| naive | 2 |" in report and "| ccg | 2 |" in report
     assert f"| ccg+tr | 0 | {MAX_FAILED_IN_A_ROW} |" in report
     assert "The ccg+tr variant stopped after" in report and (out / "robustness.png").exists()
+
+
+def test_a_scan_without_a_grasp_names_the_object_it_was_for() -> None:
+    # The interventions list showed an empty object for such cycles.
+    blind = dataclasses.replace(PlannerConfig(), min_height=5.0)
+    with Collector(CollectionConfig(planner=blind)) as collector:
+        result = collector.run_cycle()  # round-robin: the first plate's turn
+    assert result.outcome == "miss" and result.reason.startswith("no grasp")
+    assert result.object_name == "green_plate"
