@@ -122,6 +122,7 @@ class Scene:
             dtype=np.int32,
         )
         self.initial_state = self._settle()
+        self.reset()  # as every later reset leaves it: the settling's sleep state goes
 
     # ----- state -----------------------------------------------------------------------------
     def _settle(self) -> np.ndarray:
@@ -148,7 +149,10 @@ class Scene:
         return out
 
     def set_state(self, state: np.ndarray) -> None:
-        """Restore a state from :meth:`get_state` and recompute derived quantities."""
+        """Restore a state from :meth:`get_state` and recompute derived quantities: the data
+        then steps on as a fresh one would, whatever it stepped through before."""
+        # The state leaves out which bodies sleep and for how long they have been still.
+        mujoco.mj_resetData(self.model, self.data)
         mujoco.mj_setState(self.model, self.data, state, mujoco.mjtState.mjSTATE_INTEGRATION)
         mujoco.mj_forward(self.model, self.data)
 
