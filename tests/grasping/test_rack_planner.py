@@ -20,8 +20,8 @@ def test_the_default_rack_keeps_the_planner_it_was_tuned_on() -> None:
 
 
 def test_wide_slots_widen_the_approach_limit_by_the_further_lean() -> None:
-    # In 60 mm slots plates lean past 20 degrees and no grasp was square on them: the run
-    # stopped after 10 of 16 episodes with 8 interventions, and collected all 16 at 29 degrees.
+    # In 60 mm slots a plate can rest 24 degrees from vertical: past a 20 degree limit no
+    # approach lies in its plane, so no grasp's pads lie square on its faces.
     wide = DishRackConfig(num_slots=4, slot_pitch=0.06)
     further = np.degrees(slot_max_lean(wide) - slot_max_lean(DishRackConfig()))
     assert further > 8.0
