@@ -170,11 +170,18 @@ class LocalPool:
     def abort(self) -> None:
         # concurrent.futures has no public way to end busy workers before Python 3.14.
         processes = list((getattr(self._pool, "_processes", None) or {}).values())
+        results = getattr(self._pool, "_result_queue", None)
         for process in processes:
             process.terminate()
         self._pool.shutdown(wait=False, cancel_futures=True)
         for process in processes:
             process.join(timeout=5)
+        # A worker ended part-way through sending a result leaves the pool's manager thread
+        # reading a message that never ends, and Python's exit waits for that thread. The
+        # parent's own copy of the pipe's write end is the last one open: closing it ends
+        # the read.
+        if results is not None:
+            results._writer.close()
 
     def __enter__(self) -> LocalPool:
         return self

@@ -4,6 +4,11 @@ from __future__ import annotations
 
 import os
 import socket
+import struct
+import subprocess
+import sys
+import time
+from pathlib import Path
 
 import pytest
 
@@ -109,3 +114,46 @@ def test_a_worker_cache_builds_once_per_key_and_closes_the_oldest_to_make_room()
     assert built == ["a", "b", "c"] and closed == ["a"] and len(cache) == 2
     with pytest.raises(ConfigError):
         WorkerCache(size=0)
+
+
+def _half_sent_result(marker: str) -> None:
+    """Write the start of a result message to the pool's result pipe, then work on: what a
+    worker killed part-way through sending its result leaves behind."""
+    frame = sys._getframe()
+    while "result_queue" not in frame.f_locals:
+        frame = frame.f_back
+    writer = frame.f_locals["result_queue"]._writer
+    os.write(writer.fileno(), struct.pack("!i", 1 << 20) + b"partial")
+    Path(marker).touch()
+    time.sleep(600)
+
+
+ABORT_THEN_EXIT = """
+import sys, time
+from pathlib import Path
+from pvp.executor import LocalPool
+from tests.test_executor import _half_sent_result
+marker = Path(sys.argv[1])
+pool = LocalPool(1)
+results = pool.run(_half_sent_result, [str(marker)])
+next_result = __import__("threading").Thread(target=lambda: next(results, None), daemon=True)
+next_result.start()
+while not marker.exists():
+    time.sleep(0.05)
+pool.abort()
+"""
+
+
+def test_python_exits_after_an_abort_that_cut_a_result_short(tmp_path):
+    # The pool's manager thread, left reading a message that will never end, once held the
+    # interpreter's exit for ever after Ctrl-C.
+    root = Path(__file__).resolve().parents[1]
+    proc = subprocess.run(
+        [sys.executable, "-c", ABORT_THEN_EXIT, str(tmp_path / "sent")],
+        cwd=root,
+        env=dict(os.environ, PYTHONPATH=str(root)),
+        timeout=60,
+        capture_output=True,
+        text=True,
+    )
+    assert proc.returncode == 0, proc.stderr
