@@ -70,7 +70,12 @@ class ControllerConfig:
 
 
 class CartesianImpedanceController:
-    """Computes arm torques each step; owns only preallocated buffers, never the MjData."""
+    """Computes arm torques each step; owns only preallocated buffers, never the MjData.
+
+    The law runs at every physics step, where the cost of a call, not its arithmetic, sets
+    the price: it is about twenty calls into MuJoCo's vector routines on preallocated
+    buffers, each cheaper than a numpy call on arrays this small.
+    """
 
     def __init__(
         self,
@@ -82,15 +87,16 @@ class CartesianImpedanceController:
         self.model = model
         self.site_id = site_id
         self.dof_adr = np.asarray(dof_adr)
-        # Arm dofs stored contiguously (they are, first in the model): plain slices are views,
-        # fancy indexing would copy at every step.
-        first = int(self.dof_adr[0])
-        contiguous = np.array_equal(self.dof_adr, np.arange(first, first + len(self.dof_adr)))
-        self._dofs = slice(first, first + len(self.dof_adr)) if contiguous else self.dof_adr
+        first, n = int(self.dof_adr[0]), len(self.dof_adr)
+        if not np.array_equal(self.dof_adr, np.arange(first, first + n)):
+            raise ConfigError("the arm's dofs must be stored contiguously")
+        # Arm joints are hinges: their qpos and dof addresses agree, so one slice serves both.
+        self._dofs = slice(first, first + n)
         self.config = config or ControllerConfig()
-        self._jacp = np.zeros((3, model.nv))
-        self._jacr = np.zeros((3, model.nv))
-        self._jac = np.zeros((6, 7))
+        # The site Jacobian over every dof: the columns of dofs outside the arm's chain are
+        # zero, so products over all of them equal products over the arm's.
+        self._world_jac = np.zeros((6, model.nv))
+        self._jac = np.zeros((6, model.nv))  # the same in the TCP frame
         self._limits = np.asarray(TORQUE_LIMITS, dtype=float)
         self._neg_limits = -self._limits
         self.posture = np.asarray(HOME_Q, dtype=float).copy()
@@ -99,25 +105,33 @@ class CartesianImpedanceController:
         self._rot_stale = False  # _target_rot lags _target_quat (built on demand)
         self._target_quat = np.array([1.0, 0.0, 0.0, 0.0])
         self._quat = np.zeros(4)
-        self._rot_err = np.zeros(3)
-        self._err = np.zeros(6)
-        self._wrench = np.zeros(6)
+        self._pos_err = np.zeros(3)
+        self._err_twist = np.zeros(12)  # pose error then twist, both in the TCP frame
+        self._gains = np.zeros((6, 12))  # [K, -D]: the TCP wrench is one product
+        self._wrench = np.zeros(6)  # in the TCP frame
+        self._reg_eye = (1e-4 * np.eye(6)).reshape(36)
         self._jjt = np.zeros((6, 6))
+        self._pull = np.zeros(model.nv)  # the posture pull, nonzero on the arm's dofs only
         self._ns_rhs = np.zeros(6)
         self._ns_sol = np.zeros(6)
-        self._reg = 1e-4
-        self._k = np.zeros(6)
-        self._d = np.zeros(6)
+        self._tau = np.zeros(model.nv)
+        self._bound_to: mujoco.MjData | None = None
         self.set_stiffness(STIFF)
-        self.last_torque = np.zeros(7)
+        self.last_torque = np.zeros(n)
 
     def set_stiffness(self, stiffness: Stiffness) -> None:
         """Change K (and the matching critical damping) at run time."""
         cfg = self.config
         kt, kr = np.asarray(stiffness.translation), np.asarray(stiffness.rotation)
-        self._k[:3], self._k[3:] = kt, kr
-        self._d[:3] = 2.0 * cfg.damping_ratio * np.sqrt(kt * cfg.nominal_mass)
-        self._d[3:] = 2.0 * cfg.damping_ratio * np.sqrt(kr * cfg.nominal_inertia)
+        k = np.concatenate([kt, kr])
+        d = np.concatenate(
+            [
+                2.0 * cfg.damping_ratio * np.sqrt(kt * cfg.nominal_mass),
+                2.0 * cfg.damping_ratio * np.sqrt(kr * cfg.nominal_inertia),
+            ]
+        )
+        self._gains[:, :6] = np.diag(k)
+        self._gains[:, 6:] = -np.diag(d)
         self.stiffness = stiffness
 
     def set_target(self, pose: np.ndarray) -> None:
@@ -143,44 +157,72 @@ class CartesianImpedanceController:
             self._rot_stale = False
         return self._target_rot
 
-    def compute(self, data: mujoco.MjData) -> np.ndarray:
-        """Arm torques (7,) for the current state, clipped to the Panda's limits."""
-        m, cfg, dofs = self.model, self.config, self._dofs
-        mujoco.mj_jacSite(m, data, self._jacp, self._jacr, self.site_id)
-        jac = self._jac
-        jac[:3] = self._jacp[:, dofs]
-        jac[3:] = self._jacr[:, dofs]
-        r = data.site_xmat[self.site_id].reshape(3, 3)
-        qvel = data.qvel[dofs]
-        qpos = data.qpos[dofs]  # arm joints are hinges: qpos and dof addresses agree
+    def _bind(self, data: mujoco.MjData) -> None:
+        # Views into the MjData, made once: each attribute read builds a new array object.
+        dofs, sid = self._dofs, self.site_id
+        self._xpos, self._xmat = data.site_xpos[sid], data.site_xmat[sid]
+        self._rot = self._xmat.reshape(3, 3)
+        self._qpos, self._qvel_arm = data.qpos[dofs], data.qvel[dofs]
+        self._qvel, self._bias = data.qvel, data.qfrc_bias[dofs]
+        self._bound_to = data
 
+    def compute(self, data: mujoco.MjData) -> np.ndarray:
+        """Arm torques (7,) for the current state, clipped to the Panda's limits.
+
+        The returned array is the controller's own buffer, overwritten by the next call.
+        """
+        if data is not self._bound_to:
+            self._bind(data)
+        jac, et = self._tcp_jacobian(data), self._err_twist
         # Errors and twist in the TCP frame, where the per-axis gains act. mju_subQuat gives
         # the rotation vector e with target = current * exp(e), i.e. e in the current frame.
-        err = self._err
-        err[:3] = (self.target_pos - data.site_xpos[self.site_id]) @ r
-        mujoco.mju_mat2Quat(self._quat, data.site_xmat[self.site_id])
-        mujoco.mju_subQuat(self._rot_err, self._target_quat, self._quat)
-        err[3:] = self._rot_err
-        twist = (jac @ qvel).reshape(2, 3) @ r  # both halves in the TCP frame
-        wrench_tcp = self._k * err - self._d * twist.reshape(6)
+        mujoco.mju_sub3(self._pos_err, self.target_pos, self._xpos)
+        mujoco.mju_mulMatTVec3(et[0:3], self._xmat, self._pos_err)
+        mujoco.mju_mat2Quat(self._quat, self._xmat)
+        mujoco.mju_subQuat(et[3:6], self._target_quat, self._quat)
+        mujoco.mju_mulMatVec(et[6:12], jac, self._qvel)
         w = self._wrench
-        np.matmul(wrench_tcp.reshape(2, 3), r.T, out=w.reshape(2, 3))  # back to the world
+        mujoco.mju_mulMatVec(w, self._gains, et)  # K e - D v
+        pull = self._posture_pull()
+        self._subtract_pull_through_tcp(w, pull)
+        tau, out = self._tau[self._dofs], self.last_torque
+        mujoco.mju_mulMatTVec(self._tau, jac, w)
+        mujoco.mju_addTo(tau, pull[self._dofs])
+        mujoco.mju_addTo(tau, self._bias)
+        np.minimum(tau, self._limits, out=out)
+        np.maximum(out, self._neg_limits, out=out)
+        return out
 
-        # Null space of J^T (damped pseudo-inverse): the posture pull cannot move the TCP.
-        # N v = v - J^T (J J^T + reg I)^-1 J v, solved by a Cholesky factorisation in place;
-        # tau = J^T w + N pull = J^T (w - (J J^T + reg I)^-1 J pull) + pull.
-        pull = cfg.nullspace_stiffness * (self.posture - qpos) - cfg.nullspace_damping * qvel
-        jjt = self._jjt
-        np.matmul(jac, jac.T, out=jjt)
-        jjt.flat[::7] += self._reg
+    def _tcp_jacobian(self, data: mujoco.MjData) -> np.ndarray:
+        """The site Jacobian (6, nv) with both halves in the TCP frame.
+
+        The damped pseudo-inverse below is the same in any frame: rotating J by an orthogonal
+        R gives R (J J^T + reg I) R^T, so the whole law can act in the frame of the gains.
+        """
+        world, jac = self._world_jac, self._jac
+        mujoco.mj_jacSite(self.model, data, world[:3], world[3:], self.site_id)
+        mujoco.mju_mulMatTMat(jac[:3], self._rot, world[:3])
+        mujoco.mju_mulMatTMat(jac[3:], self._rot, world[3:])
+        return jac
+
+    def _posture_pull(self) -> np.ndarray:
+        """k_n (q_0 - q) - d_n qdot on the arm's dofs, zero elsewhere."""
+        cfg, arm = self.config, self._pull[self._dofs]
+        mujoco.mju_sub(arm, self.posture, self._qpos)
+        mujoco.mju_scl(arm, arm, cfg.nullspace_stiffness)
+        mujoco.mju_addToScl(arm, self._qvel_arm, -cfg.nullspace_damping)
+        return self._pull
+
+    def _subtract_pull_through_tcp(self, w: np.ndarray, pull: np.ndarray) -> None:
+        """Null space of J^T (damped pseudo-inverse): the posture pull cannot move the TCP.
+
+        N v = v - J^T (J J^T + reg I)^-1 J v, so tau = J^T w + N pull
+        = J^T (w - (J J^T + reg I)^-1 J pull) + pull: this takes the solve from ``w``.
+        """
+        jac, jjt = self._jac, self._jjt
+        mujoco.mju_mulMatMatT(jjt, jac, jac)
+        mujoco.mju_addTo(jjt.reshape(36), self._reg_eye)
         mujoco.mju_cholFactor(jjt, 0.0)
-        np.matmul(jac, pull, out=self._ns_rhs)
+        mujoco.mju_mulMatVec(self._ns_rhs, jac, pull)
         mujoco.mju_cholSolve(self._ns_sol, jjt, self._ns_rhs)
-        w -= self._ns_sol
-        tau = jac.T @ w
-        tau += pull
-        tau += data.qfrc_bias[dofs]
-        np.minimum(tau, self._limits, out=tau)
-        np.maximum(tau, self._neg_limits, out=tau)
-        self.last_torque = tau
-        return tau
+        mujoco.mju_subFrom(w, self._ns_sol)

@@ -100,3 +100,52 @@ def test_minimal_stiffness_keeps_contact_force_low_where_a_stiff_arm_pushes_hard
     stiff = _press_on_rail(STIFF)
     assert compliant < CONTACT_FORCE_BOUND
     assert stiff > CONTACT_FORCE_BOUND
+
+
+def _textbook_torque(robot: SimRobot) -> np.ndarray:
+    """The module docstring's law, written plainly: world-frame J, explicit null space."""
+    c, m, d = robot.controller, robot.model, robot.data
+    jacp, jacr = np.zeros((3, m.nv)), np.zeros((3, m.nv))
+    mujoco.mj_jacSite(m, d, jacp, jacr, c.site_id)
+    dofs = c.dof_adr
+    jac = np.vstack([jacp[:, dofs], jacr[:, dofs]])
+    r = d.site_xmat[c.site_id].reshape(3, 3)
+    rot = np.kron(np.eye(2), r)  # TCP frame to world, both halves
+    quat = np.zeros(4)
+    mujoco.mju_mat2Quat(quat, d.site_xmat[c.site_id])
+    rot_err = np.zeros(3)
+    mujoco.mju_subQuat(rot_err, c._target_quat, quat)
+    err = np.concatenate([r.T @ (c.target_pos - d.site_xpos[c.site_id]), rot_err])
+    twist = rot.T @ jac @ d.qvel[dofs]
+    k, damp = np.diag(c._gains[:, :6]), -np.diag(c._gains[:, 6:])
+    wrench = rot @ (k * err - damp * twist)
+    cfg = c.config
+    pull = (
+        cfg.nullspace_stiffness * (c.posture - d.qpos[dofs]) - cfg.nullspace_damping * d.qvel[dofs]
+    )
+    null = np.eye(7) - jac.T @ np.linalg.inv(jac @ jac.T + 1e-4 * np.eye(6)) @ jac
+    tau = jac.T @ wrench + null @ pull + d.qfrc_bias[dofs]
+    return np.clip(tau, -c._limits, c._limits)
+
+
+def test_torques_follow_the_textbook_law_on_random_motions(robot):
+    rng = np.random.default_rng(5)
+    robot.reset()
+    for _ in range(20):
+        home = robot.scene.tcp_pose()
+        robot.set_target(
+            make_pose(
+                home[:3, 3] + rng.uniform(-0.05, 0.05, 3),
+                rotvec_to_matrix(rng.normal(0, 0.3, 3)) @ home[:3, :3],
+            )
+        )
+        robot.set_stiffness(
+            Stiffness(tuple(rng.uniform(20, 4000, 3)), tuple(rng.uniform(2, 250, 3)))
+        )
+        robot.controller.posture[:] = robot.data.qpos[:7] + rng.normal(0, 0.3, 7)
+        for _ in range(25):
+            expected = _textbook_torque(robot)
+            got = robot.controller.compute(robot.data).copy()
+            np.testing.assert_allclose(got, expected, rtol=1e-9, atol=1e-9)
+            robot.step()
+    robot.set_stiffness(STIFF)
