@@ -4,6 +4,8 @@
    the tactile pads and the 5 Hz wrist camera in the loop (the collection loop's cost).
 2. Wrist-camera (128x128) render cost at our headless settings against MuJoCo's defaults
    (4x multisampling, shadows, reflections).
+3. Wrist and scene camera cost with the plates and the rack drawn as one mesh per colour
+   (``SceneConfig.render_meshes``, the default) against drawing their primitives.
 
 Run: ``python benchmarks/sim_speed.py [--seconds 4]``
 """
@@ -17,10 +19,12 @@ import time
 os.environ.setdefault("MUJOCO_GL", "egl")
 
 import mujoco  # noqa: E402
+import numpy as np  # noqa: E402
 
+from pvp.sim.config import SceneConfig  # noqa: E402
 from pvp.sim.robot import PoseLogger, SimRobot  # noqa: E402
 from pvp.sim.scene import build_scene  # noqa: E402
-from pvp.sim.sensors import TactileSensor, WristCamera  # noqa: E402
+from pvp.sim.sensors import SceneCamera, TactileSensor, WristCamera  # noqa: E402
 
 
 def raw_steps_per_second(seconds: float) -> float:
@@ -73,6 +77,22 @@ def render_ms(headless: bool, frames: int = 40) -> float:
         cam.close()
 
 
+def mesh_render_ms(render_meshes: bool, frames: int = 40) -> tuple[float, float]:
+    """Milliseconds per wrist frame and per scene-camera capture (depth and masks)."""
+    scene = build_scene(SceneConfig(render_meshes=render_meshes))
+    with WristCamera(scene) as wrist, SceneCamera(scene, np.random.default_rng(0)) as cam:
+        wrist.rgb()
+        cam.capture(rgb=False)
+        t0 = time.perf_counter()
+        for _ in range(frames):
+            wrist.rgb()
+        t1 = time.perf_counter()
+        for _ in range(frames // 4):
+            cam.capture(rgb=False)
+        t2 = time.perf_counter()
+    return (t1 - t0) / frames * 1e3, (t2 - t1) / (frames // 4) * 1e3
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seconds", type=float, default=4.0, help="simulated seconds per run")
@@ -87,6 +107,14 @@ def main() -> None:
     print(f"wrist 128x128 render, headless settings: {fast:6.2f} ms/frame")
     print(f"wrist 128x128 render, MuJoCo defaults:   {slow:6.2f} ms/frame")
     print(f"ratio default/headless:                  {slow / fast:6.1f}x")
+    wrist_mesh, scene_mesh = mesh_render_ms(True)
+    wrist_prim, scene_prim = mesh_render_ms(False)
+    print(f"wrist frame, render meshes / primitives:  {wrist_mesh:6.2f} / {wrist_prim:6.2f} ms")
+    print(f"scene capture, render meshes / primitives: {scene_mesh:5.1f} / {scene_prim:5.1f} ms")
+    print(
+        f"ratio primitives/meshes: wrist {wrist_prim / wrist_mesh:.1f}x, "
+        f"scene {scene_prim / scene_mesh:.1f}x"
+    )
 
 
 if __name__ == "__main__":

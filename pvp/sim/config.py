@@ -429,6 +429,9 @@ class SceneConfig:
         camera: Scene camera and its errors.
         physics: Solver settings.
         wrist_size: Wrist camera resolution (square), pixels.
+        render_meshes: Draw each plate and the rack as one mesh per colour in place of
+            their many collision primitives (``pvp.sim.render_mesh``): the same surfaces,
+            several times cheaper to render. Collisions never see these meshes.
     """
 
     task: TaskName = "dishrack"
@@ -437,6 +440,7 @@ class SceneConfig:
     camera: CameraConfig = field(default_factory=CameraConfig)
     physics: PhysicsConfig = field(default_factory=PhysicsConfig)
     wrist_size: int = 128
+    render_meshes: bool = True
 
     def __post_init__(self) -> None:
         if self.task not in TASKS:

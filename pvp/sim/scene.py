@@ -18,6 +18,7 @@ from pvp.sim.panda import (
     HandGeometry,
     add_panda,
 )
+from pvp.sim.render_mesh import merge_for_rendering
 from pvp.sim.tableware import (
     RackGeometry,
     StandGeometry,
@@ -313,6 +314,8 @@ def build_scene(config: SceneConfig | None = None) -> Scene:
     rack = stand = None
     if config.task == "dishrack":
         rack = add_dish_rack(spec, config.rack)
+        if config.render_meshes:
+            merge_for_rendering(spec, spec.body("rack"))
         half = config.rack.slot_pitch / 2
         slots = tuple(Slot(i, c, half) for i, c in enumerate(rack.slot_centers))
         if config.rack.table_plate is not None:
@@ -322,7 +325,9 @@ def build_scene(config: SceneConfig | None = None) -> Scene:
                 pos, quat = _on_stand(plate, stand)
             else:
                 pos, quat = _in_slot(plate, rack, slot, config.rack.slot_pitch)
-            add_plate(spec.worldbody, plate, pos, quat)
+            body = add_plate(spec.worldbody, plate, pos, quat)
+            if config.render_meshes:
+                merge_for_rendering(spec, body)
             objects[plate.name] = SceneObject(plate.name, "plate", plate.colour, plate.rgba)
     else:
         colours = add_table_setting(spec, config.table)
