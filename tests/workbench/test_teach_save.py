@@ -15,7 +15,7 @@ import workbench.teach_app
 from pvp.dataset import DatasetMeta, open_dataset, summarize
 from pvp.placement import PlacementResult
 from pvp.sim.scene import build_scene
-from workbench.commands import DiscardCmd, RecordCmd, StopSaveCmd
+from workbench.commands import DiscardCmd, RecordCmd, ResetCmd, StopSaveCmd
 from workbench.teach_app import TeachApp
 from workbench.teach_view import TeachView
 
@@ -25,6 +25,18 @@ def _wait(predicate, what: str, timeout_s: float = 30.0) -> None:
     while not predicate():
         assert time.monotonic() < deadline, f"timed out waiting for {what}"
         time.sleep(0.02)
+
+
+def _hold_a_plate(teach: TeachApp, view: TeachView, tries: int = 3) -> None:
+    """Press Reset scene until the reset's pick-up holds the plate: like a grasp on the real
+    robot, it can miss (TR gives up), and the app then asks for another reset."""
+    for _ in range(tries):
+        if teach.start is not None:
+            return
+        teach.message = ""  # the simulation thread says how the reset ended
+        view.commands.put(ResetCmd(str(view.plate_dropdown.value), str(view.slot_dropdown.value)))
+        _wait(lambda: teach.message != "", "the reset", timeout_s=60.0)
+    assert teach.start is not None, teach.message
 
 
 @pytest.fixture()
@@ -40,7 +52,7 @@ def app(server, tmp_path) -> Iterator[TeachApp]:
     thread.start()
     try:
         assert teach.ready.wait(60) and teach.error is None
-        assert teach.start is not None, teach.message
+        _hold_a_plate(teach, view)
         yield teach
     finally:
         stop.set()
