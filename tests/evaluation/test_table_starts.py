@@ -114,7 +114,7 @@ def test_the_stand_hides_no_part_of_the_rack_from_the_wrist_camera(table_starts)
             goal[:3, 3] = point
             robot.move_to(goal, speed=0.3, settle=0.1)
             hidden = _rack_pixels(scene, renderer, shown=False)
-            assert hidden.sum() > 500  # the rack is in view
+            assert hidden.mean() > 0.01  # the rack is in view: over 1 % of the image
             assert np.array_equal(_rack_pixels(scene, renderer, shown=True), hidden)
 
 
