@@ -114,3 +114,32 @@ def test_eval_says_what_it_left(small_run, tmp_path) -> None:
     err = interrupt(args, _after(12), tmp_path)
     assert f"{out} is left as it was" in err
     assert not out.exists()
+
+
+CTRL_C_DURING_IMPORTS = """
+import builtins, os, signal, sys
+real_import = builtins.__import__
+def importing(name, *args, **kwargs):
+    if name == "workbench.cli" and kwargs.get("fromlist", args[2] if len(args) > 2 else None):
+        os.kill(os.getpid(), signal.SIGINT)  # Ctrl-C while the sub-commands are imported
+    return real_import(name, *args, **kwargs)
+builtins.__import__ = importing
+sys.argv = ["pvp-workbench", "collect", "--episodes", "1", "--out", "never.hdf5"]
+import runpy
+runpy.run_module("workbench.cli", run_name="__main__")
+"""
+
+
+def test_ctrl_c_while_starting_is_one_line_too(tmp_path) -> None:
+    env = dict(os.environ, MUJOCO_GL="egl", PYTHONPATH=str(ROOT))
+    proc = subprocess.run(
+        [sys.executable, "-c", CTRL_C_DURING_IMPORTS],
+        cwd=tmp_path,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert proc.returncode == INTERRUPTED, proc.stderr
+    assert proc.stderr.strip() == "pvp-workbench: interrupted while starting; nothing was written"
+    assert not (tmp_path / "never.hdf5").exists()

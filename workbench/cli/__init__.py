@@ -17,6 +17,18 @@ import sys
 
 os.environ.setdefault("MUJOCO_GL", "egl")  # before anything imports mujoco
 
+
+def _interrupted_while_starting(signum, frame) -> None:
+    # The imports below take a second or two, and nothing has been written yet.
+    sys.stderr.write("pvp-workbench: interrupted while starting; nothing was written\n")
+    os._exit(130)
+
+
+# Only where Ctrl-C would raise KeyboardInterrupt (not where the caller ignores it).
+_STARTING = signal.getsignal(signal.SIGINT) is signal.default_int_handler
+if _STARTING:
+    signal.signal(signal.SIGINT, _interrupted_while_starting)
+
 from pvp.errors import PvpError  # noqa: E402
 from workbench.cli import ablate as ablate_cmd  # noqa: E402
 from workbench.cli import collect as collect_cmd  # noqa: E402
@@ -26,6 +38,9 @@ from workbench.cli import info as info_cmd  # noqa: E402
 from workbench.cli import scene as scene_cmd  # noqa: E402
 from workbench.cli import teach as teach_cmd  # noqa: E402
 from workbench.cli import train as train_cmd  # noqa: E402
+
+if _STARTING:
+    signal.signal(signal.SIGINT, signal.default_int_handler)
 
 SUBCOMMANDS = (
     scene_cmd,
