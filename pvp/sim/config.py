@@ -430,8 +430,8 @@ class SceneConfig:
         physics: Solver settings.
         wrist_size: Wrist camera resolution (square), pixels.
         render_meshes: Draw each plate and the rack as one mesh per colour in place of
-            their many collision primitives (``pvp.sim.render_mesh``): the same surfaces,
-            several times cheaper to render. Collisions never see these meshes.
+            their many collision primitives (``pvp.sim.render_mesh``): the same surfaces
+            at less than half the cost of a wrist frame. Collisions never see these meshes.
     """
 
     task: TaskName = "dishrack"
