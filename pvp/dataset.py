@@ -489,17 +489,27 @@ def _is_image(arr: np.ndarray) -> bool:
     return arr.ndim == 4 and arr.dtype == np.uint8
 
 
-def _episode_bytes(episode: EpisodeData) -> int:
-    """The bytes writing ``episode`` adds, plus room for HDF5's metadata.
+def _compressed_frames(episode: EpisodeData) -> dict[str, list[bytes]]:
+    """Every image observation's frames, each deflated as HDF5's gzip filter stores a chunk
+    (zlib at h5py's level 4): compressed once, both to size the write and to write it."""
+    return {
+        key: [zlib.compress(frame.tobytes(), _GZIP_LEVEL) for frame in arr]
+        for key, arr in episode.obs.items()
+        if _is_image(arr)
+    }
 
-    Images are stored one deflated chunk per frame (HDF5's gzip filter at h5py's level 4 is
-    zlib's), so their size is that of the frames compressed here, about a tenth of a second
-    per episode; other arrays are stored as they are.
-    """
+
+def _episode_bytes(episode: EpisodeData, frames: Mapping[str, list[bytes]]) -> int:
+    """The bytes writing ``episode`` adds, plus room for HDF5's metadata: its images as
+    ``frames`` holds them compressed, the other arrays as they are."""
     size = _METADATA_BYTES
-    for arr in (episode.actions, episode.states, *episode.obs.values()):
-        if _is_image(arr):
-            size += sum(len(zlib.compress(frame.tobytes(), _GZIP_LEVEL)) for frame in arr)
+    for key, arr in (
+        ("actions", episode.actions),
+        ("states", episode.states),
+        *episode.obs.items(),
+    ):
+        if key in frames and _is_image(arr):
+            size += sum(len(frame) for frame in frames[key])
         else:
             size += int(arr.nbytes)
     return size
@@ -523,9 +533,18 @@ def _mb(n: int) -> str:
     return f"{n / 1e6:.1f} MB"
 
 
-def _write_demo(f: h5py.File, name: str, episode: EpisodeData, attrs: Mapping[str, Any]) -> None:
+def _write_demo(
+    f: h5py.File,
+    name: str,
+    episode: EpisodeData,
+    attrs: Mapping[str, Any],
+    frames: Mapping[str, list[bytes]],
+) -> None:
     """Write one demo group into an open file; ``complete`` last, so a crash mid-way leaves a
-    demo readers ignore. A failure leaves at most such a partial demo."""
+    demo readers ignore. A failure leaves at most such a partial demo.
+
+    Images go in as the already compressed chunks of ``frames``, one per frame, under the
+    gzip filter that reads them back."""
     data = f["data"]
     if name in data:  # left by an earlier failed add_episode in this session
         del data[name]
@@ -535,13 +554,17 @@ def _write_demo(f: h5py.File, name: str, episode: EpisodeData, attrs: Mapping[st
     og = g.create_group("obs")
     for key, arr in episode.obs.items():
         if _is_image(arr):  # one chunk per frame
-            og.create_dataset(
+            images = og.create_dataset(
                 key,
-                data=arr,
+                shape=arr.shape,
+                dtype=arr.dtype,
                 chunks=(1, *arr.shape[1:]),
                 compression="gzip",
                 compression_opts=_GZIP_LEVEL,
             )
+            origin = (0,) * (arr.ndim - 1)
+            for i, chunk in enumerate(frames[key]):
+                images.id.write_direct_chunk((i, *origin), chunk)
         else:
             og.create_dataset(key, data=arr)
     g.attrs["num_samples"] = episode.num_samples
@@ -722,10 +745,11 @@ class DatasetWriter:
         attrs = {**episode.attrs, **_validated_attrs(extra_attrs or {})}
         index = self.next_index
         name = f"demo_{index}"
-        self._require_space(_episode_bytes(episode), name)
+        frames = _compressed_frames(episode)
+        self._require_space(_episode_bytes(episode, frames), name)
         try:
             with self._open_append() as f:
-                _write_demo(f, name, episode, attrs)
+                _write_demo(f, name, episode, attrs, frames)
         except PvpError:
             raise
         except _READ_ERRORS as exc:

@@ -113,6 +113,33 @@ def test_round_trip(tmp_path: Path) -> None:
         r.episode(3)
 
 
+def test_images_are_stored_as_hdf5s_own_gzip_filter_stores_them(tmp_path: Path) -> None:
+    # The writer deflates each frame once, to size the write and to write its chunk.
+    actions, states, obs = episode_arrays(0)
+    rng = np.random.default_rng(4)
+    obs["wrist_rgb"] = (rng.random(obs["wrist_rgb"].shape) * 60).astype(np.uint8)
+    path = tmp_path / "d.hdf5"
+    DatasetWriter(path, make_meta()).add_episode(EpisodeData(actions, states, obs, {}))
+    reference = tmp_path / "filter.hdf5"
+    with h5py.File(reference, "w") as f:
+        f.create_dataset(
+            "x",
+            data=obs["wrist_rgb"],
+            chunks=(1, 128, 128, 3),
+            compression="gzip",
+            compression_opts=4,
+        )
+    with h5py.File(path, "r") as f, h5py.File(reference, "r") as ref:
+        images = f["data/demo_0/obs/wrist_rgb"]
+        assert images.compression == "gzip" and images.chunks == (1, 128, 128, 3)
+        np.testing.assert_array_equal(images[()], obs["wrist_rgb"])
+        for i in range(len(obs["wrist_rgb"])):
+            ours = images.id.read_direct_chunk((i, 0, 0, 0))
+            theirs = ref["x"].id.read_direct_chunk((i, 0, 0, 0))
+            assert ours == theirs
+    np.testing.assert_array_equal(open_dataset(path).episode(0).obs["wrist_rgb"], obs["wrist_rgb"])
+
+
 def test_extra_attributes_join_the_episode_own(tmp_path: Path) -> None:
     path = tmp_path / "d.hdf5"
     w = DatasetWriter(path, make_meta())
