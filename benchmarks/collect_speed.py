@@ -10,7 +10,9 @@ rest (our controller, hooks and loop code), and prints loop time per physics ste
     python benchmarks/collect_speed.py --episodes 48 --workers 1,2
 
 ``--sleep-baseline`` first collects the same episodes on one worker with bodies at rest kept
-awake (``PhysicsConfig(sleep=False)``) and prints the speed-up of sleeping over it.
+awake (``PhysicsConfig(sleep=False)``) and prints the speed-up of sleeping over it;
+``--render-baseline`` does the same with the plates and the rack drawn as their primitives
+(``SceneConfig(render_meshes=False)``).
 
 Fewer episodes are not representative: TR's misses come in runs, which a short run may catch
 or miss entirely.
@@ -49,27 +51,39 @@ def main() -> None:
     p.add_argument(
         "--sleep-baseline", action="store_true", help="also time one worker without sleeping"
     )
+    p.add_argument(
+        "--render-baseline",
+        action="store_true",
+        help="also time one worker drawing the primitives instead of render meshes",
+    )
     args = p.parse_args()
     counts = sorted({int(w) for w in args.workers.split(",")})
     cfg = CollectionConfig(ablation=args.ablation, seed=args.seed)
     rates = {}
+    baselines = {
+        "without sleeping": (args.sleep_baseline, {"physics": PhysicsConfig(sleep=False)}),
+        "drawing the primitives": (args.render_baseline, {"render_meshes": False}),
+    }
     with tempfile.TemporaryDirectory() as folder:
-        if args.sleep_baseline:
-            awake = dataclasses.replace(cfg.scene, physics=PhysicsConfig(sleep=False))
-            print("without sleeping:")
-            rates["awake"] = _one_worker(
-                dataclasses.replace(cfg, scene=awake), args.episodes, Path(folder) / "awake.hdf5"
-            )
+        for k, (label, (wanted, change)) in enumerate(baselines.items()):
+            if wanted:
+                print(f"{label}:")
+                scene = dataclasses.replace(cfg.scene, **change)
+                out = Path(folder) / f"baseline{k}.hdf5"
+                rates[label] = _one_worker(
+                    dataclasses.replace(cfg, scene=scene), args.episodes, out
+                )
         for workers in counts:
             out = Path(folder) / f"workers{workers}.hdf5"
             run = _one_worker if workers == 1 else _pooled
             rates[workers] = run(cfg, args.episodes, out, workers)
-    awake_rate = rates.pop("awake", None)
-    if awake_rate is not None and 1 in rates:
-        print(
-            f"1 worker without sleeping: {awake_rate:.1f} episodes/min; sleeping: speed-up "
-            f"{rates[1] / awake_rate:.2f}"
-        )
+    for label in baselines:
+        rate = rates.pop(label, None)
+        if rate is not None and 1 in rates:
+            print(
+                f"1 worker {label}: {rate:.1f} episodes/min; the default: speed-up "
+                f"{rates[1] / rate:.2f}"
+            )
     for workers, rate in rates.items():
         line = f"{workers} workers: {rate:.1f} episodes/min"
         if 1 in rates and workers > 1:
