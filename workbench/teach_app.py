@@ -48,6 +48,8 @@ from workbench.teach_view import TeachView
 
 log = logging.getLogger(__name__)
 
+PICK_UP_TRIES = 3  # pick-ups a reset makes before it asks the user to reset again
+
 
 class TeachApp:
     """Runs the simulation for a :class:`TeachView` and saves demos to a dataset file.
@@ -104,23 +106,30 @@ class TeachApp:
         session.release_arm()
         collector = self.collector
         assert collector is not None
-        collector.reset_scene()
         self.start = None
         try:
-            stand_in_slot(self.robot, plate, slot)
+            self._hand_over(collector, plate, slot)
         except PvpError as exc:
             self.message = f"reset: {exc}"
-        else:
-            picked = pick_up(collector, plate, collector.rng)
-            if isinstance(picked, PickUp):
-                self.start = picked
-                self.message = f"holding {plate} from {slot}; place it in a slot"
-            else:
-                self.message = f"reset: {picked.reason}; press Reset scene to try again"
         session.sync_to_arm()
         tcp = self.scene.tcp_pose()
         self.view.set_handle_pose(tcp[:3, 3], matrix_to_quat(tcp[:3, :3]))
         self.view.set_gripper_closed(session.gripper_closed)
+
+    def _hand_over(self, collector: Collector, plate: str, slot: str) -> None:
+        """Stand ``plate`` in ``slot`` and pick it up, afresh after a miss (a pick-up misses
+        now and then, as PvP's own do), at most ``PICK_UP_TRIES`` times."""
+        for _ in range(PICK_UP_TRIES):
+            collector.reset_scene()
+            stand_in_slot(self.robot, plate, slot)
+            picked = pick_up(collector, plate, collector.rng)
+            if isinstance(picked, PickUp):
+                self.start = picked
+                self.message = f"holding {plate} from {slot}; place it in a slot"
+                return
+        self.message = (
+            f"reset: {picked.reason} ({PICK_UP_TRIES} tries); press Reset scene to try again"
+        )
 
     def _judge(self) -> PlacementResult:
         """Whether the held plate is placed where the demo ended (moves nothing)."""

@@ -12,10 +12,11 @@ import pytest
 
 import pvp.dataset
 import workbench.teach_app
+from pvp.collection.start import Unretrieved
 from pvp.dataset import DatasetMeta, open_dataset, summarize
 from pvp.placement import PlacementResult
 from pvp.sim.scene import build_scene
-from workbench.commands import DiscardCmd, RecordCmd, ResetCmd, StopSaveCmd
+from workbench.commands import DiscardCmd, RecordCmd, StopSaveCmd
 from workbench.teach_app import TeachApp
 from workbench.teach_view import TeachView
 
@@ -25,18 +26,6 @@ def _wait(predicate, what: str, timeout_s: float = 30.0) -> None:
     while not predicate():
         assert time.monotonic() < deadline, f"timed out waiting for {what}"
         time.sleep(0.02)
-
-
-def _hold_a_plate(teach: TeachApp, view: TeachView, tries: int = 3) -> None:
-    """Press Reset scene until the reset's pick-up holds the plate: like a grasp on the real
-    robot, it can miss (TR gives up), and the app then asks for another reset."""
-    for _ in range(tries):
-        if teach.start is not None:
-            return
-        teach.message = ""  # the simulation thread says how the reset ended
-        view.commands.put(ResetCmd(str(view.plate_dropdown.value), str(view.slot_dropdown.value)))
-        _wait(lambda: teach.message != "", "the reset", timeout_s=60.0)
-    assert teach.start is not None, teach.message
 
 
 @pytest.fixture()
@@ -52,7 +41,7 @@ def app(server, tmp_path) -> Iterator[TeachApp]:
     thread.start()
     try:
         assert teach.ready.wait(60) and teach.error is None
-        _hold_a_plate(teach, view)
+        assert teach.start is not None, teach.message
         yield teach
     finally:
         stop.set()
@@ -126,3 +115,33 @@ def test_a_demo_whose_write_fails_is_kept_for_another_try(app: TeachApp, monkeyp
     monkeypatch.setattr(pvp.dataset, "_free_bytes", lambda _path: 10**12)  # room made
     _press(app, StopSaveCmd(), lambda: app.saved == 1, "the second try")
     assert open_dataset(app.out).placed == (True,)
+
+
+def test_a_reset_picks_the_plate_up_afresh_after_a_miss(server, tmp_path, monkeypatch) -> None:
+    # A stand-in miss first, then the real pick-ups: the reset ends holding the plate.
+    real, calls = workbench.teach_app.pick_up, []
+
+    def pick_up(collector, plate, rng):
+        calls.append(plate)
+        if len(calls) == 1:
+            collector.robot.wait(0.1)  # a miss leaves the plate where the cycle left it
+            return Unretrieved(plate, "TR gave up after 3 regrasps (stand-in)")
+        return real(collector, plate, rng)
+
+    monkeypatch.setattr(workbench.teach_app, "pick_up", pick_up)
+    scene = build_scene()
+    plates = [n for n, o in scene.objects.items() if o.category == "plate"]
+    view = TeachView(server, scene.model, plates, [s.name for s in scene.slots])
+    meta = DatasetMeta("kinesthetic", "human", "dishrack", False, 0, {})
+    teach = TeachApp(scene, view, tmp_path / "human.hdf5", meta)
+    stop = threading.Event()
+    thread = threading.Thread(target=teach.run, args=(stop,), daemon=True)
+    thread.start()
+    try:
+        assert teach.ready.wait(120) and teach.error is None
+        assert len(calls) >= 2
+        assert teach.start is not None, teach.message
+        assert teach.message.startswith("holding ")
+    finally:
+        stop.set()
+        thread.join(timeout=10)
