@@ -143,3 +143,30 @@ def test_ctrl_c_while_starting_is_one_line_too(tmp_path) -> None:
     assert proc.returncode == INTERRUPTED, proc.stderr
     assert proc.stderr.strip() == "pvp-workbench: interrupted while starting; nothing was written"
     assert not (tmp_path / "never.hdf5").exists()
+
+
+def test_the_command_line_imports_from_a_thread_too(tmp_path) -> None:
+    # Only the main thread may set a signal handler; the start-up one must not be tried elsewhere.
+    script = (
+        "import threading\n"
+        "errors = []\n"
+        "def load():\n"
+        "    try:\n"
+        "        import workbench.cli\n"
+        "    except BaseException as exc:\n"
+        "        errors.append(repr(exc))\n"
+        "t = threading.Thread(target=load)\n"
+        "t.start()\n"
+        "t.join()\n"
+        "assert not errors, errors\n"
+    )
+    env = dict(os.environ, MUJOCO_GL="egl", PYTHONPATH=str(ROOT))
+    proc = subprocess.run(
+        [sys.executable, "-c", script],
+        cwd=tmp_path,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert proc.returncode == 0, proc.stderr

@@ -14,6 +14,7 @@ import logging
 import os
 import signal
 import sys
+import threading
 
 os.environ.setdefault("MUJOCO_GL", "egl")  # before anything imports mujoco
 
@@ -24,8 +25,12 @@ def _interrupted_while_starting(signum, frame) -> None:
     os._exit(130)
 
 
-# Only where Ctrl-C would raise KeyboardInterrupt (not where the caller ignores it).
-_STARTING = signal.getsignal(signal.SIGINT) is signal.default_int_handler
+# Only where Ctrl-C would raise KeyboardInterrupt (not where the caller ignores it), and
+# only from the main thread, the one Python lets set a handler.
+_STARTING = (
+    threading.current_thread() is threading.main_thread()
+    and signal.getsignal(signal.SIGINT) is signal.default_int_handler
+)
 if _STARTING:
     signal.signal(signal.SIGINT, _interrupted_while_starting)
 
