@@ -130,16 +130,21 @@ runpy.run_module("workbench.cli", run_name="__main__")
 """
 
 
-def test_ctrl_c_while_starting_is_one_line_too(tmp_path) -> None:
+def _python(script: str, cwd: Path) -> subprocess.CompletedProcess:
+    """Run ``script`` in a fresh interpreter that imports this checkout."""
     env = dict(os.environ, MUJOCO_GL="egl", PYTHONPATH=str(ROOT))
-    proc = subprocess.run(
-        [sys.executable, "-c", CTRL_C_DURING_IMPORTS],
-        cwd=tmp_path,
+    return subprocess.run(
+        [sys.executable, "-c", script],
+        cwd=cwd,
         env=env,
         capture_output=True,
         text=True,
         timeout=120,
     )
+
+
+def test_ctrl_c_while_starting_is_one_line_too(tmp_path) -> None:
+    proc = _python(CTRL_C_DURING_IMPORTS, tmp_path)
     assert proc.returncode == INTERRUPTED, proc.stderr
     assert proc.stderr.strip() == "pvp-workbench: interrupted while starting; nothing was written"
     assert not (tmp_path / "never.hdf5").exists()
@@ -160,13 +165,5 @@ def test_the_command_line_imports_from_a_thread_too(tmp_path) -> None:
         "t.join()\n"
         "assert not errors, errors\n"
     )
-    env = dict(os.environ, MUJOCO_GL="egl", PYTHONPATH=str(ROOT))
-    proc = subprocess.run(
-        [sys.executable, "-c", script],
-        cwd=tmp_path,
-        env=env,
-        capture_output=True,
-        text=True,
-        timeout=120,
-    )
+    proc = _python(script, tmp_path)
     assert proc.returncode == 0, proc.stderr

@@ -3,6 +3,7 @@ and an unplaced one is saved only when asked again."""
 
 from __future__ import annotations
 
+import contextlib
 import threading
 import time
 from collections.abc import Iterator
@@ -28,9 +29,9 @@ def _wait(predicate, what: str, timeout_s: float = 30.0) -> None:
         time.sleep(0.02)
 
 
-@pytest.fixture()
-def app(server, tmp_path) -> Iterator[TeachApp]:
-    """A running teach app holding a plate at the clearance pose (in the air)."""
+@contextlib.contextmanager
+def _running_app(server, tmp_path: Path, ready_s: float) -> Iterator[TeachApp]:
+    """A teach app on its simulation thread, once its first reset is done."""
     scene = build_scene()
     plates = [n for n, o in scene.objects.items() if o.category == "plate"]
     view = TeachView(server, scene.model, plates, [s.name for s in scene.slots])
@@ -40,12 +41,19 @@ def app(server, tmp_path) -> Iterator[TeachApp]:
     thread = threading.Thread(target=teach.run, args=(stop,), daemon=True)
     thread.start()
     try:
-        assert teach.ready.wait(60) and teach.error is None
-        assert teach.start is not None, teach.message
+        assert teach.ready.wait(ready_s) and teach.error is None
         yield teach
     finally:
         stop.set()
         thread.join(timeout=10)
+
+
+@pytest.fixture()
+def app(server, tmp_path) -> Iterator[TeachApp]:
+    """A running teach app holding a plate at the clearance pose (in the air)."""
+    with _running_app(server, tmp_path, ready_s=60) as teach:
+        assert teach.start is not None, teach.message
+        yield teach
     assert teach.error is None
 
 
@@ -129,19 +137,7 @@ def test_a_reset_picks_the_plate_up_afresh_after_a_miss(server, tmp_path, monkey
         return real(collector, plate, rng)
 
     monkeypatch.setattr(workbench.teach_app, "pick_up", pick_up)
-    scene = build_scene()
-    plates = [n for n, o in scene.objects.items() if o.category == "plate"]
-    view = TeachView(server, scene.model, plates, [s.name for s in scene.slots])
-    meta = DatasetMeta("kinesthetic", "human", "dishrack", False, 0, {})
-    teach = TeachApp(scene, view, tmp_path / "human.hdf5", meta)
-    stop = threading.Event()
-    thread = threading.Thread(target=teach.run, args=(stop,), daemon=True)
-    thread.start()
-    try:
-        assert teach.ready.wait(120) and teach.error is None
+    with _running_app(server, tmp_path, ready_s=120) as teach:
         assert len(calls) >= 2
         assert teach.start is not None, teach.message
         assert teach.message.startswith("holding ")
-    finally:
-        stop.set()
-        thread.join(timeout=10)
