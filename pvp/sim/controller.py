@@ -16,6 +16,7 @@ import mujoco
 import numpy as np
 
 from pvp.errors import ConfigError
+from pvp.sim.impedance_law import arm_torques
 from pvp.sim.panda import HOME_Q, TORQUE_LIMITS
 
 
@@ -46,6 +47,7 @@ class Stiffness:
 
 
 STIFF = Stiffness()
+NULL_SPACE_REGULARISATION = 1e-4  # added to J J^T's diagonal near singular postures
 MINIMAL = Stiffness.uniform(20.0, 2.0)  # CCG: the contacts, not the arm, place the closing hand
 ROTATION_COMPLIANT = Stiffness((1000.0, 1000.0, 1000.0), (15.0, 15.0, 15.0))  # retrieval
 
@@ -73,8 +75,8 @@ class CartesianImpedanceController:
     """Computes arm torques each step; owns only preallocated buffers, never the MjData.
 
     The law runs at every physics step, where the cost of a call, not its arithmetic, sets
-    the price: it is about twenty calls into MuJoCo's vector routines on preallocated
-    buffers, each cheaper than a numpy call on arrays this small.
+    the price: a step makes two calls, MuJoCo's site Jacobian and the compiled law
+    (:mod:`pvp.sim.impedance_law`).
     """
 
     def __init__(
@@ -92,29 +94,20 @@ class CartesianImpedanceController:
             raise ConfigError("the arm's dofs must be stored contiguously")
         # Arm joints are hinges: their qpos and dof addresses agree, so one slice serves both.
         self._dofs = slice(first, first + n)
+        self._first = first
         self.config = config or ControllerConfig()
-        # The site Jacobian over every dof: the columns of dofs outside the arm's chain are
-        # zero, so products over all of them equal products over the arm's.
-        self._world_jac = np.zeros((6, model.nv))
-        self._jac = np.zeros((6, model.nv))  # the same in the TCP frame
+        self._world_jac = np.zeros((6, model.nv))  # the site Jacobian over every dof
         self._limits = np.asarray(TORQUE_LIMITS, dtype=float)
-        self._neg_limits = -self._limits
-        self.posture = np.asarray(HOME_Q, dtype=float).copy()
+        # (stiffness, damping, posture): the joint-space pull, one array for the law.
+        self._pull_gains = np.zeros(2 + n)
+        self._pull_gains[:2] = self.config.nullspace_stiffness, self.config.nullspace_damping
+        self.posture = self._pull_gains[2:]
+        self.posture[:] = HOME_Q
         self.target_pos = np.zeros(3)
         self._target_rot = np.eye(3)
         self._rot_stale = False  # _target_rot lags _target_quat (built on demand)
         self._target_quat = np.array([1.0, 0.0, 0.0, 0.0])
-        self._quat = np.zeros(4)
-        self._pos_err = np.zeros(3)
-        self._err_twist = np.zeros(12)  # pose error then twist, both in the TCP frame
         self._gains = np.zeros((6, 12))  # [K, -D]: the TCP wrench is one product
-        self._wrench = np.zeros(6)  # in the TCP frame
-        self._reg_eye = (1e-4 * np.eye(6)).reshape(36)
-        self._jjt = np.zeros((6, 6))
-        self._pull = np.zeros(model.nv)  # the posture pull, nonzero on the arm's dofs only
-        self._ns_rhs = np.zeros(6)
-        self._ns_sol = np.zeros(6)
-        self._tau = np.zeros(model.nv)
         self._bound_to: mujoco.MjData | None = None
         self.set_stiffness(STIFF)
         self.last_torque = np.zeros(n)
@@ -161,9 +154,8 @@ class CartesianImpedanceController:
         # Views into the MjData, made once: each attribute read builds a new array object.
         dofs, sid = self._dofs, self.site_id
         self._xpos, self._xmat = data.site_xpos[sid], data.site_xmat[sid]
-        self._rot = self._xmat.reshape(3, 3)
-        self._qpos, self._qvel_arm = data.qpos[dofs], data.qvel[dofs]
-        self._qvel, self._bias = data.qvel, data.qfrc_bias[dofs]
+        self._qpos, self._qvel = data.qpos[dofs], data.qvel[dofs]
+        self._bias = data.qfrc_bias[dofs]
         self._bound_to = data
 
     def compute(self, data: mujoco.MjData) -> np.ndarray:
@@ -173,56 +165,10 @@ class CartesianImpedanceController:
         """
         if data is not self._bound_to:
             self._bind(data)
-        jac, et = self._tcp_jacobian(data), self._err_twist
-        # Errors and twist in the TCP frame, where the per-axis gains act. mju_subQuat gives
-        # the rotation vector e with target = current * exp(e), i.e. e in the current frame.
-        mujoco.mju_sub3(self._pos_err, self.target_pos, self._xpos)
-        mujoco.mju_mulMatTVec3(et[0:3], self._xmat, self._pos_err)
-        mujoco.mju_mat2Quat(self._quat, self._xmat)
-        mujoco.mju_subQuat(et[3:6], self._target_quat, self._quat)
-        mujoco.mju_mulMatVec(et[6:12], jac, self._qvel)
-        w = self._wrench
-        mujoco.mju_mulMatVec(w, self._gains, et)  # K e - D v
-        pull = self._posture_pull()
-        self._subtract_pull_through_tcp(w, pull)
-        tau, out = self._tau[self._dofs], self.last_torque
-        mujoco.mju_mulMatTVec(self._tau, jac, w)
-        mujoco.mju_addTo(tau, pull[self._dofs])
-        mujoco.mju_addTo(tau, self._bias)
-        np.minimum(tau, self._limits, out=out)
-        np.maximum(out, self._neg_limits, out=out)
-        return out
-
-    def _tcp_jacobian(self, data: mujoco.MjData) -> np.ndarray:
-        """The site Jacobian (6, nv) with both halves in the TCP frame.
-
-        The damped pseudo-inverse below is the same in any frame: rotating J by an orthogonal
-        R gives R (J J^T + reg I) R^T, so the whole law can act in the frame of the gains.
-        """
-        world, jac = self._world_jac, self._jac
+        world = self._world_jac
         mujoco.mj_jacSite(self.model, data, world[:3], world[3:], self.site_id)
-        mujoco.mju_mulMatTMat(jac[:3], self._rot, world[:3])
-        mujoco.mju_mulMatTMat(jac[3:], self._rot, world[3:])
-        return jac
-
-    def _posture_pull(self) -> np.ndarray:
-        """k_n (q_0 - q) - d_n qdot on the arm's dofs, zero elsewhere."""
-        cfg, arm = self.config, self._pull[self._dofs]
-        mujoco.mju_sub(arm, self.posture, self._qpos)
-        mujoco.mju_scl(arm, arm, cfg.nullspace_stiffness)
-        mujoco.mju_addToScl(arm, self._qvel_arm, -cfg.nullspace_damping)
-        return self._pull
-
-    def _subtract_pull_through_tcp(self, w: np.ndarray, pull: np.ndarray) -> None:
-        """Null space of J^T (damped pseudo-inverse): the posture pull cannot move the TCP.
-
-        N v = v - J^T (J J^T + reg I)^-1 J v, so tau = J^T w + N pull
-        = J^T (w - (J J^T + reg I)^-1 J pull) + pull: this takes the solve from ``w``.
-        """
-        jac, jjt = self._jac, self._jjt
-        mujoco.mju_mulMatMatT(jjt, jac, jac)
-        mujoco.mju_addTo(jjt.reshape(36), self._reg_eye)
-        mujoco.mju_cholFactor(jjt, 0.0)
-        mujoco.mju_mulMatVec(self._ns_rhs, jac, pull)
-        mujoco.mju_cholSolve(self._ns_sol, jjt, self._ns_rhs)
-        mujoco.mju_subFrom(w, self._ns_sol)
+        return arm_torques(
+            world, self._first, self._xpos, self._xmat, self.target_pos, self._target_quat,
+            self._qpos, self._qvel, self._bias, self._gains, self._pull_gains,
+            NULL_SPACE_REGULARISATION, self._limits, self.last_torque,
+        )  # fmt: skip

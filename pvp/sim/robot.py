@@ -119,12 +119,12 @@ class SimRobot:
         """Advance ``n`` physics steps with the controller in the loop."""
         d, m = self.data, self.model
         ctrl, compute, grip = d.ctrl, self.controller.compute, self._gripper_actuator
-        max_step = self.gripper_speed * self.dt
         hooks = self._hooks
         for _ in range(n):
             ctrl[:7] = compute(d)
             delta = self.gripper_target - self._gripper_cmd
-            if delta:
+            if delta:  # the step's size is looked up only while the fingers move
+                max_step = self.gripper_speed * m.opt.timestep
                 self._gripper_cmd += min(max(delta, -max_step), max_step)
                 ctrl[grip] = self._gripper_cmd
             mujoco.mj_step(m, d)

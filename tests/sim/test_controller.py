@@ -6,6 +6,7 @@ import pytest
 
 from pvp.se3 import angle_between, make_pose, rotvec_to_matrix
 from pvp.sim.config import DEFAULT_PLATES, DishRackConfig, SceneConfig
+from pvp.sim import impedance_law
 from pvp.sim.controller import MINIMAL, STIFF, Stiffness
 from pvp.sim.robot import SimRobot
 from pvp.sim.scene import build_scene
@@ -149,3 +150,21 @@ def test_torques_follow_the_textbook_law_on_random_motions(robot):
             np.testing.assert_allclose(got, expected, rtol=1e-9, atol=1e-9)
             robot.step()
     robot.set_stiffness(STIFF)
+
+
+def test_the_compiled_rotation_error_matches_mujocos_over_every_branch():
+    # Rotations of every size, and about each axis near a half turn, take each branch of the
+    # matrix-to-quaternion conversion and the wrap of angles past pi.
+    rng = np.random.default_rng(9)
+    rotvecs = [rng.normal(0, s, 3) for s in (0.01, 0.5, 2.0, 3.0) for _ in range(25)]
+    rotvecs += [3.1 * np.eye(3)[i] for i in range(3)]
+    target = np.zeros(4)
+    for rotvec, target_rotvec in zip(rotvecs, rotvecs[::-1], strict=True):
+        xmat = rotvec_to_matrix(rotvec).reshape(9)
+        mujoco.mju_mat2Quat(target, rotvec_to_matrix(target_rotvec).reshape(9))
+        current, expected = np.zeros(4), np.zeros(3)
+        mujoco.mju_mat2Quat(current, xmat)
+        mujoco.mju_subQuat(expected, target, current)
+        got = np.zeros(6)
+        impedance_law._pose_error(np.zeros(3), xmat, np.zeros(3), target, got)
+        np.testing.assert_allclose(got[3:], expected, atol=1e-9)
