@@ -22,6 +22,14 @@ tilt is at most about ``atan(D / w)``; the regrasp turns by half that (part of t
 comes from the rim's curve, not the tilt, so the full angle would overshoot), at most
 ``max_rotation_step_deg`` at a time.
 
+Where both pads press on a face, the depths say more than where the patches lie: a face
+tilted against a pad by an angle ``a`` sinks into it deeper on one side, the depth growing by
+``tan(a)`` per metre across the patch. A plane fitted to each pad's depths gives the face's
+normal in the TCP frame, ``(nx, nz) / ny = (slope_right - slope_left) / 2`` (the pads face
+each other, so the slopes of one face pair have opposite signs), and the hand turns by the
+whole angle that brings the closing axis onto it. A rim's round edge, which a patch only a
+taxel or two wide touches, has no face to fit: there the patches' offset decides as above.
+
 Tilted far enough (25 degrees or more, as a normal estimated on a rim's round crown makes
 it), the second pad meets the face with its very edge, off the taxel grid, and reads
 nothing although its finger is stopped on the object. One pad reading a deep patch off
@@ -65,6 +73,10 @@ class TactileConfig:
         min_tilt_offset: Distance (m) between the two pads' patch centroids, along the pads,
             from which partial contact is read as a tilted grasp and corrected by a turn.
         max_rotation_step_deg: Largest turn of one regrasp (degrees).
+        min_face_span: Rows and columns a patch must span on both pads for its depths to
+            give the face's slope.
+        min_tilt_deg: A face sloping less than this against the pads is square to them (about
+            twice the slope one ``threshold`` step of depth makes across a 3-taxel patch).
     """
 
     threshold: float = 1e-4
@@ -78,6 +90,8 @@ class TactileConfig:
     min_object_width: float = 0.001
     min_tilt_offset: float = 0.008
     max_rotation_step_deg: float = 12.0
+    min_face_span: int = 3
+    min_tilt_deg: float = 3.0
 
     def __post_init__(self) -> None:
         for name in ("threshold", "pitch", "max_step", "no_contact_step"):
@@ -89,6 +103,11 @@ class TactileConfig:
             raise ConfigError(
                 "need min_tilt_offset > 0 and 0 <= max_rotation_step_deg <= 45, got "
                 f"{self.min_tilt_offset}, {self.max_rotation_step_deg}"
+            )
+        if self.min_face_span < 2 or not 0.0 <= self.min_tilt_deg <= 45.0:
+            raise ConfigError(
+                "need min_face_span >= 2 (a plane needs two taxels each way) and "
+                f"0 <= min_tilt_deg <= 45, got {self.min_face_span}, {self.min_tilt_deg}"
             )
         if self.min_active_taxels < 1 or not 1 <= self.min_rows <= self.ideal_rows:
             raise ConfigError(
@@ -227,6 +246,50 @@ def _patch_centroids(
     return (read.centroid, edge) if read is left else (edge, read.centroid)
 
 
+def face_slope(
+    image: np.ndarray, region: ContactRegion, pitch: float, min_span: int
+) -> tuple[float, float] | None:
+    """(d depth / dx, d depth / dz) of the plane through a patch's depths, in pad coordinates;
+    None when the patch spans fewer than ``min_span`` rows or columns (no face to fit)."""
+    rows, cols = np.nonzero(region.mask)
+    if len(np.unique(rows)) < min_span or len(np.unique(cols)) < min_span:
+        return None
+    n_rows, n_cols = region.mask.shape
+    x = (cols - (n_cols - 1) / 2) * pitch
+    z = ((n_rows - 1) / 2 - rows) * pitch
+    design = np.column_stack([np.ones(len(x)), x, z])
+    (_, dx, dz), *_ = np.linalg.lstsq(design, np.asarray(image)[rows, cols], rcond=None)
+    return float(dx), float(dz)
+
+
+def face_tilt(
+    images: tuple[np.ndarray, np.ndarray],
+    regions: tuple[ContactRegion, ContactRegion],
+    cfg: TactileConfig,
+) -> np.ndarray | None:
+    """The rotation vector (TCP frame) that turns the closing axis onto the normal of the face
+    both pads press on; None unless both patches are wide enough to fit a face to."""
+    pairs = zip(images, regions, strict=True)
+    slopes = [face_slope(im, r, cfg.pitch, cfg.min_face_span) for im, r in pairs]
+    if slopes[0] is None or slopes[1] is None:
+        return None
+    (left_dx, left_dz), (right_dx, right_dz) = slopes
+    nx, nz = (right_dx - left_dx) / 2, (right_dz - left_dz) / 2  # over ny
+    size = float(np.hypot(nx, nz))
+    if size == 0.0:
+        return np.zeros(3)
+    return np.array([nz, 0.0, -nx]) / size * np.arctan(size)
+
+
+def _face_turn(tilt: np.ndarray, cfg: TactileConfig) -> np.ndarray | None:
+    """The turn by a face's tilt (at most one step), or None when the face is square."""
+    angle = float(np.linalg.norm(tilt))
+    if angle < np.deg2rad(cfg.min_tilt_deg):
+        return None
+    step = min(angle, np.deg2rad(cfg.max_rotation_step_deg))
+    return se3.make_pose(np.zeros(3), se3.rotvec_to_matrix(tilt / angle * step))
+
+
 def _tilt_correction(
     left: ContactRegion, right: ContactRegion, opening: float | None, cfg: TactileConfig
 ) -> np.ndarray | None:
@@ -263,8 +326,9 @@ def assess_grasp(
             hand is empty (and pad-on-pad contact must not read as "full").
 
     Returns:
-        The assessment. For partial contact with the two patches at opposite ends of the pads
-        (a tilted grasp) the correction turns the hand about the TCP (module docstring);
+        The assessment. For partial contact on a face tilted against the pads (the slope of
+        both pads' depths; where no face fits, the patches at opposite ends of the pads) the
+        correction turns the hand about the TCP (module docstring);
         otherwise it moves the TCP along +z by the missing rows times the pitch (clamped to
         ``max_step``) and along x to re-centre the patch (clamped to ``max_lateral_step``).
     """
@@ -288,9 +352,13 @@ def assess_grasp(
     )
     if full:
         return GraspAssessment("full", True, counts, np.eye(4), regions)
-    turn = _tilt_correction(regions[0], regions[1], finger_width, cfg)
+    tilt = face_tilt((left, right), regions, cfg)
+    if tilt is not None:
+        turn = _face_turn(tilt, cfg)
+    else:
+        turn = _tilt_correction(regions[0], regions[1], finger_width, cfg)
     if turn is not None:
-        logger.info("tactile: patches at opposite ends %s, turning the hand", counts)
+        logger.info("tactile: tilted grasp %s, turning the hand", counts)
         return GraspAssessment("partial", False, counts, turn, regions)
     # Rows covered from the fingertip = far_row + 1; the worse pad decides.
     covered = min(r.far_row + 1 for r in touching)

@@ -54,11 +54,27 @@ def test_tr_turns_a_tilted_grasp_into_full_contact(tilt_deg: tuple[float, float,
     assert outcome.status == "full" and 1 <= outcome.regrasps <= 3
     turned = _misalignment_deg(robot)
     assert turned < 6.0
-    no_turn = CollectionConfig(ablation="ccg+tr", tactile=TactileConfig(min_tilt_offset=1.0))
+    no_turn = CollectionConfig(
+        ablation="ccg+tr", tactile=TactileConfig(min_tilt_offset=1.0, min_tilt_deg=45.0)
+    )
     robot, _, outcome = _grasp(no_turn, 0.018, tilt_deg)
     assert outcome.status == "partial" and outcome.regrasps == 3
     # Without the turn the closing axis stays further off the plate's normal.
     assert _misalignment_deg(robot) > turned + 1.0
+
+
+@pytest.mark.parametrize("tilt_deg", [(12.0, 0.0, 0.0), (10.0, 0.0, 10.0)])
+def test_the_pads_depth_slope_squares_a_tilted_grasp_in_fewer_regrasps(
+    tilt_deg: tuple[float, float, float],
+) -> None:
+    # The face both pads press on, read from their depths, turns the hand by its tilt; the
+    # patches' offset alone turns it by a capped guess, once more each time it reads partial.
+    face = CollectionConfig(ablation="ccg+tr", tactile=TactileConfig(min_tilt_offset=1.0))
+    robot, _, by_face = _grasp(face, 0.018, tilt_deg)
+    assert by_face.status == "full" and _misalignment_deg(robot) < 6.0
+    offset = CollectionConfig(ablation="ccg+tr", tactile=TactileConfig(min_tilt_deg=45.0))
+    _, _, by_offset = _grasp(offset, 0.018, tilt_deg)
+    assert 1 <= by_face.regrasps < by_offset.regrasps
 
 
 @pytest.mark.parametrize("depth", [0.0, SHALLOW])

@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from pvp import se3
 from pvp.errors import ConfigError
 from pvp.grasping.tactile import TactileConfig, assess_grasp, contact_region, tactile_to_image
 
@@ -76,22 +77,23 @@ def _rotvec(pose: np.ndarray) -> np.ndarray:
     return axis / (2.0 * np.sin(angle)) * angle
 
 
-def test_patches_at_opposite_ends_turn_the_hand_about_the_tcp() -> None:
+def test_where_no_face_fits_patches_at_opposite_ends_turn_the_hand_about_the_tcp() -> None:
     cfg = TactileConfig()
-    # A slab turned about TCP z: the left pad (+y) touches at +x, the right pad at -x.
-    left, right = _patch(slice(0, 6), slice(7, 10)), _patch(slice(0, 6), slice(0, 3))
+    # A slab turned about TCP z, touched with its edges (patches two taxels wide): the left
+    # pad (+y) touches at +x, the right pad at -x.
+    left, right = _patch(slice(0, 6), slice(8, 10)), _patch(slice(0, 6), slice(0, 2))
     yaw = assess_grasp(left, right, cfg, finger_width=0.018)
     assert yaw.status == "partial"
     np.testing.assert_allclose(yaw.correction[:3, 3], 0.0, atol=1e-12)  # about the TCP
     r = _rotvec(yaw.correction)
     assert r[2] > 0.0 and abs(r[0]) < 1e-9 and abs(r[1]) < 1e-9
-    # Half the tilt a 14 mm offset across an 18 mm opening means, within the step limit.
+    # Half the tilt a 16 mm offset across an 18 mm opening means, within the step limit.
     assert np.linalg.norm(r) == pytest.approx(
-        min(0.5 * np.arctan2(0.014, 0.018), np.deg2rad(cfg.max_rotation_step_deg))
+        min(0.5 * np.arctan2(0.016, 0.018), np.deg2rad(cfg.max_rotation_step_deg))
     )
     # Turned about TCP x: the left patch towards the palm (-z, high rows), the right one at
     # the fingertip; the turn about +x. Swapping the pads reverses every turn.
-    left, right = _patch(slice(6, 10)), _patch(slice(0, 4))
+    left, right = _patch(slice(8, 10)), _patch(slice(0, 2))
     pitch = _rotvec(assess_grasp(left, right, cfg, finger_width=0.018).correction)
     assert pitch[0] > 0.0 and abs(pitch[2]) < 1e-9
     back = _rotvec(assess_grasp(right, left, cfg, finger_width=0.018).correction)
@@ -100,6 +102,46 @@ def test_patches_at_opposite_ends_turn_the_hand_about_the_tcp() -> None:
     shallow = assess_grasp(_patch(slice(0, 2), slice(2, 8)), _patch(slice(0, 2)), cfg)
     np.testing.assert_allclose(shallow.correction[:3, :3], np.eye(3))
     assert shallow.correction[2, 3] > 0.0
+
+
+def _corner_of_a_face(normal: np.ndarray, side: int, taxels: int = 12) -> np.ndarray:
+    """Depths on one pad (side +1: left, at TCP +y; -1: right) of a face with unit ``normal``
+    (TCP frame), sunk just far enough for ``taxels`` taxels to read it: a partial patch."""
+    pitch, rows, cols = 0.002, 10, 10
+    z, x = np.meshgrid(((rows - 1) / 2 - np.arange(rows)) * pitch, (np.arange(cols) - 4.5) * pitch)
+    rise = -side * (normal[0] * x.T + normal[2] * z.T) / normal[1]
+    sink = TactileConfig().threshold - np.sort(rise, axis=None)[-taxels - 1]
+    return np.maximum(sink + rise, 0.0)
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_a_face_tilted_against_both_pads_turns_the_hand_onto_its_normal(seed: int) -> None:
+    rng = np.random.default_rng(seed)
+    # Tilted about an axis between TCP x and z, so each pad reads a corner of the face.
+    heading = rng.uniform(np.deg2rad(30.0), np.deg2rad(60.0)) + rng.integers(4) * np.pi / 2
+    angle = np.deg2rad(rng.uniform(4.0, 11.0))
+    tilt = np.array([np.cos(heading), 0.0, np.sin(heading)]) * angle
+    normal = se3.rotvec_to_matrix(tilt) @ np.array([0.0, 1.0, 0.0])
+    left, right = _corner_of_a_face(normal, 1), _corner_of_a_face(normal, -1)
+    result = assess_grasp(left, right, TactileConfig(), finger_width=0.016)
+    assert result.status == "partial"
+    np.testing.assert_allclose(_rotvec(result.correction), tilt, atol=1e-9)
+    np.testing.assert_allclose(result.correction[:3, 3], 0.0, atol=1e-12)
+
+
+def test_a_face_square_to_the_pads_reads_as_a_shallow_grasp_whatever_the_patches_offset() -> None:
+    # Flat depths at opposite ends of the pads: the face is square, only the patches are
+    # offset (a rim's curve), so the hand goes deeper instead of turning.
+    left, right = _patch(slice(0, 4), slice(6, 10)), _patch(slice(0, 4), slice(0, 4))
+    result = assess_grasp(left, right, TactileConfig(), finger_width=0.016)
+    assert result.status == "partial"
+    np.testing.assert_allclose(result.correction[:3, :3], np.eye(3))
+    assert result.correction[2, 3] > 0.0
+    # The same patches on a face sloping 6 degrees about the approach turn the hand.
+    slope = np.tan(np.deg2rad(6.0)) * (np.arange(10) - 4.5) * 0.002
+    left, right = left + slope * (left > 0), right - slope * (right > 0)
+    sloped = assess_grasp(left, right, finger_width=0.016)
+    assert np.degrees(np.linalg.norm(_rotvec(sloped.correction))) == pytest.approx(6.0, abs=0.01)
 
 
 def test_no_contact_pushes_deeper_and_empty_hand_does_not() -> None:

@@ -5,8 +5,8 @@ import numpy as np
 import pytest
 
 from pvp.se3 import angle_between, make_pose, rotvec_to_matrix
-from pvp.sim.config import DEFAULT_PLATES, DishRackConfig, SceneConfig
 from pvp.sim import impedance_law
+from pvp.sim.config import DEFAULT_PLATES, DishRackConfig, SceneConfig
 from pvp.sim.controller import MINIMAL, STIFF, Stiffness
 from pvp.sim.robot import SimRobot
 from pvp.sim.scene import build_scene
