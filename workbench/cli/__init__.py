@@ -116,6 +116,17 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         _report_interrupt(args)
         return 130
+    except BrokenPipeError:
+        return _reader_went_away()
+
+
+def _reader_went_away() -> int:
+    """A reader that stopped early (``| head``): nothing more to say, and no traceback."""
+    # Python flushes stdout again at exit, which would raise once more: point it at nothing.
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    os.dup2(devnull, sys.stdout.fileno())
+    os.close(devnull)
+    return 128 + signal.SIGPIPE
 
 
 def _report_interrupt(args: argparse.Namespace) -> None:
