@@ -31,6 +31,10 @@ from pvp.sim.tableware import (
     stand_rest_height,
 )
 
+# Two plates lying on each other touch at 500 or more primitive pairs, and noslip's dense
+# matrix grows with the square of the constraints: MuJoCo's default arena for this model
+# (15 MB) drops every constraint there, or overflows. The arena is touched only as used.
+ARENA_BYTES = 128 * 2**20
 SETTLE_SECONDS = 1.5  # objects are dropped into place and settle before the scene is used
 PLATE_LEAN_DEG = 9.0  # initial lean at most; the physics decides the final one
 START_TINE_GAP = 0.001  # m a plate starts clear of the tine it leans towards
@@ -210,6 +214,7 @@ def _configure(spec: mujoco.MjSpec, config: SceneConfig) -> None:
     opt.solver = mujoco.mjtSolver.mjSOL_NEWTON
     opt.iterations = config.physics.iterations
     opt.noslip_iterations = config.physics.noslip_iterations
+    spec.memory = ARENA_BYTES
     if config.physics.sleep:
         opt.enableflags |= int(mujoco.mjtEnableBit.mjENBL_SLEEP)
     vis = spec.visual

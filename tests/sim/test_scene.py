@@ -183,3 +183,25 @@ def test_a_sleeping_plate_moved_along_the_rack_stands_where_it_was_put() -> None
     moved = scene.object_pose("green_plate")[:3, 3] - before
     assert moved[1] == pytest.approx(0.04, abs=0.005)
     assert placement_status(scene, "green_plate").target == "slot_1"
+
+
+def test_two_plates_lying_on_each_other_keep_their_contacts():
+    # A plate dropped onto another one on the table (a rollout gone wrong) touches it at
+    # hundreds of primitive pairs; an arena too small for them drops every constraint, and
+    # the plates sink through each other and the table.
+    scene = build_scene()
+    m, d = scene.model, scene.data
+    lower, upper = list(scene.objects)[:2]
+    for k, name in enumerate((lower, upper)):
+        joint = m.body(name).jntadr[0]
+        adr, dof = m.jnt_qposadr[joint], m.jnt_dofadr[joint]
+        d.qpos[adr : adr + 7] = [0.45, 0.0, 0.05 + 0.012 * k, 1.0, 0.0, 0.0, 0.0]
+        d.qvel[dof : dof + 6] = 0.0
+    most = 0
+    for _ in range(500):
+        mujoco.mj_step(m, d)
+        most = max(most, d.nefc)
+    assert d.warning[mujoco.mjtWarning.mjWARN_CNSTRFULL].number == 0
+    assert most > 1000  # the case the arena is sized for
+    assert d.body(upper).xpos[2] > d.body(lower).xpos[2]
+    assert min(d.body(lower).xpos[2], d.body(upper).xpos[2]) > 0.0  # nothing fell through
