@@ -32,7 +32,9 @@ def arm_torques(
     """tau = J^T (K e - D v) + N pull + bias on the arm's dofs, clipped to ``limits``.
 
     Args:
-        world_jac: The TCP site's Jacobian (6, nv) in the world frame, MuJoCo's layout.
+        world_jac: The TCP site's Jacobian (6, nv) in the world frame, MuJoCo's layout. Only
+            the arm's columns are read: the TCP hangs from the arm's chain alone, so every
+            other column is zero.
         first: The arm's first dof; its ``len(qpos)`` dofs follow one another.
         xpos, xmat: The TCP's position (3,) and rotation (9,).
         target_pos, target_quat: The target pose; the quaternion is (w, x, y, z).
@@ -46,9 +48,9 @@ def arm_torques(
     jac = _in_tcp_frame(world_jac, first, len(qpos), xmat)
     err_twist = np.empty(12)
     _pose_error(xpos, xmat, target_pos, target_quat, err_twist)
-    err_twist[6:] = jac @ qvel[: len(qpos)]
+    err_twist[6:] = jac @ qvel
     wrench = gains @ err_twist
-    pull = pull_gains[0] * (pull_gains[2:] - qpos) - pull_gains[1] * qvel[: len(qpos)]
+    pull = pull_gains[0] * (pull_gains[2:] - qpos) - pull_gains[1] * qvel
     # N pull = pull - J^T (J J^T + reg I)^-1 J pull: the posture cannot move the TCP.
     jjt = jac @ jac.T
     for i in range(6):
