@@ -167,8 +167,14 @@ class CartesianImpedanceController:
             self._bind(data)
         world = self._world_jac
         mujoco.mj_jacSite(self.model, data, world[:3], world[3:], self.site_id)
-        return arm_torques(
-            world, self._first, self._xpos, self._xmat, self.target_pos, self._target_quat,
-            self._qpos, self._qvel, self._bias, self._gains, self._pull_gains,
-            NULL_SPACE_REGULARISATION, self._limits, self.last_torque,
-        )  # fmt: skip
+        try:
+            return arm_torques(
+                world, self._first, self._xpos, self._xmat, self.target_pos, self._target_quat,
+                self._qpos, self._qvel, self._bias, self._gains, self._pull_gains,
+                NULL_SPACE_REGULARISATION, self._limits, self.last_torque,
+            )  # fmt: skip
+        except SystemError as exc:
+            # A Ctrl-C that lands inside the compiled call comes back wrapped in a SystemError.
+            if isinstance(exc.__cause__, KeyboardInterrupt):
+                raise KeyboardInterrupt from None
+            raise
