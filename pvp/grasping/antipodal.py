@@ -452,7 +452,7 @@ class _Sampler:
         gx = np.floor((rel[:, 0] / cfg.pad_width + 0.5) * 4).astype(np.int64)
         gz = np.floor(((rel[:, 2] - tcp_z) / cfg.pad_length + 0.5) * 4).astype(np.int64)
         ok = (gx >= 0) & (gx < 4) & (gz >= 0) & (gz < 4)
-        return len(np.unique(gx[ok] * 4 + gz[ok])) / 16.0
+        return np.count_nonzero(np.bincount(gx[ok] * 4 + gz[ok], minlength=16)) / 16.0
 
     def _hits_hand(self, rel: np.ndarray, opening: float, tcp_z: float) -> bool:
         """Whether a point (hand-frame ``rel``, origin at the contacts) lies in a hand box."""
@@ -523,14 +523,25 @@ def _near_outline(
     height = -(points @ pref)  # larger = met earlier by an approaching hand
     basis = np.linalg.svd(np.eye(3) - np.outer(pref, pref))[0][:, :2]
     cell = np.floor((points @ basis) / (cfg.pad_width / 2)).astype(np.int64)
-    keys = np.stack([ids, cell[:, 0], cell[:, 1]], axis=1)
-    _, inverse = np.unique(keys, axis=0, return_inverse=True)
+    _, inverse = np.unique(_cell_keys(ids, cell), return_inverse=True)
     inverse = inverse.reshape(-1)
     top = np.full(inverse.max() + 1, -np.inf)
     np.maximum.at(top, inverse, height)
     slack = 0.02 + cfg.max_width * np.sin(np.deg2rad(cfg.max_approach_angle_deg))
     reach = cfg.grasp_depth[1] + cfg.pad_length / 2 + slack
     return seeds[(top[inverse] - height)[seeds] <= reach]
+
+
+def _cell_keys(ids: np.ndarray, cell: np.ndarray) -> np.ndarray:
+    """One int64 per (object id, cell column, cell row), equal exactly when all three are:
+    a 1-D key sorts far faster than ``np.unique(..., axis=0)`` over the triples."""
+    cols = [ids.astype(np.int64), cell[:, 0], cell[:, 1]]
+    key = np.zeros(len(ids), dtype=np.int64)
+    for col in cols:
+        low = col.min() if len(col) else 0
+        span = (col.max() - low + 1) if len(col) else 1
+        key = key * span + (col - low)
+    return key
 
 
 def sample_grasps(

@@ -199,11 +199,14 @@ def plan_grasp(
         raise NoGraspError(
             f"the scene camera does not see {query!r}; it holds: {describe_scene(objects)}"
         )
-    normals = estimate_normals(pts, camera_position(frame.cam_to_world), cfg.normal_neighbours)
     # Seeds on the selected objects only, as Contact-GraspNet proposes grasps in the local
     # regions of a segmentation: a hard-to-see object then gets the whole sampling budget.
     # Everything else (other objects, the rack, the table) still counts for collisions.
     seed_mask = np.isin(ids, list(sel_ids)) & movable[np.maximum(ids, 0)]
+    # Both contacts lie on the seed's object, so no other point's normal is ever read.
+    normals = estimate_normals(
+        pts, camera_position(frame.cam_to_world), cfg.normal_neighbours, where=seed_mask
+    )
     candidates = sample_grasps(pts, normals, rng, cfg.sampler, ids, seed_mask)
     pruned = prune_to_masks(
         candidates, frame.segmentation, intrinsics, frame.cam_to_world, sel_ids, cfg.min_hits

@@ -178,7 +178,12 @@ def camera_position(cam_to_world: np.ndarray) -> np.ndarray:
     return np.asarray(cam_to_world, dtype=np.float64)[:3, 3].copy()
 
 
-def estimate_normals(points: np.ndarray, viewpoint: np.ndarray | None, k: int = 16) -> np.ndarray:
+def estimate_normals(
+    points: np.ndarray,
+    viewpoint: np.ndarray | None,
+    k: int = 16,
+    where: np.ndarray | None = None,
+) -> np.ndarray:
     """Unit surface normals by PCA over each point's k nearest neighbours.
 
     The normal is the eigenvector of the neighbourhood covariance with the smallest
@@ -191,6 +196,8 @@ def estimate_normals(points: np.ndarray, viewpoint: np.ndarray | None, k: int = 
             orients them away from the cloud's centroid instead, which is outward for a
             complete cloud of a convex object (a fused or synthetic cloud, not one view).
         k: Neighbours per point, including the point itself (>= 3).
+        where: (N,) bool, the points that need a normal; the others get NaN. Neighbours are
+            still found among all points, so each normal is the one the whole cloud gives.
 
     Returns:
         (N, 3) unit normals; rows are NaN where fewer than 3 points exist in total.
@@ -199,19 +206,29 @@ def estimate_normals(points: np.ndarray, viewpoint: np.ndarray | None, k: int = 
     n = len(pts)
     if k < 3:
         raise ConfigError(f"k must be >= 3 to fit a plane, got {k}")
-    if n < 3:
-        return np.full((n, 3), np.nan)
-    k_eff = min(k, n)
-    _, idx = cKDTree(pts).query(pts, k=k_eff)
-    nbrs = pts[idx]  # (N, k, 3)
+    wanted = np.ones(n, dtype=bool) if where is None else np.asarray(where, dtype=bool)
+    if wanted.shape != (n,):
+        raise ConfigError(f"where must be ({n},) bool, got {wanted.shape}")
+    normals = np.full((n, 3), np.nan)
+    if n < 3 or not wanted.any():
+        return normals
+    centre = pts.mean(axis=0) if viewpoint is None else np.asarray(viewpoint, dtype=np.float64)
+    normals[wanted] = _pca_normals(pts, pts[wanted], min(k, n), centre, viewpoint is None)
+    return normals
+
+
+def _pca_normals(
+    cloud: np.ndarray, at: np.ndarray, k: int, centre: np.ndarray, outward: bool
+) -> np.ndarray:
+    """Normals at ``at`` from their k nearest neighbours in ``cloud``, facing ``centre``
+    (or facing away from it when ``outward``)."""
+    _, idx = cKDTree(cloud).query(at, k=k)
+    nbrs = cloud[idx]  # (M, k, 3)
     centred = nbrs - nbrs.mean(axis=1, keepdims=True)
-    cov = np.einsum("nki,nkj->nij", centred, centred)  # (N, 3, 3)
+    cov = np.einsum("nki,nkj->nij", centred, centred)  # (M, 3, 3)
     _, vecs = np.linalg.eigh(cov)  # eigenvalues ascending
     normals = vecs[:, :, 0]
-    if viewpoint is None:
-        to_view = pts - pts.mean(axis=0)
-    else:
-        to_view = np.asarray(viewpoint, dtype=np.float64) - pts
+    to_view = at - centre if outward else centre - at
     flip = np.einsum("ni,ni->n", normals, to_view) < 0.0
     normals[flip] *= -1.0
     return normals / np.linalg.norm(normals, axis=1, keepdims=True)

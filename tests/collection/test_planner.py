@@ -68,6 +68,24 @@ def test_grasps_are_seeded_on_the_selected_objects_only(frame_and_objects, monke
     assert seen == [{frame.object_names.index("red_plate")}]
 
 
+@pytest.mark.parametrize("query", ["red plate", "plates"])
+def test_normals_on_the_selected_objects_alone_plan_the_same_grasp(
+    frame_and_objects, monkeypatch, query
+) -> None:
+    frame, objects, _ = frame_and_objects
+    partial = plan_grasp(frame, objects, query, np.random.default_rng(3))
+
+    def everywhere(points, viewpoint, k, where=None):
+        return real(points, viewpoint, k)
+
+    real = planner.estimate_normals
+    monkeypatch.setattr(planner, "estimate_normals", everywhere)
+    full = plan_grasp(frame, objects, query, np.random.default_rng(3))
+    assert (partial.num_candidates, partial.num_pruned) == (full.num_candidates, full.num_pruned)
+    np.testing.assert_array_equal(partial.grasp, full.grasp)
+    assert partial.score == full.score
+
+
 def test_the_red_plate_seen_edge_on_by_the_stereo_camera_is_graspable() -> None:
     # The thinnest rim, nearly edge-on to the camera: flying pixels along it used to read as
     # obstacles in the hand's way, and seeds spread over every plate left it few candidates.

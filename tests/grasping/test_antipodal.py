@@ -298,3 +298,16 @@ def test_the_hand_check_leaves_grasps_beside_a_neighbour_of_the_same_height() ->
     cands = sample_grasps(pts, nrm, np.random.default_rng(6), planner, ids, ids == 0)
     assert len(cands) == planner.num_candidates
     np.testing.assert_allclose(cands.openings, cands.widths + planner.width_clearance)
+
+
+def test_outline_cell_keys_are_equal_exactly_when_id_and_cell_are() -> None:
+    rng = np.random.default_rng(7)
+    ids = rng.integers(-1, 5, 3000)
+    cell = rng.integers(-40, 40, (3000, 2))
+    keys = antipodal._cell_keys(ids, cell)
+    triples = np.stack([ids, cell[:, 0], cell[:, 1]], axis=1)
+    _, by_triple = np.unique(triples, axis=0, return_inverse=True)
+    _, by_key = np.unique(keys, return_inverse=True)
+    # The same partition of the points: each key group is one triple group and back.
+    pairs = np.unique(np.stack([by_triple.reshape(-1), by_key.reshape(-1)], axis=1), axis=0)
+    assert len(pairs) == len(np.unique(by_triple)) == len(np.unique(by_key))

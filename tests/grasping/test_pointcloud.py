@@ -112,3 +112,21 @@ def test_normals_without_viewpoint_point_outward_on_a_sphere() -> None:
     dirs /= np.linalg.norm(dirs, axis=1, keepdims=True)
     normals = estimate_normals(0.05 * dirs + np.array([1.0, 2.0, 0.5]), None, k=10)
     assert np.median(np.einsum("ni,ni->n", normals, dirs)) > 0.99
+
+
+@pytest.mark.parametrize("viewpoint", [np.array([0.0, 0.0, 2.0]), None])
+def test_normals_asked_for_some_points_are_the_whole_clouds_normals_there(viewpoint) -> None:
+    rng = np.random.default_rng(4)
+    # Two touching clusters, so the chosen points' neighbourhoods reach into the other one.
+    pts = np.concatenate([rng.normal(0.0, 0.02, (400, 3)), rng.normal(0.03, 0.02, (400, 3))])
+    where = rng.random(len(pts)) < 0.3
+    everywhere = estimate_normals(pts, viewpoint, k=12)
+    some = estimate_normals(pts, viewpoint, k=12, where=where)
+    np.testing.assert_array_equal(some[where], everywhere[where])
+    assert np.isnan(some[~where]).all()
+
+
+def test_normals_where_must_name_every_point() -> None:
+    pts = np.random.default_rng(5).normal(size=(20, 3))
+    with pytest.raises(ConfigError, match="where must be"):
+        estimate_normals(pts, None, where=np.ones(19, dtype=bool))
