@@ -134,6 +134,7 @@ def _timed(cfg: CollectionConfig, episodes: int, out: Path) -> float:
         ("grasp planning", plan.seconds),
     ):
         print(f"  {label:44s} {sec:7.1f} s  {100 * sec / wall:5.1f} %")
+    print(f"  grasp plans: {plan.calls}, {1e3 * plan.seconds / max(plan.calls, 1):.0f} ms each")
     us_step = 1e6 * step.seconds / max(step.calls, 1)
     us_loop = 1e6 * (step.seconds + ours) / max(step.calls, 1)
     print(

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from pvp.se3 import angle_between, make_pose, rotvec_to_matrix
-from pvp.sim import impedance_law
+from pvp.sim import controller, impedance_law
 from pvp.sim.config import DEFAULT_PLATES, DishRackConfig, SceneConfig
 from pvp.sim.controller import MINIMAL, STIFF, Stiffness
 from pvp.sim.robot import SimRobot
@@ -168,3 +168,26 @@ def test_the_compiled_rotation_error_matches_mujocos_over_every_branch():
         got = np.zeros(6)
         impedance_law._pose_error(np.zeros(3), xmat, np.zeros(3), target, got)
         np.testing.assert_allclose(got[3:], expected, atol=1e-9)
+
+
+def _raises_wrapped(cause: BaseException):
+    def law(*args):
+        raise SystemError(
+            "CPUDispatcher(arm_torques) returned a result with an exception set"
+        ) from cause
+
+    return law
+
+
+def test_a_ctrl_c_wrapped_by_the_compiled_call_reaches_the_caller_as_itself(robot, monkeypatch):
+    # The compiled law hands back a Ctrl-C that lands inside its call as a SystemError whose
+    # cause is the KeyboardInterrupt; every command's Ctrl-C handling waits for the latter.
+    monkeypatch.setattr(controller, "arm_torques", _raises_wrapped(KeyboardInterrupt()))
+    with pytest.raises(KeyboardInterrupt):
+        robot.controller.compute(robot.data)
+
+
+def test_other_errors_of_the_compiled_call_are_not_taken_for_a_ctrl_c(robot, monkeypatch):
+    monkeypatch.setattr(controller, "arm_torques", _raises_wrapped(ValueError("bad shape")))
+    with pytest.raises(SystemError):
+        robot.controller.compute(robot.data)
