@@ -28,6 +28,7 @@ import logging
 from collections.abc import Callable
 from dataclasses import dataclass
 
+import mujoco
 import numpy as np
 
 from pvp.collection.cycle import Collector
@@ -37,7 +38,7 @@ from pvp.dataset import DatasetWriter
 from pvp.errors import ConfigError
 from pvp.placement import check_placement
 from pvp.se3 import interpolate, pregrasp_of
-from pvp.sim.scene import Scene
+from pvp.sim.scene import Scene, physics_failure_reason
 from teleop.errors import TeachingStalled
 from teleop.session import Recording, TeachingSession
 from teleop.start import place_pose_now
@@ -423,7 +424,10 @@ class _TeachingRun:
         self.collector.stand_for(episode)
         self.collector.reset_scene()
         query = self.collector.query_for(episode, self.query)
-        start = pick_up(self.collector, query, self.collector.rng)
+        try:
+            start = pick_up(self.collector, query, self.collector.rng)
+        except mujoco.FatalError as exc:  # the next attempt's reset recovers the data
+            start = Unretrieved("", physics_failure_reason(exc))
         if isinstance(start, Unretrieved):
             # Not a demonstration: the start (PvP's pick-up) failed.
             self.setup_failures += 1
@@ -436,9 +440,13 @@ class _TeachingRun:
         """Record one demonstration from ``start``; keep it if it placed, else count it."""
         self.attempts += 1
         self.session.sync_to_arm()
-        rec = self.teacher.demonstrate(self.session, start)
         plate = start.object_name
-        result = check_placement(self.robot, plate)
+        try:
+            rec = self.teacher.demonstrate(self.session, start)
+            result = check_placement(self.robot, plate)
+        except mujoco.FatalError as exc:  # the next attempt's reset recovers the data
+            self._discard(physics_failure_reason(exc))
+            return
         if result.success:
             attrs = {
                 "plate": plate,
@@ -452,7 +460,11 @@ class _TeachingRun:
             self.streak = 0
             self.lengths.append(rec.num_steps)
         else:
-            log.info("attempt %d failed (%s); discarded", self.attempts, result.reason)
-            self.writer.add_intervention()
-            self.failed += 1
-            self._failed(f"placement: {result.reason}")
+            self._discard(result.reason)
+
+    def _discard(self, reason: str) -> None:
+        """A demonstration that did not place: not kept, counted as a person would redo it."""
+        log.info("attempt %d failed (%s); discarded", self.attempts, reason)
+        self.writer.add_intervention()
+        self.failed += 1
+        self._failed(f"placement: {reason}")

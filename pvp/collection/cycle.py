@@ -16,6 +16,7 @@ import logging
 import time
 from collections.abc import Iterator
 
+import mujoco
 import numpy as np
 
 from pvp.errors import ConfigError
@@ -25,7 +26,7 @@ from pvp.seeding import CollectionStreams, SeedTree
 from pvp.sim.arrangement import restand_plates
 from pvp.sim.controller import STIFF
 from pvp.sim.robot import SimRobot
-from pvp.sim.scene import Scene, build_scene
+from pvp.sim.scene import Scene, build_scene, physics_failure_reason
 from pvp.sim.sensors import SceneCamera, TactileSensor, WristCamera
 
 from .config import CollectionConfig
@@ -161,7 +162,13 @@ class Collector:
         self.cycles += 1
         self.stand_for(self.episodes)
         start = CycleResult("success", "", self.cycles, arrangement=self.arrangement)
-        result = self._attempt(start, self.query_for(self.episodes))
+        try:
+            result = self._attempt(start, self.query_for(self.episodes))
+        except mujoco.FatalError as exc:  # a person would re-stand the scene; so does the reset
+            reason = physics_failure_reason(exc)
+            logger.warning("cycle %d: %s", self.cycles, reason)
+            self.reset_scene()
+            result = dataclasses.replace(start, outcome="intervention", reason=reason)
         self.episodes += result.outcome == "success"
         self.misses_in_a_row = self.misses_in_a_row + 1 if result.outcome == "miss" else 0
         return dataclasses.replace(result, seconds=time.perf_counter() - t0)

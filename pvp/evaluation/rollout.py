@@ -12,10 +12,12 @@ test would have said.
 
 from __future__ import annotations
 
+import logging
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Literal
 
+import mujoco
 import numpy as np
 
 from pvp.actions import apply_action, gripper_closed
@@ -26,7 +28,10 @@ from pvp.policy.runner import PlacePolicy
 from pvp.sim.config import SceneConfig
 from pvp.sim.controller import STIFF
 from pvp.sim.robot import SimRobot
+from pvp.sim.scene import PHYSICS_FAILURE, physics_failure_reason
 from pvp.sim.sensors import WristCamera
+
+logger = logging.getLogger(__name__)
 
 Failure = Literal[
     "",
@@ -38,6 +43,7 @@ Failure = Literal[
     "dropped",
     "early release",
     "timeout",
+    "physics failure",
 ]
 FAILURES: tuple[str, ...] = (
     "wrong angle",
@@ -48,6 +54,7 @@ FAILURES: tuple[str, ...] = (
     "dropped",
     "early release",
     "timeout",
+    PHYSICS_FAILURE,
 )
 DROP_STEPS = 2  # policy steps without finger contact, gripper closed, that count as a drop
 
@@ -213,26 +220,37 @@ def run_rollout(
     restore(robot, start)
     policy.reset(start.seed)
     run = _Run()
-    _act(robot, wrist, policy, start, cfg, on_frame, run)
-    base = dict(
+    try:
+        _act(robot, wrist, policy, start, cfg, on_frame, run)
+        return _judged(robot, start, run)
+    except mujoco.FatalError as exc:  # the next restore() recovers the data
+        reason = physics_failure_reason(exc)
+        logger.warning("rollout from start %d: %s", start.index, reason)
+        return _record(start, run, "", failure=PHYSICS_FAILURE, reason=reason)
+
+
+def _record(start: EvalStart, run: _Run, target: str, failure: str, reason: str) -> RolloutRecord:
+    return RolloutRecord(
         index=start.index,
         seed=start.seed,
         object_name=start.object_name,
         home=start.home,
+        success=not failure,
+        target=target,
+        own_target=bool(target) and target == start.home,
         steps=run.steps,
         release_step=run.release_step,
+        failure=failure,
+        reason=reason,
     )
+
+
+def _judged(robot: SimRobot, start: EvalStart, run: _Run) -> RolloutRecord:
+    """The record of a rollout that ran to its end: where the object is, and whether that
+    counts as placed."""
     if run.ended:
-        now = placement_status(robot.scene, start.object_name)
-        where = now.target or ""
-        return RolloutRecord(
-            **base,
-            success=False,
-            target=where,
-            own_target=where == start.home,
-            failure=run.ended,
-            reason=run.ended,
-        )
+        where = placement_status(robot.scene, start.object_name).target or ""
+        return _record(start, run, where, failure=run.ended, reason=run.ended)
     result = check_placement(robot, start.object_name)
     target = result.target or ""
     if result.success and target in start.taken:
@@ -241,11 +259,4 @@ def run_rollout(
         failure, reason = "", ""
     else:
         failure, reason = _failure_of(result.reason), result.reason
-    return RolloutRecord(
-        **base,
-        success=not failure,
-        target=target if result.success else "",
-        own_target=result.success and target == start.home,
-        failure=failure,
-        reason=reason,
-    )
+    return _record(start, run, target if result.success else "", failure, reason)

@@ -35,6 +35,7 @@ from pvp.sim.tableware import (
 # matrix grows with the square of the constraints: MuJoCo's default arena for this model
 # (15 MB) drops every constraint there, or overflows. The arena is touched only as used.
 ARENA_BYTES = 128 * 2**20
+PHYSICS_FAILURE = "physics failure"  # what a run calls an episode MuJoCo could not step
 SETTLE_SECONDS = 1.5  # objects are dropped into place and settle before the scene is used
 PLATE_LEAN_DEG = 9.0  # initial lean at most; the physics decides the final one
 START_TINE_GAP = 0.001  # m a plate starts clear of the tine it leans towards
@@ -300,6 +301,13 @@ def _on_stand(plate, stand: StandGeometry) -> tuple[np.ndarray, np.ndarray]:
     up = np.array([0.0, -np.sin(lean), np.cos(lean)])
     pos = np.asarray(stand.groove) + stand_rest_height(plate, stand) * up
     return pos + [0.0, 0.0, PLATE_DROP], _lean_quat(np.rad2deg(lean))
+
+
+def physics_failure_reason(exc: mujoco.FatalError) -> str:
+    """One line for an episode that ended because MuJoCo could not step it (a pile of
+    objects beyond the arena, say). :meth:`Scene.set_state` recovers the data from it."""
+    first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+    return f"{PHYSICS_FAILURE}: {first}"
 
 
 def build_scene(config: SceneConfig | None = None) -> Scene:

@@ -10,9 +10,11 @@ import time
 from pathlib import Path
 
 import h5py
+import mujoco
 import numpy as np
 import pytest
 
+from pvp.collection import cycle
 from pvp.collection.config import CollectionConfig
 from pvp.collection.cycle import Collector
 from pvp.collection.place import PLACE_STIFFNESS, execute_actions
@@ -181,3 +183,24 @@ def test_intervention_resets_the_scene() -> None:
         c.scene.data.qpos[c.scene.finger_qpos_adr] = 0.0
         c.reset_scene()
         np.testing.assert_allclose(c.scene.get_state(), c.scene.initial_state)
+
+
+def test_a_cycle_the_physics_cannot_step_is_an_intervention_and_the_run_goes_on(
+    monkeypatch,
+) -> None:
+    calls = []
+
+    def overflows_once(*args, **kwargs):
+        calls.append(1)
+        if len(calls) == 1:
+            raise mujoco.FatalError("mj_stackAlloc: out of memory, stack overflow\n ncon = 443")
+        return real(*args, **kwargs)
+
+    real = cycle.execute_actions
+    monkeypatch.setattr(cycle, "execute_actions", overflows_once)
+    with Collector(CollectionConfig(seed=0)) as c:
+        failed = c.run_cycle()
+        assert failed.outcome == "intervention" and c.episodes == 0
+        assert failed.reason == "physics failure: mj_stackAlloc: out of memory, stack overflow"
+        np.testing.assert_array_equal(c.scene.get_state(), c.start_state)  # re-stood
+        assert c.run_cycle().outcome == "success" and c.episodes == 1

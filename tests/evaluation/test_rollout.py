@@ -4,12 +4,14 @@ from __future__ import annotations
 
 import dataclasses
 
+import mujoco
 import numpy as np
 import pytest
 
 from pvp.collection.config import CollectionConfig
 from pvp.collection.run import collect
 from pvp.dataset import Episode, open_dataset
+from pvp.evaluation import rollout
 from pvp.evaluation.rollout import EvalStart, RolloutConfig, run_rollout
 from pvp.placement import placement_status
 from pvp.se3 import pose_from_pos_quat
@@ -108,3 +110,27 @@ def test_a_plate_put_where_another_stands_is_not_placed(demo, world):
     crowded = dataclasses.replace(start, taken=(*start.taken, start.home))
     record = run_rollout(robot, wrist, ReplayPolicy(demo.actions), crowded)
     assert not record.success and record.failure == "slot taken"
+
+
+def test_a_rollout_the_physics_cannot_step_fails_and_the_next_starts_afresh(
+    demo, world, monkeypatch
+):
+    robot, wrist = world
+    calls = []
+
+    def overflows_on_the_third(robot, action, dt):
+        calls.append(1)
+        if len(calls) == 3:
+            raise mujoco.FatalError("mj_stackAlloc: out of memory, stack overflow\n nefc = 1331")
+        real(robot, action, dt)
+
+    real = rollout.apply_action
+    monkeypatch.setattr(rollout, "apply_action", overflows_on_the_third)
+    start = start_of(demo, world)
+    failed = run_rollout(robot, wrist, ReplayPolicy(demo.actions), start)
+    assert not failed.success and failed.failure == "physics failure"
+    assert failed.reason == "physics failure: mj_stackAlloc: out of memory, stack overflow"
+    assert failed.steps == 2 and failed.target == ""
+    record = run_rollout(robot, wrist, ReplayPolicy(demo.actions), start)
+    assert record.success, record.reason
+    assert record.steps == demo.num_samples

@@ -6,10 +6,11 @@ import pytest
 
 from pvp.errors import ConfigError, UnknownObjectError
 from pvp.placement import placement_status
+from pvp.sim import scene as scene_module
 from pvp.sim.arrangement import shift_plates
 from pvp.sim.config import DEFAULT_PLATES, DishRackConfig, PhysicsConfig, PlateSpec, SceneConfig
 from pvp.sim.robot import SimRobot
-from pvp.sim.scene import build_scene
+from pvp.sim.scene import build_scene, physics_failure_reason
 from pvp.sim.tableware import PLATE_BAND_WIDTH
 from tests.awake import awake_data
 
@@ -205,3 +206,32 @@ def test_two_plates_lying_on_each_other_keep_their_contacts():
     assert most > 1000  # the case the arena is sized for
     assert d.body(upper).xpos[2] > d.body(lower).xpos[2]
     assert min(d.body(lower).xpos[2], d.body(upper).xpos[2]) > 0.0  # nothing fell through
+
+
+def _pile_two_plates(scene) -> None:
+    m, d = scene.model, scene.data
+    for k, name in enumerate(list(scene.objects)[:2]):
+        joint = m.body(name).jntadr[0]
+        adr, dof = m.jnt_qposadr[joint], m.jnt_dofadr[joint]
+        d.qpos[adr : adr + 7] = [0.45, 0.0, 0.05 + 0.012 * k, 1.0, 0.0, 0.0, 0.0]
+        d.qvel[dof : dof + 6] = 0.0
+
+
+def test_a_scene_that_overflowed_its_arena_steps_on_as_new_after_a_reset(monkeypatch):
+    # 21 MB holds two piled plates' constraints but not the solver's stack beside them, so
+    # MuJoCo stops with a FatalError and leaves its stack marked: the data is broken until
+    # a reset (mj_resetData) clears it.
+    monkeypatch.setattr(scene_module, "ARENA_BYTES", 21 * 2**20)
+    scene, fresh = build_scene(), build_scene()
+    _pile_two_plates(scene)
+    with pytest.raises(mujoco.FatalError, match="stack"):
+        for _ in range(200):
+            mujoco.mj_step(scene.model, scene.data)
+    assert scene.data.pstack > 0
+    reason = physics_failure_reason(mujoco.FatalError("mj_stackAlloc: out of memory\n nefc = 9"))
+    assert reason == "physics failure: mj_stackAlloc: out of memory"
+    scene.reset()
+    for s in (scene, fresh):
+        for _ in range(300):
+            mujoco.mj_step(s.model, s.data)
+    np.testing.assert_array_equal(scene.data.qpos, fresh.data.qpos)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 
+import mujoco
 import numpy as np
 import pytest
 
@@ -70,3 +71,23 @@ def test_failed_placements_in_a_row_stop_the_teacher_with_its_demos_kept(
         collect_simulated(collector, writer, 3, teacher, max_failed_in_a_row=2)
     assert "placement: " in str(info.value) and f"{path} keeps 0 demos" in str(info.value)
     assert open_dataset(path).interventions == 2
+
+
+def test_a_demonstration_the_physics_cannot_step_is_discarded_and_teaching_goes_on(
+    collector, tmp_path, monkeypatch
+) -> None:
+    calls = []
+
+    def overflows_once(self, session, start):
+        calls.append(1)
+        if len(calls) == 1:
+            raise mujoco.FatalError("mj_stackAlloc: out of memory, stack overflow")
+        return real(self, session, start)
+
+    real = SimulatedTeacher.demonstrate
+    monkeypatch.setattr(SimulatedTeacher, "demonstrate", overflows_once)
+    path = tmp_path / "kin.hdf5"
+    writer = DatasetWriter(path, DatasetMeta("kinesthetic", "simulated", "dishrack", False, 3, {}))
+    stats = collect_simulated(collector, writer, 1, SeedTree(3).teaching().teacher)
+    assert stats.saved == 1 and stats.failed >= 1 and len(calls) == stats.saved + stats.failed
+    assert open_dataset(path).interventions == stats.failed
