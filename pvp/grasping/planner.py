@@ -73,8 +73,8 @@ class PlannerConfig:
         min_hits: Projected points (of the two contacts and the TCP) that must land on a
             selected mask for a candidate to survive pruning.
         max_balance_offset: Largest distance (m), along the grasp's x axis, between the
-            grasp and the object's centre of seen points; K counts the candidates that pass
-            both this and the mask test.
+            grasp and the middle of the object's seen extent along that axis; K counts the
+            candidates that pass both this and the mask test.
         discontinuity_jump: Pixels whose 3 x 3 neighbourhood spans more depth than this (m)
             are dropped before planning (flying pixels at edges). Well above what the
             sensor's noise spans on one surface (a few mm at the rack) and below the
@@ -144,18 +144,26 @@ def dishrack_planner(rack: DishRackConfig) -> PlannerConfig:
 
 
 def _balanced(candidates, points: np.ndarray, ids: np.ndarray, max_offset: float):
-    """Keep grasps whose approach line passes near the object's centre (of its seen points).
+    """Keep grasps whose approach line passes near the middle of the object along the grasp.
 
     A plate held far from above its centre of mass hangs with a moment about the closing
     axis that only the pads' friction resists, so it swings in the hand during retrieval and
-    the reversed trajectory no longer puts it back. When no candidate is balanced, keep all.
+    the reversed trajectory no longer puts it back. The middle is that of the object's seen
+    extent along each grasp's x axis, not the mean of its seen points: the rack and the
+    plates in front hide a plate's lower part unevenly, which pulls the mean towards the side
+    the camera sees best, while the widest chord, at the centre's height, still shows both
+    edges. When no candidate is balanced, keep all.
     """
     if len(candidates) == 0:
         return candidates
-    centroids = {int(i): points[ids == i].mean(axis=0) for i in np.unique(candidates.object_ids)}
-    centre = np.array([centroids[int(i)] for i in candidates.object_ids])  # (K, 3)
     along_x = candidates.poses[:, :3, 0]  # the grasp x axis: along the rim
-    offset = np.abs(np.einsum("kj,kj->k", centre - candidates.poses[:, :3, 3], along_x))
+    tcp = np.einsum("kj,kj->k", candidates.poses[:, :3, 3], along_x)
+    offset = np.empty(len(candidates))
+    for object_id in np.unique(candidates.object_ids):
+        rows = candidates.object_ids == object_id
+        spans = along_x[rows] @ points[ids == object_id].T  # (k, n): each point along each x
+        middle = 0.5 * (spans.min(axis=1) + spans.max(axis=1))
+        offset[rows] = np.abs(middle - tcp[rows])
     keep = offset <= max_offset
     return candidates.subset(keep) if keep.any() else candidates
 

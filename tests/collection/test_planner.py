@@ -9,7 +9,7 @@ import pytest
 
 from pvp.errors import UnknownObjectError
 from pvp.grasping import planner
-from pvp.grasping.antipodal import NoGraspError
+from pvp.grasping.antipodal import GraspCandidates, NoGraspError
 from pvp.grasping.planner import plan_grasp
 from pvp.grasping.pointcloud import (
     CameraIntrinsics,
@@ -177,3 +177,43 @@ def test_invalid_depth_is_missing_never_a_point_at_the_camera(frame_and_objects,
     )
     centre = scene.object_pose("green_plate")[:3, 3]
     assert np.linalg.norm(plan.grasp[:3, 3] - centre) < 0.11 + 0.02
+
+
+def _candidates_at(xs: list[float]):
+    """Grasps from above on the x-z plane's top rim, their TCPs at the given x, x axis +x."""
+    poses = np.repeat(np.eye(4)[None], len(xs), axis=0)
+    poses[:, 0, 3] = xs
+    poses[:, 2, 3] = 0.13
+    n = len(xs)
+    return GraspCandidates(
+        poses, np.full(n, 0.01), np.ones(n), np.zeros((n, 2, 3)), np.zeros(n, dtype=np.int64),
+        np.full(n, 0.036),
+    )  # fmt: skip
+
+
+def test_balance_is_judged_from_the_seen_extent_not_the_mean_of_a_partly_hidden_plate() -> None:
+    # A 0.28 m plate in the x-z plane with its lower -x quarter hidden (by the rack, say):
+    # the seen points' mean lies 20 mm towards +x of the centre, their extent does not.
+    r = np.sqrt(np.linspace(0.0, 1.0, 60))[:, None] * 0.14
+    phi = np.linspace(0.0, 2 * np.pi, 120, endpoint=False)[None, :]
+    x, z = (r * np.cos(phi)).ravel(), (r * np.sin(phi)).ravel()
+    seen = ~((x < 0) & (z < 0))
+    points = np.column_stack([x[seen], np.zeros(seen.sum()), z[seen]])
+    assert points[:, 0].mean() > 0.015
+    ids = np.zeros(len(points), dtype=np.int64)
+    kept = planner._balanced(_candidates_at([0.0, 0.045, -0.02]), points, ids, 0.03)
+    np.testing.assert_allclose(kept.poses[:, 0, 3], [0.0, -0.02])
+
+
+def test_planned_grasps_pass_near_each_plates_true_centre_along_the_rim(
+    frame_and_objects,
+) -> None:
+    frame, objects, scene = frame_and_objects
+    limit = planner.PlannerConfig().max_balance_offset
+    for name in ("green_plate", "blue_plate", "red_plate", "wheat_straw_plate"):
+        centre = scene.object_pose(name)[:3, 3]
+        for seed in range(4):
+            plan = plan_grasp(frame, objects, name, np.random.default_rng(seed))
+            along_rim = plan.grasp[:3, 0]
+            offset = abs(float(along_rim @ (centre - plan.grasp[:3, 3])))
+            assert offset <= limit + 0.008, (name, seed, offset)  # the extent's few mm of error
