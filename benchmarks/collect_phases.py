@@ -2,12 +2,12 @@
 
 Collects ``--episodes`` episodes on one worker in this process and splits each cycle into its
 phases: back to the scan pose, grasp planning, the grasp (approach, close, TR), the retrieval,
-the executed place, the placement test, and the rest (resets, re-standing). For each phase it
-prints simulated and wall seconds per cycle, wall time per physics step, and, sampled at
-100 Hz of sim time, the contacts, constraint rows, Newton iterations and kinematic trees awake
-(the arm is one tree, each plate another). Wall time counts all a phase does, not only its
-steps: the place also renders the wrist camera's frames. A phase whose steps are dear is one
-where bodies are in contact; where only the arm moves, the sleeping plates cost nothing.
+the executed place, the placement test, and the rest (resets, re-standing, writing). For each
+phase it prints simulated and wall seconds per cycle, wall time per physics step, and, sampled
+at 100 Hz of sim time, the contacts, constraint rows, Newton iterations and kinematic trees
+awake (the arm is one tree, each plate another). Wall time counts all a phase does, not only
+its steps: the place also renders the wrist camera's frames. A phase whose steps are dear is
+one where bodies are in contact; where only the arm moves, the sleeping plates cost nothing.
 
     python benchmarks/collect_phases.py --episodes 16
 """
@@ -44,7 +44,7 @@ SAMPLE_HZ = 100.0
 
 
 class PhaseClock:
-    """Charges sim time, wall time and physics steps to the phase running now."""
+    """Charges sim time and wall time to the phase running now, and samples its contacts."""
 
     def __init__(self) -> None:
         self.phase = OTHER
@@ -69,7 +69,7 @@ class PhaseClock:
         setattr(module, name, timed)
 
     def attach(self, collector) -> None:
-        """Watch the collector's simulation: its clock, step count and contact state."""
+        """Watch the collector's simulation: its clock and, at ``SAMPLE_HZ``, its contacts."""
         self.data = collector.robot.data
         self.timestep = collector.robot.dt
         self._sim0, self._wall0 = self.data.time, time.perf_counter()
