@@ -9,7 +9,14 @@ awake (the arm is one tree, each plate another). Wall time counts all a phase do
 its steps: the place also renders the wrist camera's frames. A phase whose steps are dear is
 one where bodies are in contact; where only the arm moves, the sleeping plates cost nothing.
 
-    python benchmarks/collect_phases.py --episodes 16
+With ``--stages`` it also splits the step of the phases that carry a plate (the retrieval and
+the executed place) into MuJoCo's stages: at each sample it copies the simulation and times,
+on the copy, a whole step, the position stage (kinematics, collision, the inertia matrix and
+the constraint rows with their projection), the collision alone, and the forward dynamics
+with and without the no-slip solver. Timing the copies slows the run, so the wall columns
+then read high.
+
+    python benchmarks/collect_phases.py --episodes 16 [--stages]
 """
 
 from __future__ import annotations
@@ -41,12 +48,69 @@ PHASES = (
 )
 OTHER = "the rest (resets, writing)"
 SAMPLE_HZ = 100.0
+HELD_PHASES = ("retrieve", "execute_actions")
+STAGES = (
+    "kinematics",
+    "collision",
+    "inertia and constraint rows",
+    "the solver and the rest",
+    "no-slip",
+    "whole step",
+)
+
+
+class StageTimer:
+    """Times a physics step's stages on a copy of the simulation, so the run is undisturbed."""
+
+    def __init__(self, model: mujoco.MjModel, reps: int = 3) -> None:
+        self.model, self.reps = model, reps
+        self.scratch = mujoco.MjData(model)
+        self.seconds: defaultdict[str, Counter[str]] = defaultdict(Counter)
+        self.timed: Counter[str] = Counter()
+
+    def sample(self, phase: str, data: mujoco.MjData) -> None:
+        """Time each stage ``reps`` times from ``data``'s state and charge it to ``phase``."""
+        for _ in range(self.reps):
+            for stage, seconds in self._time_once(data).items():
+                self.seconds[phase][stage] += seconds
+        self.timed[phase] += self.reps
+
+    def _timed(self, data: mujoco.MjData, *calls) -> float:
+        mujoco.mj_copyData(self.scratch, self.model, data)
+        t0 = time.perf_counter()
+        for call in calls:
+            call(self.model, self.scratch)
+        return time.perf_counter() - t0
+
+    def _time_once(self, data: mujoco.MjData) -> dict[str, float]:
+        step = self._timed(data, mujoco.mj_step)
+        position = self._timed(data, mujoco.mj_fwdPosition)
+        kinematics = self._timed(data, mujoco.mj_kinematics, mujoco.mj_comPos)
+        with_collision = self._timed(
+            data, mujoco.mj_kinematics, mujoco.mj_comPos, mujoco.mj_collision
+        )
+        forward = self._timed(data, mujoco.mj_forward)
+        noslip, self.model.opt.noslip_iterations = self.model.opt.noslip_iterations, 0
+        try:
+            without_noslip = self._timed(data, mujoco.mj_forward)
+        finally:
+            self.model.opt.noslip_iterations = noslip
+        return {
+            "kinematics": kinematics,
+            "collision": with_collision - kinematics,
+            "inertia and constraint rows": position - with_collision,
+            "the solver and the rest": step - position - (forward - without_noslip),
+            "no-slip": forward - without_noslip,
+            "whole step": step,
+        }
 
 
 class PhaseClock:
     """Charges sim time and wall time to the phase running now, and samples its contacts."""
 
-    def __init__(self) -> None:
+    def __init__(self, stages: bool = False) -> None:
+        self.time_stages = stages
+        self.stages: StageTimer | None = None
         self.phase = OTHER
         self.sim: Counter[str] = Counter()
         self.wall: Counter[str] = Counter()
@@ -72,6 +136,8 @@ class PhaseClock:
         """Watch the collector's simulation: its clock and, at ``SAMPLE_HZ``, its contacts."""
         self.data = collector.robot.data
         self.timestep = collector.robot.dt
+        if self.time_stages:
+            self.stages = StageTimer(collector.robot.model)
         self._sim0, self._wall0 = self.data.time, time.perf_counter()
         collector.robot.add_periodic(SAMPLE_HZ, self._sample)
 
@@ -95,6 +161,8 @@ class PhaseClock:
         s["rows"] += d.nefc
         s["iterations"] += int(d.solver_niter[0])
         s["awake"] += int(d.ntree_awake)
+        if self.stages is not None and self.phase in HELD_PHASES:
+            self.stages.sample(self.phase, d)
 
 
 def report(clock: PhaseClock, cycles: int, wall: float) -> None:
@@ -120,13 +188,30 @@ def report(clock: PhaseClock, cycles: int, wall: float) -> None:
         )
 
 
+def report_stages(stages: StageTimer) -> None:
+    """Print the held phases' step split into MuJoCo's stages as a Markdown table."""
+    print("| phase | " + " | ".join(f"{stage}, us" for stage in STAGES) + " |")
+    print("|---" * (len(STAGES) + 1) + "|")
+    for phase in HELD_PHASES:
+        n = stages.timed[phase]
+        if not n:
+            continue
+        spent = stages.seconds[phase]
+        cells = " | ".join(
+            f"{1e6 * spent[stage] / n:.0f} ({100 * spent[stage] / spent['whole step']:.0f} %)"
+            for stage in STAGES
+        )
+        print(f"| {phase} | {cells} |")
+
+
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--episodes", type=int, default=16)
     p.add_argument("--ablation", default="ccg+tr")
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--stages", action="store_true", help="split the held phases' steps")
     args = p.parse_args()
-    clock = PhaseClock()
+    clock = PhaseClock(stages=args.stages)
     for module, name in PHASES:
         clock.wrap(module, name)
     cfg = CollectionConfig(ablation=args.ablation, seed=args.seed)
@@ -136,6 +221,9 @@ def main() -> None:
         clock.finish()
         wall = time.perf_counter() - t0
     report(clock, stats.cycles, wall)
+    if clock.stages is not None:
+        print()
+        report_stages(clock.stages)
 
 
 if __name__ == "__main__":
