@@ -9,12 +9,12 @@ awake (the arm is one tree, each plate another). Wall time counts all a phase do
 its steps: the place also renders the wrist camera's frames. A phase whose steps are dear is
 one where bodies are in contact; where only the arm moves, the sleeping plates cost nothing.
 
-With ``--stages`` it also splits the step of the phases that carry a plate (the retrieval and
-the executed place) into MuJoCo's stages: at each sample it copies the simulation and times,
-on the copy, a whole step, the position stage (kinematics, collision, the inertia matrix and
+With ``--stages`` it also splits each phase's physics step into MuJoCo's stages: at each
+sample it copies the simulation and times, on the copy (three times, keeping the fastest),
+a whole step, the position stage (kinematics, collision, the inertia matrix and
 the constraint rows with their projection), the collision alone, and the forward dynamics
 with and without the no-slip solver. Timing the copies slows the run, so the wall columns
-then read high.
+then read high. From the whole step's cost it prints what the steps alone take of a cycle.
 
     python benchmarks/collect_phases.py --episodes 16 [--stages]
 """
@@ -48,7 +48,6 @@ PHASES = (
 )
 OTHER = "the rest (resets, writing)"
 SAMPLE_HZ = 100.0
-HELD_PHASES = ("retrieve", "execute_actions")
 STAGES = (
     "kinematics",
     "collision",
@@ -69,11 +68,12 @@ class StageTimer:
         self.timed: Counter[str] = Counter()
 
     def sample(self, phase: str, data: mujoco.MjData) -> None:
-        """Time each stage ``reps`` times from ``data``'s state and charge it to ``phase``."""
-        for _ in range(self.reps):
-            for stage, seconds in self._time_once(data).items():
-                self.seconds[phase][stage] += seconds
-        self.timed[phase] += self.reps
+        """Time each call ``reps`` times from ``data``'s state, keep each one's fastest (the
+        others were interrupted) and charge the stages to ``phase``."""
+        fastest = {key: min(runs) for key, runs in self._time_calls(data).items()}
+        for stage, seconds in _stages(fastest).items():
+            self.seconds[phase][stage] += seconds
+        self.timed[phase] += 1
 
     def _timed(self, data: mujoco.MjData, *calls) -> float:
         mujoco.mj_copyData(self.scratch, self.model, data)
@@ -82,27 +82,34 @@ class StageTimer:
             call(self.model, self.scratch)
         return time.perf_counter() - t0
 
-    def _time_once(self, data: mujoco.MjData) -> dict[str, float]:
-        step = self._timed(data, mujoco.mj_step)
-        position = self._timed(data, mujoco.mj_fwdPosition)
-        kinematics = self._timed(data, mujoco.mj_kinematics, mujoco.mj_comPos)
-        with_collision = self._timed(
-            data, mujoco.mj_kinematics, mujoco.mj_comPos, mujoco.mj_collision
-        )
-        forward = self._timed(data, mujoco.mj_forward)
-        noslip, self.model.opt.noslip_iterations = self.model.opt.noslip_iterations, 0
-        try:
-            without_noslip = self._timed(data, mujoco.mj_forward)
-        finally:
-            self.model.opt.noslip_iterations = noslip
-        return {
-            "kinematics": kinematics,
-            "collision": with_collision - kinematics,
-            "inertia and constraint rows": position - with_collision,
-            "the solver and the rest": step - position - (forward - without_noslip),
-            "no-slip": forward - without_noslip,
-            "whole step": step,
-        }
+    def _time_calls(self, data: mujoco.MjData) -> defaultdict[str, list[float]]:
+        runs: defaultdict[str, list[float]] = defaultdict(list)
+        kinematics = (mujoco.mj_kinematics, mujoco.mj_comPos)
+        for _ in range(self.reps):
+            runs["step"].append(self._timed(data, mujoco.mj_step))
+            runs["position"].append(self._timed(data, mujoco.mj_fwdPosition))
+            runs["kinematics"].append(self._timed(data, *kinematics))
+            runs["collision"].append(self._timed(data, *kinematics, mujoco.mj_collision))
+            runs["forward"].append(self._timed(data, mujoco.mj_forward))
+            noslip, self.model.opt.noslip_iterations = self.model.opt.noslip_iterations, 0
+            try:
+                runs["without no-slip"].append(self._timed(data, mujoco.mj_forward))
+            finally:
+                self.model.opt.noslip_iterations = noslip
+        return runs
+
+
+def _stages(t: dict[str, float]) -> dict[str, float]:
+    """Each stage's time from the calls' times (the calls nest: each stage is a difference)."""
+    noslip = t["forward"] - t["without no-slip"]
+    return {
+        "kinematics": t["kinematics"],
+        "collision": t["collision"] - t["kinematics"],
+        "inertia and constraint rows": t["position"] - t["collision"],
+        "the solver and the rest": t["step"] - t["position"] - noslip,
+        "no-slip": noslip,
+        "whole step": t["step"],
+    }
 
 
 class PhaseClock:
@@ -161,7 +168,7 @@ class PhaseClock:
         s["rows"] += d.nefc
         s["iterations"] += int(d.solver_niter[0])
         s["awake"] += int(d.ntree_awake)
-        if self.stages is not None and self.phase in HELD_PHASES:
+        if self.stages is not None:
             self.stages.sample(self.phase, d)
 
 
@@ -188,11 +195,13 @@ def report(clock: PhaseClock, cycles: int, wall: float) -> None:
         )
 
 
-def report_stages(stages: StageTimer) -> None:
-    """Print the held phases' step split into MuJoCo's stages as a Markdown table."""
+def report_stages(clock: PhaseClock, stages: StageTimer, cycles: int, wall: float) -> None:
+    """Print each stepping phase's step split into MuJoCo's stages as a Markdown table, and
+    how much of a cycle the steps alone take."""
     print("| phase | " + " | ".join(f"{stage}, us" for stage in STAGES) + " |")
     print("|---" * (len(STAGES) + 1) + "|")
-    for phase in HELD_PHASES:
+    stepping = 0.0
+    for phase in [name for _, name in PHASES]:
         n = stages.timed[phase]
         if not n:
             continue
@@ -202,6 +211,11 @@ def report_stages(stages: StageTimer) -> None:
             for stage in STAGES
         )
         print(f"| {phase} | {cells} |")
+        stepping += clock.sim[phase] / clock.timestep * spent["whole step"] / n
+    print(
+        f"\nThe physics steps alone: {stepping / cycles:.2f} s a cycle, of a cycle's "
+        f"{wall / cycles:.2f} s wall time with the timing (less without it)."
+    )
 
 
 def main() -> None:
@@ -209,7 +223,7 @@ def main() -> None:
     p.add_argument("--episodes", type=int, default=16)
     p.add_argument("--ablation", default="ccg+tr")
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--stages", action="store_true", help="split the held phases' steps")
+    p.add_argument("--stages", action="store_true", help="split the steps into their stages")
     args = p.parse_args()
     clock = PhaseClock(stages=args.stages)
     for module, name in PHASES:
@@ -223,7 +237,7 @@ def main() -> None:
     report(clock, stats.cycles, wall)
     if clock.stages is not None:
         print()
-        report_stages(clock.stages)
+        report_stages(clock, clock.stages, stats.cycles, wall)
 
 
 if __name__ == "__main__":
