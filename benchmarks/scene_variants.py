@@ -3,7 +3,7 @@
 Collects ``--episodes`` episodes (in memory) on each variant: the corners of the range a user
 would try (4 to 12 slots, 30 to 60 mm pitch, plates 0.18 to 0.28 m and 0.2 to 0.8 kg) and a
 6-slot rack with two plates of different sizes side by side. Prints a Markdown table with the
-episodes each plate gave.
+episodes each plate gave, then every intervention's reason.
 
     python benchmarks/scene_variants.py --episodes 16
 """
@@ -38,9 +38,10 @@ VARIANTS: dict[str, DishRackConfig] = {
 }
 
 
-def run(name: str, rack: DishRackConfig, episodes: int, seed: int) -> str:
+def run(name: str, rack: DishRackConfig, episodes: int, seed: int, interventions: list[str]) -> str:
     """One table row: the variant's counts from ``episodes`` episodes of CCG+TR (or from the
-    cycles before the run stopped, when it could not finish)."""
+    cycles before the run stopped, when it could not finish); appends a line per intervention
+    to ``interventions``."""
     cfg = CollectionConfig(ablation="ccg+tr", seed=seed, scene=SceneConfig(rack=rack))
     outcomes: Counter[str] = Counter()
     gave_up = 0
@@ -49,6 +50,9 @@ def run(name: str, rack: DishRackConfig, episodes: int, seed: int) -> str:
     def count(result: CycleResult, _stats: RunStats) -> None:
         nonlocal gave_up
         outcomes[result.outcome] += 1
+        if result.outcome == "intervention":
+            plate = result.object_name or "no plate"
+            interventions.append(f"- {name}, cycle {result.cycle}, {plate}: {result.reason}")
         gave_up += result.reason.startswith("TR gave up")
         if result.object_name in per_plate:
             per_plate[result.object_name] += result.outcome == "success"
@@ -68,10 +72,13 @@ def main() -> None:
     args = p.parse_args()
     print("| variant | episodes | interventions | misses | TR gave up | episodes per plate |")
     print("|---|---|---|---|---|---|")
+    interventions: list[str] = []
     for name, rack in VARIANTS.items():
         if args.only and not any(s in name for s in args.only):
             continue
-        print(run(name, rack, args.episodes, args.seed), flush=True)
+        print(run(name, rack, args.episodes, args.seed, interventions), flush=True)
+    print("\nInterventions:" if interventions else "\nNo interventions.")
+    print("\n".join(interventions))
 
 
 if __name__ == "__main__":
