@@ -14,7 +14,9 @@ sample it copies the simulation and times, on the copy (three times, keeping the
 a whole step, the position stage (kinematics, collision, the inertia matrix and
 the constraint rows with their projection), the collision alone, and the forward dynamics
 with and without the no-slip solver. Timing the copies slows the run, so the wall columns
-then read high. From the whole step's cost it prints what the steps alone take of a cycle.
+then read high. From the whole step's cost it prints what the steps alone take of a cycle;
+a copy just made is in the cache, so its step reads somewhat below the step in the loop
+that ``collect_speed.py`` times.
 
     python benchmarks/collect_phases.py --episodes 16 [--stages]
 """
@@ -213,8 +215,8 @@ def report_stages(clock: PhaseClock, stages: StageTimer, cycles: int, wall: floa
         print(f"| {phase} | {cells} |")
         stepping += clock.sim[phase] / clock.timestep * spent["whole step"] / n
     print(
-        f"\nThe physics steps alone: {stepping / cycles:.2f} s a cycle, of a cycle's "
-        f"{wall / cycles:.2f} s wall time with the timing (less without it)."
+        f"\nThe physics steps alone, at their cost on the copies: {stepping / cycles:.2f} s a "
+        f"cycle, of a cycle's {wall / cycles:.2f} s wall time with the timing (less without it)."
     )
 
 
