@@ -77,8 +77,9 @@ def main() -> None:
         if args.only and not any(s in name for s in args.only):
             continue
         print(run(name, rack, args.episodes, args.seed, interventions), flush=True)
-    print("\nInterventions:" if interventions else "\nNo interventions.")
-    print("\n".join(interventions))
+    print(
+        "\nInterventions:\n" + "\n".join(interventions) if interventions else "\nNo interventions."
+    )
 
 
 if __name__ == "__main__":
