@@ -1,8 +1,10 @@
 """The grasping phase: to pregrasp, to grasp, close (CCG: compliant first), TR regrasps.
 
-CCG sets the arm to minimal stiffness before the fingers close, so the contact constraints
-(the rack's tines, the plate's lean) pull the hand instead of the hand pushing the plate; the
-new resting pose then becomes the target. Without CCG the arm stays stiff at the commanded
+CCG makes the arm compliant across the pads and in rotation before the fingers close, so the
+contact constraints (the rack's tines, the plate's lean) pull the hand instead of the hand
+pushing the plate; the new resting pose then becomes the target. Along the approach the arm
+stays stiff: compliant there, the squeeze on a plate's round rim pushed the hand out until
+the pads sat on the rim's edge. Without CCG the arm stays stiff at the commanded
 grasp, and the plate is squeezed against the rack (a preload released during retrieval).
 
 TR reads both pads after closing; on partial contact it opens to the pre-grasp width, moves by
@@ -21,7 +23,7 @@ import numpy as np
 from pvp.grasping.antipodal import GraspPlan
 from pvp.grasping.tactile import GraspAssessment, assess_grasp
 from pvp.se3 import pregrasp_of
-from pvp.sim.controller import MINIMAL, ROTATION_COMPLIANT, STIFF
+from pvp.sim.controller import CLOSING, ROTATION_COMPLIANT, STIFF
 from pvp.sim.panda import FINGER_TRAVEL
 from pvp.sim.reference_grasps import nearest_symmetric
 from pvp.sim.robot import SimRobot
@@ -68,7 +70,7 @@ def pre_open_width(plan: GraspPlan, cfg: CollectionConfig) -> float:
 
 def _close(robot: SimRobot, cfg: CollectionConfig) -> None:
     if cfg.ccg:
-        robot.set_stiffness(MINIMAL)
+        robot.set_stiffness(CLOSING)
     robot.actuate_gripper(True)
     if cfg.ccg:
         robot.hold_current_pose()  # where the contact constraints put the hand

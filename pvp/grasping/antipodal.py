@@ -55,7 +55,9 @@ class GraspSamplerConfig:
         pad_length: Finger pad length along the approach (m).
         pad_width: Finger pad width along TCP x (m).
         grasp_depth: (min, max) distance (m) the TCP sits past the object's outline along
-            the approach; sampled uniformly per candidate.
+            the approach; sampled uniformly per candidate. 14-18 mm puts a 20 mm pad wholly
+            on the object, its palm-side end 4-8 mm in from the outline, so a hand that
+            settles a few millimetres out still touches with every row.
         pregrasp_offset: Pregrasp distance (m) back along the approach axis.
         approach_direction: Preferred world approach direction (normalised on use).
         approach_spread_deg: Std dev of the random rotation of the approach about y.
@@ -90,7 +92,7 @@ class GraspSamplerConfig:
     contact_radius: float = 0.004
     pad_length: float = 0.02
     pad_width: float = 0.02
-    grasp_depth: tuple[float, float] = (0.008, 0.012)
+    grasp_depth: tuple[float, float] = (0.014, 0.018)
     pregrasp_offset: float = 0.10
     approach_direction: tuple[float, float, float] = (0.0, 0.0, -1.0)
     approach_spread_deg: float = 8.0

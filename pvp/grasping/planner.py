@@ -114,14 +114,11 @@ def table_planner() -> PlannerConfig:
     far end off the wall (beyond the 1 mm membrane). Two things bias those normals on a
     vessel: noise (a smooth 6 cm wall affords 32 neighbours, which average more of it out)
     and the rounded lip, which pulls the normals of seeds within a centimetre or so of it
-    upward. The rack's grasp depth (8-12 mm past the outline, for a plate's 28 mm band)
-    puts half the cup's contacts in that band; a vessel's wall is tall, so its pads go
-    14-18 mm past the lip, where the wall is flat and the pads lie on it.
+    upward. At 8-12 mm past the lip half the cup's contacts lay in that band; the default
+    grasp depth, 14-18 mm past the lip, puts the pads where the wall is flat.
     """
     base = PlannerConfig()
-    sampler = dataclasses.replace(
-        base.sampler, max_approach_angle_deg=35.0, grasp_depth=(0.014, 0.018)
-    )
+    sampler = dataclasses.replace(base.sampler, max_approach_angle_deg=35.0)
     return dataclasses.replace(base, sampler=sampler, normal_neighbours=32)
 
 

@@ -48,7 +48,10 @@ class Stiffness:
 
 STIFF = Stiffness()
 NULL_SPACE_REGULARISATION = 1e-4  # added to J J^T's diagonal near singular postures
-MINIMAL = Stiffness.uniform(20.0, 2.0)  # CCG: the contacts, not the arm, place the closing hand
+MINIMAL = Stiffness.uniform(20.0, 2.0)  # the contacts, not the arm, place a pressing hand
+# CCG's close: compliant across the pads and in rotation, so the contacts place the closing
+# hand; stiff along the approach, so a squeeze on a plate's round rim cannot push it off.
+CLOSING = Stiffness((20.0, 20.0, 1000.0), (2.0, 2.0, 2.0))
 ROTATION_COMPLIANT = Stiffness((1000.0, 1000.0, 1000.0), (15.0, 15.0, 15.0))  # retrieval
 
 
