@@ -13,6 +13,7 @@ from pvp.grasping.antipodal import GraspPlan
 from pvp.grasping.tactile import TactileConfig
 from pvp.placement import placement_status, touches_fingers
 from pvp.se3 import pregrasp_of
+from pvp.sim.config import DishRackConfig, SceneConfig
 from pvp.sim.reference_grasps import plate_rim_grasp
 from pvp.sim.robot import SimRobot
 from pvp.sim.scene import build_scene
@@ -22,14 +23,28 @@ SHALLOW = 0.004  # m past the rim's top: the pads hold only the rim's crown
 
 
 def _grasp(
-    cfg: CollectionConfig, depth: float, tilt_deg: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    cfg: CollectionConfig,
+    depth: float,
+    tilt_deg: tuple[float, float, float] = (0.0, 0.0, 0.0),
+    plate: str = "green_plate",
 ) -> tuple[SimRobot, GraspPlan, GraspOutcome]:
     scene = build_scene(cfg.scene)
     robot = SimRobot(scene)
-    grasp = plate_rim_grasp(scene, "green_plate", depth=depth)
+    grasp = plate_rim_grasp(scene, plate, depth=depth)
     grasp = grasp @ se3.make_pose(np.zeros(3), se3.rotvec_to_matrix(np.deg2rad(tilt_deg)))
-    plan = GraspPlan(grasp, pregrasp_of(grasp, 0.15), 1, 1, "green_plate", width=0.014)
+    plan = GraspPlan(grasp, pregrasp_of(grasp, 0.15), 1, 1, plate, width=0.014)
     return robot, plan, execute_grasp(robot, plan, cfg, TactileSensor(scene))
+
+
+def test_the_compliant_close_holds_the_thin_rimmed_plate_in_a_wide_slot() -> None:
+    # In 60 mm slots the red plate leans about 20 degrees on its thin, round rim. Compliant
+    # along the approach, each close pushed the hand out until the pads sat on the rim's
+    # edge, and TR gave up after three regrasps; stiff along it, the first close holds.
+    rack = DishRackConfig(num_slots=4, slot_pitch=0.06, plate_slots=(0, 1, 2, 3))
+    cfg = CollectionConfig(ablation="ccg+tr", scene=SceneConfig(rack=rack))
+    robot, _, outcome = _grasp(cfg, 0.022, plate="red_plate")  # the TCP 12 mm past the rim
+    assert outcome.status == "full" and outcome.trusted
+    assert outcome.regrasps <= 1
 
 
 def test_tr_regrasps_a_shallow_pinch_into_full_contact() -> None:

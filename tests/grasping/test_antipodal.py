@@ -71,6 +71,22 @@ def test_plate_in_rack_gets_top_rim_grasps_across_its_faces(lean_deg: float) -> 
     assert (np.diff(cands.scores) <= 0).all() and cands.scores.min() >= 0.0
 
 
+@pytest.mark.parametrize("lean_deg", [0.0, 11.0])
+def test_most_rim_grasps_put_the_whole_pad_on_the_plate(lean_deg: float) -> None:
+    # A pad that overhangs the outline loses its first rows to any outward settling of the
+    # hand, and TR then reads partial contact; the default depth keeps the pad's palm-side
+    # end inside the outline, except on near-tangent approaches at the rim's sides.
+    axis = se3.rotvec_to_matrix(np.array([0.0, np.deg2rad(lean_deg), 0.0])) @ np.array([1.0, 0, 0])
+    pts, nrm = disc_cloud(CENTRE, axis, RADIUS, THICK)
+    cfg = GraspSamplerConfig()
+    cands = sample_grasps(pts, nrm, np.random.default_rng(0), cfg)
+    palm_end = cands.poses[:, :3, 3] - cfg.pad_length / 2 * cands.poses[:, :3, 2]
+    rel = palm_end - CENTRE
+    r = np.linalg.norm(rel - np.outer(rel @ axis, axis), axis=1)
+    assert np.mean(r < RADIUS) >= 2 / 3
+    assert np.median(r) < RADIUS - 0.001
+
+
 def test_box_grasps_span_its_width_from_above() -> None:
     pts, nrm = box_cloud(np.array([0.4, 0.1, 0.05]), np.array([0.05, 0.05, 0.10]))
     cands = sample_grasps(pts, nrm, np.random.default_rng(1))
@@ -296,7 +312,8 @@ def test_the_hand_check_leaves_grasps_beside_a_neighbour_of_the_same_height() ->
     ids = np.r_[np.zeros(len(a_pts), int), np.ones(len(b_pts), int)]
     planner = PlannerConfig().sampler
     cands = sample_grasps(pts, nrm, np.random.default_rng(6), planner, ids, ids == 0)
-    assert len(cands) == planner.num_candidates
+    # Most seeds pass: near the rim's sides a deep hand reaches the neighbour and is rejected.
+    assert len(cands) >= 0.75 * planner.num_candidates
     np.testing.assert_allclose(cands.openings, cands.widths + planner.width_clearance)
 
 
