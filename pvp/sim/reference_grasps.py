@@ -11,7 +11,7 @@ import numpy as np
 from pvp.errors import ConfigError
 from pvp.se3 import angle_between, make_pose, pregrasp_of
 from pvp.sim.config import PREGRASP_OFFSET
-from pvp.sim.controller import MINIMAL, ROTATION_COMPLIANT
+from pvp.sim.controller import CLOSING, ROTATION_COMPLIANT
 from pvp.sim.robot import SimRobot
 from pvp.sim.scene import Scene
 
@@ -80,7 +80,7 @@ def close_on(robot: SimRobot, grasp: np.ndarray, pre_open: float = 0.015) -> flo
     robot.wait(0.3)
     robot.move_to(pregrasp_of(grasp, PREGRASP_OFFSET))
     robot.move_to(grasp, speed=0.08)
-    robot.set_stiffness(MINIMAL)
+    robot.set_stiffness(CLOSING)
     return robot.actuate_gripper(True)
 
 
