@@ -101,7 +101,9 @@ def test_a_policy_that_lets_go_in_the_air_misplaces(demo, world):
     policy = ReplayPolicy(np.zeros((1, 7)))  # stay put, gripper open
     record = run_rollout(robot, wrist, policy, start_of(demo, world))
     assert not record.success and record.release_step == 0
-    assert record.failure in ("misplaced", "wrong angle", "not resting")
+    # Where a dropped plate comes to rest is the physics' call; every outcome is a placement
+    # failure, never the gripper's or the clock's.
+    assert record.failure in ("misplaced", "wrong angle", "not resting", "slot taken")
 
 
 def test_a_plate_put_where_another_stands_is_not_placed(demo, world):
