@@ -39,10 +39,16 @@ def _check_frames(poses: np.ndarray) -> None:
     np.testing.assert_allclose(np.cross(rots[:, :, 1], rots[:, :, 2]), rots[:, :, 0], atol=1e-9)
 
 
-@pytest.mark.parametrize("lean_deg", [0.0, 11.0])
-def test_plate_in_rack_gets_top_rim_grasps_across_its_faces(lean_deg: float) -> None:
+def _leaning_disc(lean_deg: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """A plate-like disc leaning ``lean_deg`` about y: its normal, points and normals."""
     axis = se3.rotvec_to_matrix(np.array([0.0, np.deg2rad(lean_deg), 0.0])) @ np.array([1.0, 0, 0])
     pts, nrm = disc_cloud(CENTRE, axis, RADIUS, THICK)
+    return axis, pts, nrm
+
+
+@pytest.mark.parametrize("lean_deg", [0.0, 11.0])
+def test_plate_in_rack_gets_top_rim_grasps_across_its_faces(lean_deg: float) -> None:
+    axis, pts, nrm = _leaning_disc(lean_deg)
     cfg = GraspSamplerConfig()
     cands = sample_grasps(pts, nrm, np.random.default_rng(0), cfg)
     assert len(cands) == cfg.num_candidates
@@ -76,8 +82,7 @@ def test_most_rim_grasps_put_the_whole_pad_on_the_plate(lean_deg: float) -> None
     # A pad that overhangs the outline loses its first rows to any outward settling of the
     # hand, and TR then reads partial contact; the default depth keeps the pad's palm-side
     # end inside the outline, except on near-tangent approaches at the rim's sides.
-    axis = se3.rotvec_to_matrix(np.array([0.0, np.deg2rad(lean_deg), 0.0])) @ np.array([1.0, 0, 0])
-    pts, nrm = disc_cloud(CENTRE, axis, RADIUS, THICK)
+    axis, pts, nrm = _leaning_disc(lean_deg)
     cfg = GraspSamplerConfig()
     cands = sample_grasps(pts, nrm, np.random.default_rng(0), cfg)
     palm_end = cands.poses[:, :3, 3] - cfg.pad_length / 2 * cands.poses[:, :3, 2]
