@@ -81,6 +81,10 @@ class GraspSamplerConfig:
         neighbourhood_radius: Each candidate only looks at the points within this distance
             (m) of its seed (a KD-tree query), which bounds the cost per candidate; it must
             cover the hand (fingers and the palm just behind them).
+        shallowest_depth: When the hand would touch something at the sampled depth, it tries
+            shallower ones (2 mm apart) down to this distance (m) past the outline and keeps
+            the deepest that clears: beside a taller neighbour the housing sits on its rim at
+            the default depth. ``None``: the sampled depth only.
     """
 
     num_candidates: int = 200
@@ -105,6 +109,7 @@ class GraspSamplerConfig:
     opening: Literal["max", "fit"] = "max"
     min_pad_fill: float = 0.75
     neighbourhood_radius: float = 0.12
+    shallowest_depth: float | None = None
 
     def __post_init__(self) -> None:
         positive = {
@@ -150,6 +155,11 @@ class GraspSamplerConfig:
             raise ConfigError(f"finger_thickness must be >= 0, got {self.finger_thickness}")
         if self.collision_margin < 0.0:
             raise ConfigError(f"collision_margin must be >= 0, got {self.collision_margin}")
+        shallowest = self.shallowest_depth
+        if shallowest is not None and not 0.0 <= shallowest <= self.grasp_depth[1]:
+            raise ConfigError(
+                f"shallowest_depth must be in [0, grasp_depth's max {hi}], got {shallowest}"
+            )
         if not self.neighbourhood_radius >= self.max_width:
             raise ConfigError(
                 f"neighbourhood_radius must be >= max_width ({self.max_width}), got "
@@ -241,6 +251,7 @@ class GraspPlan:
     score: float = 0.0
 
 
+_DEPTH_STEP = 0.002  # m between the shallower depths a grasp that collides tries
 _BATCH = 256  # seeds per first-stage batch: large enough to amortise, small enough to stop early
 
 
@@ -468,6 +479,37 @@ class _Sampler:
                 return True
         return False
 
+    def _touches(
+        self, rel: np.ndarray, slab: np.ndarray, which: np.ndarray, opening: float, tcp_z: float
+    ) -> bool:
+        """Whether any point in ``which`` lies where the open hand with its TCP at ``tcp_z``
+        would be: the fingers' columns down to their tips, or a hand box."""
+        swept = which & slab & (rel[:, 2] <= tcp_z + self.cfg.pad_length / 2)
+        return bool(swept.any()) or self._hits_hand(rel[which], opening, tcp_z)
+
+    def _clear_depth(
+        self, rel, slab, same, between, opening: float, outline: float, depth: float
+    ) -> tuple[float, float] | None:
+        """``(tcp_z, pad fill)`` for the TCP ``depth`` past the outline. When only other
+        objects are in the way there (a taller neighbour under the housing), the deepest of
+        the shallower depths down to ``shallowest_depth`` that clears. None when the sampled
+        depth keeps the contacts off the pads, leaves them unfilled or touches the object
+        itself outside the pads (going shallower would only hold less of it), or nothing
+        clears."""
+        cfg = self.cfg
+        own, others = same & ~between, ~same
+        floor = depth if cfg.shallowest_depth is None else min(depth, cfg.shallowest_depth)
+        for d in np.arange(depth, floor - 1e-9, -_DEPTH_STEP):
+            tcp_z = outline + float(d)
+            if abs(tcp_z) > cfg.pad_length / 2:  # contacts (at z = 0) must touch the pads
+                return None
+            fill = self.pad_fill(rel[slab & same & between], tcp_z)
+            if fill < cfg.min_pad_fill or self._touches(rel, slab, own, opening, tcp_z):
+                return None  # e.g. a steep stretch of a rim, or an edge
+            if not self._touches(rel, slab, others, opening, tcp_z):
+                return tcp_z, fill
+        return None
+
     def finish(self, early: _Early, k: int) -> tuple | None:
         """The rest of the checks for the k-th survivor of the first stage, or None."""
         cfg = self.cfg
@@ -489,19 +531,11 @@ class _Sampler:
         if not own.any():
             return None
         outline = float(rel[own, 2].min())  # first point of the object met along +z
-        tcp_z = outline + float(early.depths[k])
-        if abs(tcp_z) > cfg.pad_length / 2:  # contacts (at z = 0) must touch the pads
-            return None
-        reach = tcp_z + cfg.pad_length / 2  # fingertips' depth in the hand frame
         between = np.abs(rel[:, 1]) <= width / 2 + cfg.collision_margin
-        fill = self.pad_fill(rel[own & between], tcp_z)
-        if fill < cfg.min_pad_fill:  # e.g. a steep stretch of a rim, or an edge
+        found = self._clear_depth(rel, slab, same, between, opening, outline, early.depths[k])
+        if found is None:
             return None
-        swept = slab & (rel[:, 2] <= reach)
-        if (swept & ~same).any() or (swept & same & ~between).any():
-            return None
-        if self._hits_hand(rel, opening, tcp_z):
-            return None
+        tcp_z, fill = found
         # y = (p - q)/|p - q|, so y.n is the cosine at the seed (before any turn).
         anti = min(float(y @ n), float(early.cos_exit[k]))
         if x @ self.pref_x < -1e-9 or (abs(x @ self.pref_x) <= 1e-9 and y[1] > 0.0):

@@ -50,6 +50,8 @@ def _default_sampler() -> GraspSamplerConfig:
     # seen at about 2.5 mm spacing is seldom full: half of it counts as a real face. The
     # clearance is 5 mm and 8 mm more per finger for the errors of a single, miscalibrated
     # view; the hand opens that far, and the collision check covers the whole hand there.
+    # Beside a taller plate the hand may stop as little as 8 mm past the rim, the pads' top
+    # rows then above it: a shallower grasp beats none.
     return GraspSamplerConfig(
         num_candidates=64,
         max_attempts=1500,
@@ -57,6 +59,7 @@ def _default_sampler() -> GraspSamplerConfig:
         opening="fit",
         width_clearance=0.026,
         min_pad_fill=0.5,
+        shallowest_depth=0.008,
         pregrasp_offset=PREGRASP_OFFSET,
         hand_boxes=hand_boxes(),
     )

@@ -268,6 +268,7 @@ def test_the_first_stage_shortcuts_change_no_candidate(case: str, monkeypatch) -
         {"approach_direction": (0.0, 0.0, 0.0)},
         {"opening": "wide"},
         {"occluded_thickness": 0.5},
+        {"shallowest_depth": 0.05},
     ],
 )
 def test_bad_config_is_rejected(kwargs: dict) -> None:
@@ -320,6 +321,49 @@ def test_the_hand_check_leaves_grasps_beside_a_neighbour_of_the_same_height() ->
     # Most seeds pass: near the rim's sides a deep hand reaches the neighbour and is rejected.
     assert len(cands) >= 0.75 * planner.num_candidates
     np.testing.assert_allclose(cands.openings, cands.widths + planner.width_clearance)
+
+
+def _depth_past_outline(poses: np.ndarray, openings: np.ndarray, pts: np.ndarray) -> np.ndarray:
+    """Per candidate: how far (m) the TCP lies past the first of ``pts`` met along its
+    approach inside the open hand's slab (the sampler's outline)."""
+    cfg = GraspSamplerConfig()
+    depths = np.empty(len(poses))
+    for k, (pose, opening) in enumerate(zip(poses, openings, strict=True)):
+        rel = (pts - pose[:3, 3]) @ pose[:3, :3]
+        slab = np.abs(rel[:, 0]) <= cfg.pad_width / 2
+        slab &= np.abs(rel[:, 1]) <= opening / 2 + cfg.finger_thickness
+        depths[k] = -rel[slab, 2].min()
+    return depths
+
+
+def test_beside_a_taller_neighbour_the_hand_stops_shallower_where_the_housing_clears() -> None:
+    # The neighbour's top stands 35 mm above the grasped plate's: the housing, 44 mm behind
+    # the TCP, sits on it at the default depth and clears it 8-10 mm past the outline.
+    axis = np.array([1.0, 0.0, 0.0])
+    a_pts, a_nrm = disc_cloud(CENTRE, axis, 0.105, 0.012)
+    b_pts, b_nrm = disc_cloud(CENTRE + [0.04, 0.0, 0.035], axis, 0.105, 0.012)
+    pts, nrm = np.concatenate([a_pts, b_pts]), np.concatenate([a_nrm, b_nrm])
+    ids = np.r_[np.zeros(len(a_pts), int), np.ones(len(b_pts), int)]
+    planner = PlannerConfig().sampler
+    deep_only = replace(planner, shallowest_depth=None)
+    fixed = sample_grasps(pts, nrm, np.random.default_rng(5), deep_only, ids, ids == 0)
+    cands = sample_grasps(pts, nrm, np.random.default_rng(5), planner, ids, ids == 0)
+    assert len(cands) > 1.4 * len(fixed)
+    assert not _in_hand_boxes(cands.poses, cands.openings, b_pts).any()
+    depths = _depth_past_outline(cands.poses, cands.openings, a_pts)
+    lo, hi = planner.shallowest_depth, planner.grasp_depth[1]
+    assert depths.min() >= lo - 1e-6 and depths.max() <= hi + 1e-6
+    assert np.mean(depths < planner.grasp_depth[0]) > 0.15
+
+
+def test_with_nothing_in_the_way_the_hand_goes_the_sampled_depth() -> None:
+    axis, pts, nrm = _leaning_disc(11.0)
+    planner = PlannerConfig().sampler
+    cands = sample_grasps(pts, nrm, np.random.default_rng(2), planner)
+    depths = _depth_past_outline(cands.poses, cands.openings, pts)
+    assert len(cands) == planner.num_candidates
+    assert depths.min() >= planner.grasp_depth[0] - 1e-6
+    assert depths.max() <= planner.grasp_depth[1] + 1e-6
 
 
 def test_outline_cell_keys_are_equal_exactly_when_id_and_cell_are() -> None:
