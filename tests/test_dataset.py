@@ -25,6 +25,7 @@ from pvp.dataset import (
     summarize,
 )
 from pvp.errors import DatasetError, OutputError
+from tests.processes import spawn
 
 REPO = Path(__file__).resolve().parents[1]
 STATE_DIM = 9
@@ -155,7 +156,7 @@ def test_an_append_waits_for_a_reader_that_holds_the_file(tmp_path: Path) -> Non
     # the collection must wait for it, not fail.
     path = tmp_path / "d.hdf5"
     w = write(path, 1)
-    reader = subprocess.Popen(
+    reader = spawn(
         [
             sys.executable,
             "-c",
@@ -509,7 +510,7 @@ def _run_and_kill(tmp_path: Path, mode: str, kill_after: str) -> Path:
     script = tmp_path / "child.py"
     script.write_text(CHILD.format(tests=str(REPO / "tests")))
     env = {**os.environ, "PYTHONPATH": str(REPO)}
-    proc = subprocess.Popen(
+    proc = spawn(
         [sys.executable, str(script), str(path), mode],
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,

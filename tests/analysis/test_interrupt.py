@@ -9,11 +9,13 @@ import sys
 import time
 from pathlib import Path
 
+from tests.processes import spawn
+
 
 def test_ctrl_c_says_what_was_kept(tmp_path: Path):
     out = tmp_path / "report"
     env = dict(os.environ, PYTHONPATH=str(Path(__file__).resolve().parents[2]))
-    proc = subprocess.Popen(
+    proc = spawn(
         [sys.executable, "-m", "workbench.cli", "compare", "--preset", "ci", "--out", str(out)],
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,

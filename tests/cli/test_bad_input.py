@@ -18,6 +18,7 @@ from pathlib import Path
 import pytest
 
 from tests.policy.conftest import write_demos
+from tests.processes import spawn
 from workbench.cli import main
 
 TEST_NET = "192.0.2.1"  # RFC 5737: an address no machine of ours has
@@ -248,7 +249,7 @@ def held(folder: Path) -> Iterator[Path]:
         sys.stdin.read()
         """
     )
-    proc = subprocess.Popen(
+    proc = spawn(
         [sys.executable, "-c", script], stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True
     )
     try:

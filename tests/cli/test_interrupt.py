@@ -17,6 +17,7 @@ import pytest
 
 from pvp.dataset import DatasetWriter, open_dataset
 from tests.policy.conftest import write_demos
+from tests.processes import spawn
 from workbench.cli import main
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -38,7 +39,7 @@ def _after(seconds: float) -> Callable[[], bool]:
 def interrupt(args: list[str], ready: Callable[[], bool], cwd: Path) -> str:
     """Start the command, send SIGINT once ``ready()``, return its one stderr line."""
     env = dict(os.environ, MUJOCO_GL="egl", PYTHONPATH=str(ROOT))
-    proc = subprocess.Popen(
+    proc = spawn(
         [sys.executable, "-m", "workbench.cli", *args],
         cwd=cwd,
         env=env,

@@ -24,6 +24,7 @@ from pvp.placement import check_placement
 from pvp.sim.panda import FINGER_CLOSED_TARGET
 from pvp.sim.robot import SimRobot
 from pvp.sim.scene import build_scene
+from tests.processes import spawn
 from workbench.cli import main
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -106,7 +107,7 @@ def test_replay_from_stored_start_state_reproduces_the_placement(one_episode: Pa
 
 def _cli(*args: str) -> subprocess.Popen:
     env = dict(os.environ, MUJOCO_GL="egl", PYTHONPATH=str(ROOT))
-    return subprocess.Popen(
+    return spawn(
         [sys.executable, "-m", "workbench.cli", *args],
         cwd=ROOT,
         env=env,

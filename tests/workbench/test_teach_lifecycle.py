@@ -17,6 +17,7 @@ from pvp.dataset import DatasetMeta, open_dataset
 from pvp.placement import placement_status
 from pvp.sim.scene import build_scene
 from teleop.start import slot_of
+from tests.processes import spawn
 from workbench.browser import HeadlessBrowser, chromium_available
 from workbench.commands import ResetCmd
 from workbench.teach_app import TeachApp
@@ -75,7 +76,7 @@ def test_closing_the_browser_and_killing_the_session_mid_recording_keeps_saved_d
     port = free_port()
     env = dict(os.environ, PYTHONPATH=str(ROOT), MUJOCO_GL="egl")
     cmd = [sys.executable, "-m", "workbench.cli", "teach", "--out", str(out)]
-    proc = subprocess.Popen(
+    proc = spawn(
         [*cmd, "--port", str(port)],
         cwd=tmp_path,
         env=env,

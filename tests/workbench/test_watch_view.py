@@ -12,6 +12,7 @@ import numpy as np
 
 from pvp.collection.config import CollectionConfig
 from pvp.collection.cycle import Collector
+from tests.processes import spawn
 from tests.workbench.conftest import free_port
 from workbench.server import port_is_free
 from workbench.watch_view import MIRROR_HZ, WatchView, attach
@@ -67,7 +68,7 @@ def test_collect_view_stays_up_after_the_run_until_ctrl_c(tmp_path):
     out = tmp_path / "one.hdf5"
     root = Path(__file__).resolve().parents[2]
     args = ["collect", "--episodes", "1", "--out", str(out), "--view", "--port", str(port)]
-    proc = subprocess.Popen(
+    proc = spawn(
         [sys.executable, "-m", "workbench.cli", *args],
         env=dict(os.environ, MUJOCO_GL="egl", PYTHONPATH=str(root)),
         stdout=subprocess.PIPE,

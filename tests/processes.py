@@ -1,0 +1,40 @@
+"""Commands a test runs in a child process: one that fails or times out must not leave its
+command (and the workers that command started) running after it."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+
+_started: list[subprocess.Popen] = []
+
+
+def spawn(args: list[str], **popen_kwargs) -> subprocess.Popen:
+    """Start ``args`` in its own process group (as a terminal would start a job), remembered
+    so that :func:`kill_stray` can end it and everything it started."""
+    popen_kwargs.setdefault("start_new_session", True)
+    proc = subprocess.Popen(args, **popen_kwargs)
+    _started.append(proc)
+    return proc
+
+
+def kill_stray() -> int:
+    """Kill every process group :func:`spawn` started that is still there; returns how many
+    of the processes it started were still running."""
+    killed = 0
+    while _started:
+        proc = _started.pop()
+        killed += proc.poll() is None
+        try:
+            os.killpg(proc.pid, signal.SIGKILL)  # the group outlives a leader that has ended
+        except ProcessLookupError:
+            pass
+        except PermissionError:  # not its own group's leader: the process alone
+            if proc.poll() is None:
+                proc.kill()
+        proc.wait()
+        for pipe in (proc.stdin, proc.stdout, proc.stderr):
+            if pipe is not None:
+                pipe.close()
+    return killed

@@ -1,0 +1,42 @@
+"""A test's child processes, and those they started, end with the test."""
+
+from __future__ import annotations
+
+import subprocess
+import time
+from pathlib import Path
+
+from tests.processes import kill_stray, spawn
+
+
+def _gone(pid: int, within: float = 5.0) -> bool:
+    """Whether the process has ended (absent, or a zombie no one has reaped yet)."""
+    deadline = time.monotonic() + within
+    while time.monotonic() < deadline:
+        stat = Path(f"/proc/{pid}/stat")
+        try:
+            if stat.read_text().rsplit(")", 1)[1].split()[0] in ("Z", "X"):
+                return True
+        except (FileNotFoundError, ProcessLookupError):
+            return True
+        time.sleep(0.05)
+    return False
+
+
+def _started(script: str) -> tuple[subprocess.Popen, int]:
+    proc = spawn(["sh", "-c", script], stdout=subprocess.PIPE, text=True)
+    return proc, int(proc.stdout.readline())
+
+
+def test_a_running_command_and_what_it_started_are_killed() -> None:
+    proc, worker = _started("sleep 60 & echo $!; wait")
+    assert kill_stray() == 1
+    assert proc.poll() is not None and _gone(worker)
+
+
+def test_workers_left_behind_by_a_command_that_ended_are_killed() -> None:
+    proc, worker = _started("sleep 60 & echo $!")
+    proc.wait()
+    assert not _gone(worker, within=0.2)
+    assert kill_stray() == 0
+    assert _gone(worker)
