@@ -12,7 +12,8 @@ _started: list[subprocess.Popen] = []
 
 def spawn(args: list[str], **popen_kwargs) -> subprocess.Popen:
     """Start ``args`` in its own process group (as a terminal would start a job), remembered
-    so that :func:`kill_stray` can end it and everything it started."""
+    so that :func:`kill_stray` can end it and everything it started when the test ends (so
+    not for a process that a fixture wider than one test shares)."""
     popen_kwargs.setdefault("start_new_session", True)
     proc = subprocess.Popen(args, **popen_kwargs)
     _started.append(proc)
