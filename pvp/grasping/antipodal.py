@@ -488,14 +488,30 @@ class _Sampler:
         return bool(swept.any()) or self._hits_hand(rel[which], opening, tcp_z)
 
     def _clear_depth(
-        self, rel, slab, same, between, opening: float, outline: float, depth: float
+        self,
+        rel: np.ndarray,
+        slab: np.ndarray,
+        same: np.ndarray,
+        between: np.ndarray,
+        opening: float,
+        outline: float,
+        depth: float,
     ) -> tuple[float, float] | None:
         """``(tcp_z, pad fill)`` for the TCP ``depth`` past the outline. When only other
         objects are in the way there (a taller neighbour under the housing), the deepest of
         the shallower depths down to ``shallowest_depth`` that clears. None when the sampled
         depth keeps the contacts off the pads, leaves them unfilled or touches the object
         itself outside the pads (going shallower would only hold less of it), or nothing
-        clears."""
+        clears.
+
+        Args:
+            rel: The neighbourhood's points in the hand frame (origin at the contacts).
+            slab, same, between: Per point: inside the open hand's slab, on the grasped
+                object, within the contacts along the closing axis.
+            opening: How far the hand opens.
+            outline: Where the object is first met along the approach (hand-frame z).
+            depth: The sampled distance of the TCP past the outline.
+        """
         cfg = self.cfg
         own, others = same & ~between, ~same
         floor = depth if cfg.shallowest_depth is None else min(depth, cfg.shallowest_depth)
