@@ -290,6 +290,17 @@ def _in_hand_boxes(poses: np.ndarray, openings: np.ndarray, pts: np.ndarray) -> 
     return hits
 
 
+def _plate_beside(apart: float, rise: float):
+    """A 0.21 m plate (id 0) and another (id 1) ``apart`` m along x and ``rise`` m higher:
+    the first plate's points, the second's, and the whole cloud's points, normals and ids."""
+    axis = np.array([1.0, 0.0, 0.0])
+    a_pts, a_nrm = disc_cloud(CENTRE, axis, 0.105, 0.012)
+    b_pts, b_nrm = disc_cloud(CENTRE + [apart, 0.0, rise], axis, 0.105, 0.012)
+    pts, nrm = np.concatenate([a_pts, b_pts]), np.concatenate([a_nrm, b_nrm])
+    ids = np.r_[np.zeros(len(a_pts), int), np.ones(len(b_pts), int)]
+    return a_pts, b_pts, pts, nrm, ids
+
+
 @pytest.mark.parametrize(
     ("apart", "rise", "part"),
     [(0.038, 0.025, "a finger's body"), (0.06, 0.045, "the housing")],
@@ -297,11 +308,7 @@ def _in_hand_boxes(poses: np.ndarray, openings: np.ndarray, pts: np.ndarray) -> 
 def test_a_taller_neighbour_beside_the_fingertips_is_a_collision(apart, rise, part) -> None:
     """The fingertips clear a taller plate beside the grasped one, but a part of the hand
     behind them does not: the planner checks the whole hand at the opening it opens to."""
-    axis = np.array([1.0, 0.0, 0.0])
-    a_pts, a_nrm = disc_cloud(CENTRE, axis, 0.105, 0.012)
-    b_pts, b_nrm = disc_cloud(CENTRE + [apart, 0.0, rise], axis, 0.105, 0.012)
-    pts, nrm = np.concatenate([a_pts, b_pts]), np.concatenate([a_nrm, b_nrm])
-    ids = np.r_[np.zeros(len(a_pts), int), np.ones(len(b_pts), int)]
+    _, b_pts, pts, nrm, ids = _plate_beside(apart, rise)
     planner = PlannerConfig().sampler
     tips_only = replace(planner, hand_boxes=())
     blind = sample_grasps(pts, nrm, np.random.default_rng(5), tips_only, ids, ids == 0)
@@ -311,11 +318,7 @@ def test_a_taller_neighbour_beside_the_fingertips_is_a_collision(apart, rise, pa
 
 
 def test_the_hand_check_leaves_grasps_beside_a_neighbour_of_the_same_height() -> None:
-    axis = np.array([1.0, 0.0, 0.0])
-    a_pts, a_nrm = disc_cloud(CENTRE, axis, 0.105, 0.012)
-    b_pts, b_nrm = disc_cloud(CENTRE + [0.04, 0.0, 0.0], axis, 0.105, 0.012)
-    pts, nrm = np.concatenate([a_pts, b_pts]), np.concatenate([a_nrm, b_nrm])
-    ids = np.r_[np.zeros(len(a_pts), int), np.ones(len(b_pts), int)]
+    _, _, pts, nrm, ids = _plate_beside(0.04, 0.0)
     planner = PlannerConfig().sampler
     cands = sample_grasps(pts, nrm, np.random.default_rng(6), planner, ids, ids == 0)
     # Most seeds pass: near the rim's sides a deep hand reaches the neighbour and is rejected.
@@ -339,11 +342,7 @@ def _depth_past_outline(poses: np.ndarray, openings: np.ndarray, pts: np.ndarray
 def test_beside_a_taller_neighbour_the_hand_stops_shallower_where_the_housing_clears() -> None:
     # The neighbour's top stands 35 mm above the grasped plate's: the housing, 44 mm behind
     # the TCP, sits on it at the default depth and clears it 8-10 mm past the outline.
-    axis = np.array([1.0, 0.0, 0.0])
-    a_pts, a_nrm = disc_cloud(CENTRE, axis, 0.105, 0.012)
-    b_pts, b_nrm = disc_cloud(CENTRE + [0.04, 0.0, 0.035], axis, 0.105, 0.012)
-    pts, nrm = np.concatenate([a_pts, b_pts]), np.concatenate([a_nrm, b_nrm])
-    ids = np.r_[np.zeros(len(a_pts), int), np.ones(len(b_pts), int)]
+    a_pts, b_pts, pts, nrm, ids = _plate_beside(0.04, 0.035)
     planner = PlannerConfig().sampler
     deep_only = replace(planner, shallowest_depth=None)
     fixed = sample_grasps(pts, nrm, np.random.default_rng(5), deep_only, ids, ids == 0)
