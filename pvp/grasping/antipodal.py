@@ -81,10 +81,10 @@ class GraspSamplerConfig:
         neighbourhood_radius: Each candidate only looks at the points within this distance
             (m) of its seed (a KD-tree query), which bounds the cost per candidate; it must
             cover the hand (fingers and the palm just behind them).
-        shallowest_depth: When the hand would touch something at the sampled depth, it tries
-            shallower ones (2 mm apart) down to this distance (m) past the outline and keeps
-            the deepest that clears: beside a taller neighbour the housing sits on its rim at
-            the default depth. ``None``: the sampled depth only.
+        shallowest_depth: When only other objects are in the hand's way at the sampled depth,
+            it tries shallower ones (2 mm apart) down to this distance (m) past the outline
+            and keeps the deepest that clears: beside a taller neighbour the housing sits on
+            its rim at the default depth. ``None``: the sampled depth only.
     """
 
     num_candidates: int = 200
