@@ -514,12 +514,13 @@ class _Sampler:
         """
         cfg = self.cfg
         own, others = same & ~between, ~same
+        held = rel[slab & same & between]  # what the pads can hold, at any depth
         floor = depth if cfg.shallowest_depth is None else min(depth, cfg.shallowest_depth)
         for d in np.arange(depth, floor - 1e-9, -_DEPTH_STEP):
             tcp_z = outline + float(d)
             if abs(tcp_z) > cfg.pad_length / 2:  # contacts (at z = 0) must touch the pads
                 return None
-            fill = self.pad_fill(rel[slab & same & between], tcp_z)
+            fill = self.pad_fill(held, tcp_z)
             if fill < cfg.min_pad_fill or self._touches(rel, slab, own, opening, tcp_z):
                 return None  # e.g. a steep stretch of a rim, or an edge
             if not self._touches(rel, slab, others, opening, tcp_z):
