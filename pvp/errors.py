@@ -40,3 +40,7 @@ class CheckpointError(PvpError):
 
 class StalledError(PvpError, RuntimeError):
     """A run stopped because its attempts kept failing (the message says what was kept)."""
+
+
+class SimulationError(PvpError, RuntimeError):
+    """The simulation cannot run as it is set up (the message says what to change)."""

@@ -74,6 +74,34 @@ class ControllerConfig:
     nullspace_damping: float = 2.0
 
 
+@dataclass(frozen=True)
+class LawBuffers:
+    """The arrays the compiled law reads and writes for one MjData, as views that stay valid
+    while the controller and the data live (every one contiguous float64).
+
+    Attributes:
+        xpos, xmat, qpos, qvel, bias: Views into the MjData: the TCP site's position and
+            rotation, the arm's joint positions, velocities and ``qfrc_bias``.
+        target_pos, target_quat, gains, pull_gains, limits: The controller's target and gains.
+        torque: Where the torques go (:attr:`CartesianImpedanceController.last_torque`).
+        site_id, first_dof: The TCP site and the arm's first dof.
+    """
+
+    xpos: np.ndarray
+    xmat: np.ndarray
+    qpos: np.ndarray
+    qvel: np.ndarray
+    bias: np.ndarray
+    target_pos: np.ndarray
+    target_quat: np.ndarray
+    gains: np.ndarray
+    pull_gains: np.ndarray
+    limits: np.ndarray
+    torque: np.ndarray
+    site_id: int
+    first_dof: int
+
+
 class CartesianImpedanceController:
     """Computes arm torques each step; owns only preallocated buffers, never the MjData.
 
@@ -160,6 +188,16 @@ class CartesianImpedanceController:
         self._qpos, self._qvel = data.qpos[dofs], data.qvel[dofs]
         self._bias = data.qfrc_bias[dofs]
         self._bound_to = data
+
+    def law_buffers(self, data: mujoco.MjData) -> LawBuffers:
+        """The law's arrays for ``data``: what a compiled loop needs to run this controller."""
+        if data is not self._bound_to:
+            self._bind(data)
+        return LawBuffers(
+            self._xpos, self._xmat, self._qpos, self._qvel, self._bias, self.target_pos,
+            self._target_quat, self._gains, self._pull_gains, self._limits, self.last_torque,
+            self.site_id, self._first,
+        )  # fmt: skip
 
     def compute(self, data: mujoco.MjData) -> np.ndarray:
         """Arm torques (7,) for the current state, clipped to the Panda's limits.
