@@ -46,6 +46,4 @@ def apply_action(robot: SimRobot, action: np.ndarray, dt: float) -> None:
     robot.gripper_target = FINGER_CLOSED_TARGET if gripper_closed(action) else FINGER_OPEN_TARGET
     fractions = np.arange(1, steps + 1) / steps
     positions, quats = se3.PoseInterpolator(start, goal).pos_quats(fractions)
-    for pos, quat in zip(positions, quats, strict=True):
-        robot.set_target_pos_quat(pos, quat)
-        robot.step()
+    robot.follow(positions, quats)

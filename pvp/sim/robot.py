@@ -11,13 +11,16 @@ import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
-import mujoco
 import numpy as np
 
 from pvp.se3 import PoseInterpolator, angle_between
+from pvp.sim.control_callback import StepRunner
 from pvp.sim.controller import CartesianImpedanceController, ControllerConfig, Stiffness
 from pvp.sim.panda import FINGER_CLOSED_TARGET, FINGER_OPEN_TARGET, FINGER_TRAVEL
 from pvp.sim.scene import Scene
+
+# The most steps handed to MuJoCo at once: a Ctrl-C is seen between runs, so within 0.1 s.
+MAX_STEPS_AT_ONCE = 500
 
 
 @dataclass(frozen=True)
@@ -91,6 +94,7 @@ class SimRobot:
         # does: closing speed decides how hard the first finger strikes the object.
         self.gripper_speed = 0.05
         self._gripper_cmd = float(self.data.ctrl[self._gripper_actuator])
+        self._runner = StepRunner(self.model, self.data, self.controller, self._gripper_actuator)
         self.hold_current_pose()
 
     # ----- basic stepping ---------------------------------------------------------------------
@@ -116,24 +120,53 @@ class SimRobot:
             self._hooks.remove(hook)
 
     def step(self, n: int = 1) -> None:
-        """Advance ``n`` physics steps with the controller in the loop."""
-        d, m = self.data, self.model
-        ctrl, compute, grip = d.ctrl, self.controller.compute, self._gripper_actuator
-        hooks = self._hooks
-        for _ in range(n):
-            ctrl[:7] = compute(d)
-            delta = self.gripper_target - self._gripper_cmd
-            if delta:  # the step's size is looked up only while the fingers move
-                max_step = self.gripper_speed * m.opt.timestep
-                self._gripper_cmd += min(max(delta, -max_step), max_step)
-                ctrl[grip] = self._gripper_cmd
-            mujoco.mj_step(m, d)
-            if hooks:
-                now = d.time
-                for hook in hooks:
-                    if now >= hook.next_time - 1e-9:
-                        hook.next_time += hook.period
-                        hook.fn(now)
+        """Advance ``n`` physics steps with the controller in the loop, firing each periodic
+        hook right after the step at which it falls due."""
+        while n > 0:
+            k = self._steps_until_a_hook(min(n, MAX_STEPS_AT_ONCE))
+            max_step = self.gripper_speed * self.model.opt.timestep
+            try:
+                self._runner.run(k, self.gripper_target, self._gripper_cmd, max_step)
+            finally:
+                self._gripper_cmd = self._runner.gripper_cmd
+            n -= k
+            if self._hooks:
+                self._fire_due_hooks()
+
+    def _steps_until_a_hook(self, n: int) -> int:
+        """Steps up to and including the first at which a hook falls due (at most ``n``).
+
+        MuJoCo advances its clock by adding the timestep, and so does this count, so it
+        stops at the very step at which checking the clock after every step would.
+        """
+        if not self._hooks:
+            return n
+        due = min(hook.next_time for hook in self._hooks) - 1e-9
+        now, dt = float(self.data.time), float(self.model.opt.timestep)
+        for k in range(1, n + 1):
+            now += dt
+            if now >= due:
+                return k
+        return n
+
+    def _fire_due_hooks(self) -> None:
+        now = self.data.time
+        for hook in self._hooks:  # as the per-step loop did: a hook may drop another
+            if now >= hook.next_time - 1e-9:
+                hook.next_time += hook.period
+                hook.fn(now)
+
+    def follow(self, positions: np.ndarray, quats: np.ndarray) -> None:
+        """Step once per row, each step with its row as the TCP target (positions (S, 3),
+        quaternions (S, 4), w first): a motion sampled at the physics rate."""
+        if len(positions) == 0:
+            return
+        self._runner.follow(positions, quats)
+        self.controller.set_target_pos_quat(positions[0], quats[0])
+        try:
+            self.step(len(positions))
+        finally:  # a step that raised leaves the target at the row it had reached
+            self._runner.stop_following()
 
     def wait(self, seconds: float) -> None:
         """Let time pass with the current targets."""
@@ -196,9 +229,7 @@ class SimRobot:
         # Smooth (minimum-jerk-like) timing keeps the start and stop free of jolts.
         s = np.arange(1, steps + 1) / steps
         positions, quats = PoseInterpolator(start, pose).pos_quats(s * s * (3.0 - 2.0 * s))
-        for pos, quat in zip(positions, quats, strict=True):
-            c.set_target_pos_quat(pos, quat)
-            self.step()
+        self.follow(positions, quats)
         self.wait(settle)
         tcp = self.scene.tcp_pose()
         return MotionResult(
