@@ -3,8 +3,9 @@
 Collects ``--episodes`` PvP episodes into a scratch file once per worker count in
 ``--workers`` and prints episodes per minute for each and the speed-up over one worker (the
 baseline in the same run). The one-worker run, in this process, also splits its wall time into
-``mj_step`` (the physics), rendering (wrist frames and scene captures), grasp planning, and the
-rest (our controller, hooks and loop code), and prints loop time per physics step over
+``mj_step`` (the physics, with the impedance controller that runs inside it as MuJoCo's
+control callback), rendering (wrist frames and scene captures), grasp planning, and the rest
+(hooks, motion planning and loop code), and prints loop time per physics step over
 ``mj_step`` time per step.
 
     python benchmarks/collect_speed.py --episodes 48 --workers 1,2
@@ -30,7 +31,7 @@ from pathlib import Path
 os.environ.setdefault("MUJOCO_GL", "egl")
 
 import mujoco  # noqa: E402
-from timing import Timer  # noqa: E402  (benchmarks/ is the script folder)
+from timing import StepTimer, Timer  # noqa: E402  (benchmarks/ is the script folder)
 
 import pvp.collection.start as start_mod  # noqa: E402
 from pvp.collection.config import CollectionConfig  # noqa: E402
@@ -113,7 +114,7 @@ def _one_worker(cfg: CollectionConfig, episodes: int, out: Path, workers: int = 
 
 
 def _timed(cfg: CollectionConfig, episodes: int, out: Path) -> float:
-    step = Timer(mujoco.mj_step)
+    step = StepTimer(mujoco.mj_step)
     mujoco.mj_step = step  # robot.py looks it up on the module at call time
     render = Timer(sensors._Camera.rgb)
     sensors._Camera.rgb = lambda self: render(self)
@@ -128,18 +129,18 @@ def _timed(cfg: CollectionConfig, episodes: int, out: Path) -> float:
     ours = wall - step.seconds - rendering - plan.seconds
     print(f"1 worker: {stats.episodes} episodes in {stats.cycles} cycles, {wall:.1f} s")
     for label, sec in (
-        ("mj_step", step.seconds),
-        ("our code (controller, hooks, loop, writing)", ours),
+        ("mj_step, the controller inside it", step.seconds),
+        ("our code (hooks, motions, loop, writing)", ours),
         ("rendering (wrist + scene camera)", rendering),
         ("grasp planning", plan.seconds),
     ):
         print(f"  {label:44s} {sec:7.1f} s  {100 * sec / wall:5.1f} %")
     print(f"  grasp plans: {plan.calls}, {1e3 * plan.seconds / max(plan.calls, 1):.0f} ms each")
-    us_step = 1e6 * step.seconds / max(step.calls, 1)
-    us_loop = 1e6 * (step.seconds + ours) / max(step.calls, 1)
+    us_step = 1e6 * step.seconds / max(step.steps, 1)
+    us_loop = 1e6 * (step.seconds + ours) / max(step.steps, 1)
     print(
         f"  per physics step: mj_step {us_step:.0f} us, with our code {us_loop:.0f} us "
-        f"(ratio {us_loop / us_step:.2f}); {step.calls} steps"
+        f"(ratio {us_loop / us_step:.2f}); {step.steps} steps in {step.calls} runs"
     )
     return stats.episodes / (wall / 60.0)
 

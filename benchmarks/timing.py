@@ -18,3 +18,15 @@ class Timer:
         finally:
             self.seconds += time.perf_counter() - t
             self.calls += 1
+
+
+class StepTimer(Timer):
+    """A :class:`Timer` for ``mj_step`` that also counts the physics steps its calls ran."""
+
+    def __init__(self, fn):
+        super().__init__(fn)
+        self.steps = 0
+
+    def __call__(self, model, data, nstep=1):
+        self.steps += nstep
+        return super().__call__(model, data, nstep)
