@@ -33,8 +33,7 @@ def raw_steps_per_second(seconds: float) -> float:
     d.ctrl[:7] = d.qfrc_bias[scene.arm_dof_adr]  # hold roughly still without a controller
     n = int(seconds / m.opt.timestep)
     t0 = time.perf_counter()
-    for _ in range(n):
-        mujoco.mj_step(m, d)
+    mujoco.mj_step(m, d, n)  # no Python between the steps, as in SimRobot.step's runs
     return n / (time.perf_counter() - t0)
 
 
