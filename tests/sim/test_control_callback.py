@@ -7,7 +7,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from pvp.errors import SimulationError
+from pvp.errors import ArrayError, SimulationError
 from pvp.sim import control_callback
 from pvp.sim import scene as scene_module
 from pvp.sim.reference_grasps import hold_reference_grasp
@@ -136,3 +136,27 @@ def test_more_robots_than_slots_is_a_one_line_error(monkeypatch):
     monkeypatch.setattr(control_callback, "_TABLE", np.ones(control_callback.MAX_RUNNERS, int))
     with pytest.raises(SimulationError, match="robots alive at once"):
         SimRobot(build_scene())
+
+
+def test_a_path_of_the_wrong_shape_is_a_one_line_error():
+    robot = SimRobot(build_scene())
+    with pytest.raises(ArrayError, match=r"positions \(S, 3\) and quaternions \(S, 4\)"):
+        robot.follow(np.zeros((5, 3)), np.zeros((4, 4)))
+
+
+def test_a_motion_cut_short_by_an_error_leaves_the_target_where_it_had_reached():
+    robot = SimRobot(build_scene())
+    start = robot.scene.tcp_pose()[:3, 3]
+    path = start + np.linspace(0.0, 0.03, 100)[:, None] * [0.0, 1.0, 0.0]
+    quats = np.tile(robot.controller._target_quat, (100, 1))
+
+    def stop(_t: float) -> None:
+        raise KeyboardInterrupt
+
+    hook = robot.add_periodic(50.0, stop)
+    hook.next_time = robot.time + 0.05  # due after the 25th step
+    with pytest.raises(KeyboardInterrupt):
+        robot.follow(path, quats)
+    robot.remove_periodic(hook)
+    robot.wait(0.2)  # later steps hold that target: the rest of the path is dropped
+    np.testing.assert_array_equal(robot.controller.target_pos, path[24])
