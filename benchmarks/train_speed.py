@@ -128,10 +128,10 @@ def bench_evaluation(ckpt: Path | None, rollouts: int) -> None:
     )
     rest = wall - step.seconds - render.seconds - network.seconds
     for label, sec in (
-        ("physics (mj_step)", step.seconds),
+        ("physics (mj_step, the controller inside)", step.seconds),
         ("rendering (wrist frames)", render.seconds),
         ("network (resize, frame stack, forward)", network.seconds),
-        ("the rest (controller, placement test)", rest),
+        ("the rest (placement test, loop)", rest),
     ):
         print(f"  {label:40s} {sec:7.1f} s  {100 * sec / wall:5.1f} %")
 
