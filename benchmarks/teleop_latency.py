@@ -60,6 +60,7 @@ def realtime_factor(robot: SimRobot, session: TeachingSession | None, seconds: f
 
 def main() -> None:
     robot = SimRobot(build_scene())
+    robot.wait(0.1)  # compiled code loads at its first call: keep that out of the baseline
     baseline = realtime_factor(robot, None, 3.0)
     session = TeachingSession(robot)
     lat = latency(session, robot)
