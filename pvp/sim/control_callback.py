@@ -235,8 +235,8 @@ class StepRunner:
         self._buffers = buffers  # the addresses above stay valid while these live
         self._pointers = p
         self._addresses = (model._address, data._address)
-        slot = _claim(p)
-        weakref.finalize(self, _release, slot, p)  # p lives until its slot is empty
+        self.slot = _claim(p)  # the index of this runner's pointers in the callback's table
+        weakref.finalize(self, _release, self.slot, p)  # p lives until its slot is empty
         _install()
 
     def follow(self, positions: np.ndarray, quats: np.ndarray) -> None:

@@ -126,10 +126,11 @@ def test_a_step_mujoco_cannot_take_raises_and_the_robot_steps_on_after_a_reset(m
 
 def test_a_dropped_robot_gives_its_slot_back():
     robot = SimRobot(build_scene())
-    taken = int(np.count_nonzero(control_callback._TABLE))
+    slot = robot._runner.slot  # counting all slots would also see other robots collected now
+    assert control_callback._TABLE[slot] != 0
     del robot
     gc.collect()
-    assert np.count_nonzero(control_callback._TABLE) == taken - 1
+    assert control_callback._TABLE[slot] == 0
 
 
 def test_more_robots_than_slots_is_a_one_line_error(monkeypatch):
