@@ -105,9 +105,9 @@ class LawBuffers:
 class CartesianImpedanceController:
     """Computes arm torques each step; owns only preallocated buffers, never the MjData.
 
-    The law runs at every physics step, where the cost of a call, not its arithmetic, sets
-    the price: a step makes two calls, MuJoCo's site Jacobian and the compiled law
-    (:mod:`pvp.sim.impedance_law`).
+    The law runs at every physics step, inside MuJoCo's step (:mod:`pvp.sim.control_callback`
+    reads the buffers :meth:`law_buffers` names); :meth:`compute` is the same law called from
+    Python, one state at a time.
     """
 
     def __init__(

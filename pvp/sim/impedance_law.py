@@ -1,9 +1,9 @@
 """The impedance law's arithmetic, compiled: one call per physics step instead of twenty.
 
 At 500 Hz the controller's cost is the number of Python calls it makes, not its arithmetic
-(a 6 x 7 Jacobian); numba compiles these loops once (cached on disk) and the controller calls
-:func:`arm_torques` once per step. Every array is float64; rotation matrices are the
-row-major 9-vectors MuJoCo stores.
+(a 6 x 7 Jacobian); numba compiles these loops once (cached on disk), and MuJoCo's control
+callback (:mod:`pvp.sim.control_callback`) calls :func:`arm_torques` once per step. Every
+array is float64; rotation matrices are the row-major 9-vectors MuJoCo stores.
 """
 
 from __future__ import annotations

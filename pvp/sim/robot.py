@@ -1,8 +1,10 @@
 """The running simulation: a scene, its impedance controller, the gripper, and timed hooks.
 
 Whoever owns a :class:`SimRobot` owns the MjData: every physics step goes through
-:meth:`SimRobot.step`, which runs the controller, steps MuJoCo and fires periodic hooks (the
-120 Hz pose logger, a 20 Hz view mirror, a 5 Hz recorder) at their own rates in sim time.
+:meth:`SimRobot.step`, which steps MuJoCo with the controller inside its step
+(:mod:`pvp.sim.control_callback`) and fires periodic hooks (the 120 Hz pose logger, a 20 Hz
+view mirror, a 5 Hz recorder) at their own rates in sim time. A motion whose target changes
+at every step goes through :meth:`SimRobot.follow`.
 """
 
 from __future__ import annotations
@@ -197,11 +199,6 @@ class SimRobot:
     def set_target(self, pose: np.ndarray) -> None:
         """Set the TCP target directly (teleoperation; no interpolation)."""
         self.controller.set_target(pose)
-
-    def set_target_pos_quat(self, pos: np.ndarray, quat: np.ndarray) -> None:
-        """Set the TCP target from a position and a quaternion (w, x, y, z): cheaper than a
-        4x4 pose for targets that change at every step."""
-        self.controller.set_target_pos_quat(pos, quat)
 
     def move_to(
         self,
