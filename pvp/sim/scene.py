@@ -216,6 +216,9 @@ def _configure(spec: mujoco.MjSpec, config: SceneConfig) -> None:
     opt.iterations = config.physics.iterations
     opt.noslip_iterations = config.physics.noslip_iterations
     spec.memory = ARENA_BYTES
+    # The only sensors are the finger pads' taxels, read a few times a cycle: a step that
+    # computed them would spend a fifth of a held step on it (TactileSensor.read computes them).
+    opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_SENSOR)
     if config.physics.sleep:
         opt.enableflags |= int(mujoco.mjtEnableBit.mjENBL_SLEEP)
     vis = spec.visual

@@ -215,6 +215,24 @@ class TactileReading:
     pitch: float
 
 
+def compute_sensors(model: mujoco.MjModel, data: mujoco.MjData) -> None:
+    """Fill ``data.sensordata`` as the last forward pass would have, had it computed sensors.
+
+    Scenes step with sensors off (``pvp.sim.scene``). A sensor reads the kinematics, contacts
+    and velocities of the last forward pass, which a step leaves in place (it integrates only
+    the state), so the values are those the step's own pass would have written.
+    """
+    flag = int(mujoco.mjtDisableBit.mjDSBL_SENSOR)
+    disabled = model.opt.disableflags
+    model.opt.disableflags = disabled & ~flag
+    try:
+        mujoco.mj_sensorPos(model, data)
+        mujoco.mj_sensorVel(model, data)
+        mujoco.mj_sensorAcc(model, data)
+    finally:
+        model.opt.disableflags = disabled
+
+
 class TactileSensor:
     """Reads MuJoCo's native tactile sensors on the two pads into images."""
 
@@ -246,6 +264,7 @@ class TactileSensor:
 
     def read(self) -> TactileReading:
         """The current taxel images of both pads."""
+        compute_sensors(self.scene.model, self.scene.data)
         return TactileReading(
             self._image("left"), self._image("right"), self.scene.hand.taxel_pitch
         )

@@ -1,5 +1,6 @@
 """Sensors: wrist camera sees a held plate, segmentation maps to names, tactile sees depth."""
 
+import mujoco
 import numpy as np
 import pytest
 
@@ -103,6 +104,29 @@ def test_tactile_contact_area_grows_with_grasp_depth():
         # a deep grasp's patch reaches further from the fingertip (row 0)
         rows_deep = np.nonzero((getattr(deep, side) > ACTIVE).any(axis=1))[0]
         assert rows_deep.max() >= 6
+
+
+def test_steps_skip_the_taxels_and_a_read_gives_what_the_step_would_have_written():
+    flag = int(mujoco.mjtDisableBit.mjDSBL_SENSOR)
+    runs = []
+    for sensors_in_step in (False, True):
+        scene = build_scene()
+        if sensors_in_step:
+            scene.model.opt.disableflags &= ~flag
+        robot = SimRobot(scene)
+        close_on(robot, plate_rim_grasp(scene, "green_plate", depth=0.012))
+        scene.data.sensordata[:] = -1.0
+        robot.step(5)
+        stepped = scene.data.sensordata.copy()
+        reading = TactileSensor(scene).read()
+        runs.append((stepped, scene.data.sensordata.copy(), reading, scene.get_state()))
+    (skipped, read, reading, state), (written, _, reading_on, state_on) = runs
+    assert np.all(skipped == -1.0), "a step computed the sensors"
+    np.testing.assert_array_equal(state, state_on)  # sensors feed nothing back
+    np.testing.assert_array_equal(read, written)
+    for side in ("left", "right"):
+        assert (getattr(reading, side) > ACTIVE).sum() > 10
+        np.testing.assert_array_equal(getattr(reading, side), getattr(reading_on, side))
 
 
 def test_pose_logger_samples_at_120_hz_with_timestamps():
