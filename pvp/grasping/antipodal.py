@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import itertools
 import logging
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from typing import Literal
 
 import numpy as np
@@ -30,6 +30,7 @@ from scipy.spatial import cKDTree
 
 from pvp import se3
 from pvp.errors import ArrayError, ConfigError, PvpError
+from pvp.grasping import hand_sweep
 from pvp.grasping.pointcloud import CameraIntrinsics, project_points
 from pvp.sim.panda import HandBox
 
@@ -253,6 +254,7 @@ class GraspPlan:
 
 _DEPTH_STEP = 0.002  # m between the shallower depths a grasp that collides tries
 _BATCH = 256  # seeds per first-stage batch: large enough to amortise, small enough to stop early
+_FINISH_BATCH = 32  # first-stage survivors finished at once, for the same reason
 
 
 def _unit(v: np.ndarray) -> np.ndarray:
@@ -275,6 +277,11 @@ class _Early:
     z: np.ndarray  # (S, 3) approach
     cos_app: np.ndarray  # (S,) cosine between approach and the preferred direction
     depths: np.ndarray  # (S,) TCP distance past the outline
+
+    def rows(self, start: int, count: int) -> _Early:
+        """Seeds ``start`` to ``start + count`` (fewer at the end)."""
+        sl = slice(start, start + count)
+        return _Early(*(getattr(self, f.name)[sl] for f in fields(self)))
 
 
 class _Sampler:
@@ -318,6 +325,16 @@ class _Sampler:
         gap = self._ray_steps[1] - self._ray_steps[0]
         self._ray_radius = float(np.hypot(gap / 2, cfg.contact_radius)) + 1e-6
         self._depth_probe = 0.02  # radius (m) of the ball the depth bound looks in
+        shallowest = np.nan if cfg.shallowest_depth is None else cfg.shallowest_depth
+        self._geometry = np.zeros(7)
+        self._geometry[hand_sweep.PAD_WIDTH] = cfg.pad_width
+        self._geometry[hand_sweep.PAD_LENGTH] = cfg.pad_length
+        self._geometry[hand_sweep.FINGER_THICKNESS] = cfg.finger_thickness
+        self._geometry[hand_sweep.COLLISION_MARGIN] = cfg.collision_margin
+        self._geometry[hand_sweep.MIN_PAD_FILL] = cfg.min_pad_fill
+        self._geometry[hand_sweep.SHALLOWEST_DEPTH] = shallowest
+        self._geometry[hand_sweep.DEPTH_STEP] = _DEPTH_STEP
+        self._boxes = hand_sweep.box_table(cfg.hand_boxes)
         if exhaustive:
             self._ray_steps = np.zeros(1)
             self._ray_radius = float(np.hypot(longest, cfg.contact_radius)) + 1e-6
@@ -459,112 +476,72 @@ class _Sampler:
         reachable[row[too_high]] = False
         return reachable
 
-    def pad_fill(self, rel: np.ndarray, tcp_z: float) -> float:
-        """Fraction of a 4 x 4 grid over the pad (x by z) holding points of the object."""
-        cfg = self.cfg
-        gx = np.floor((rel[:, 0] / cfg.pad_width + 0.5) * 4).astype(np.int64)
-        gz = np.floor(((rel[:, 2] - tcp_z) / cfg.pad_length + 0.5) * 4).astype(np.int64)
-        ok = (gx >= 0) & (gx < 4) & (gz >= 0) & (gz < 4)
-        return np.count_nonzero(np.bincount(gx[ok] * 4 + gz[ok], minlength=16)) / 16.0
+    def finish(self, early: _Early) -> list[tuple | None]:
+        """The rest of the checks for each survivor of the first stage: a candidate or None.
 
-    def _hits_hand(self, rel: np.ndarray, opening: float, tcp_z: float) -> bool:
-        """Whether a point (hand-frame ``rel``, origin at the contacts) lies in a hand box."""
-        across, along = np.abs(rel[:, 0]), np.abs(rel[:, 1])
-        behind = rel[:, 2] - tcp_z  # along the approach, from the TCP
-        for box in self.cfg.hand_boxes:
-            base = opening / 2 if box.on_finger else 0.0
-            inside = (across <= box.half_x) & (along >= base + box.y[0])
-            inside &= (along <= base + box.y[1]) & (behind >= box.z[0]) & (behind <= box.z[1])
-            if inside.any():
-                return True
-        return False
-
-    def _touches(
-        self, rel: np.ndarray, slab: np.ndarray, which: np.ndarray, opening: float, tcp_z: float
-    ) -> bool:
-        """Whether any point in ``which`` lies where the open hand with its TCP at ``tcp_z``
-        would be: the fingers' columns down to their tips, or a hand box."""
-        swept = which & slab & (rel[:, 2] <= tcp_z + self.cfg.pad_length / 2)
-        return bool(swept.any()) or self._hits_hand(rel[which], opening, tcp_z)
-
-    def _clear_depth(
-        self,
-        rel: np.ndarray,
-        slab: np.ndarray,
-        same: np.ndarray,
-        between: np.ndarray,
-        opening: float,
-        outline: float,
-        depth: float,
-    ) -> tuple[float, float] | None:
-        """``(tcp_z, pad fill)`` for the TCP ``depth`` past the outline. When only other
-        objects are in the way there (a taller neighbour under the housing), the deepest of
-        the shallower depths down to ``shallowest_depth`` that clears. None when the sampled
-        depth keeps the contacts off the pads, leaves them unfilled or touches the object
-        itself outside the pads (going shallower would only hold less of it), or nothing
-        clears.
-
-        Args:
-            rel: The neighbourhood's points in the hand frame (origin at the contacts).
-            slab, same, between: Per point: inside the open hand's slab, on the grasped
-                object, within the contacts along the closing axis.
-            opening: How far the hand opens.
-            outline: Where the object is first met along the approach (hand-frame z).
-            depth: The sampled distance of the TCP past the outline.
+        Each survivor looks at the points near its seed (the hand's fingers and the palm
+        behind them) in its hand frame; the compiled depth search (:mod:`hand_sweep`) then
+        finds where along the approach the hand can stop.
         """
         cfg = self.cfg
-        own, others = same & ~between, ~same
-        held = rel[slab & same & between]  # what the pads can hold, at any depth
-        floor = depth if cfg.shallowest_depth is None else min(depth, cfg.shallowest_depth)
-        for d in np.arange(depth, floor - 1e-9, -_DEPTH_STEP):
-            tcp_z = outline + float(d)
-            if abs(tcp_z) > cfg.pad_length / 2:  # contacts (at z = 0) must touch the pads
-                return None
-            fill = self.pad_fill(held, tcp_z)
-            if fill < cfg.min_pad_fill or self._touches(rel, slab, own, opening, tcp_z):
-                return None  # e.g. a steep stretch of a rim, or an edge
-            if not self._touches(rel, slab, others, opening, tcp_z):
-                return tcp_z, fill
-        return None
+        if len(early.seeds) == 0:
+            return []
+        p, q = self.points[early.seeds], early.exits
+        centres = 0.5 * (p + q)
+        xs = np.cross(early.y, early.z)
+        widths = np.array([float(np.linalg.norm(d)) for d in p - q])
+        openings = self._opening(widths)
+        # Sorted, as a single point's query is: each neighbourhood's rows in the same order.
+        balls = self.tree.query_ball_point(p, cfg.neighbourhood_radius, return_sorted=True)
+        rels, nears = [], []
+        for k, ball in enumerate(balls):
+            near = np.asarray(ball, dtype=np.int64)
+            basis = np.stack([xs[k], early.y[k], early.z[k]], axis=1)
+            rels.append((self.points[near] - centres[k]) @ basis)  # hand-frame coordinates
+            nears.append(near)
+        counts = np.array([len(n) for n in nears])
+        near = np.concatenate(nears)
+        same = self.ids[near] == np.repeat(self.ids[early.seeds], counts)
+        offsets = np.concatenate([[0], np.cumsum(counts)])
+        found, tcp_z, fill = hand_sweep.clear_depths(
+            np.concatenate(rels), same, offsets, widths, openings, early.depths,
+            self._geometry, self._boxes,
+        )  # fmt: skip
+        return [
+            self._candidate(early, k, xs[k], widths[k], openings[k], tcp_z[k], fill[k])
+            if found[k]
+            else None
+            for k in range(len(found))
+        ]
 
-    def finish(self, early: _Early, k: int) -> tuple | None:
-        """The rest of the checks for the k-th survivor of the first stage, or None."""
+    def _candidate(
+        self,
+        early: _Early,
+        k: int,
+        x: np.ndarray,
+        width: float,
+        opening: float,
+        tcp_z: float,
+        fill: float,
+    ) -> tuple:
+        """Survivor k as a candidate: its TCP pose, width, score, contacts, object, opening."""
         cfg = self.cfg
         seed = int(early.seeds[k])
         p, n, q = self.points[seed], self.normals[seed], early.exits[k]
         y, z, cos_app = early.y[k], early.z[k], float(early.cos_app[k])
-        width = float(np.linalg.norm(p - q))
         centre = 0.5 * (p + q)
-        x = np.cross(y, z)
-        basis = np.stack([x, y, z], axis=1)
-        opening = float(self._opening(np.array([width]))[0])
-        half = opening / 2 + cfg.finger_thickness
-        # Only the seed's neighbourhood matters: the hand's fingers and the palm behind them.
-        near = np.asarray(self.tree.query_ball_point(p, cfg.neighbourhood_radius), dtype=np.int64)
-        rel = (self.points[near] - centre) @ basis  # hand-frame coordinates
-        slab = (np.abs(rel[:, 0]) <= cfg.pad_width / 2) & (np.abs(rel[:, 1]) <= half)
-        same = self.ids[near] == self.ids[seed]
-        own = slab & same
-        if not own.any():
-            return None
-        outline = float(rel[own, 2].min())  # first point of the object met along +z
-        between = np.abs(rel[:, 1]) <= width / 2 + cfg.collision_margin
-        found = self._clear_depth(rel, slab, same, between, opening, outline, early.depths[k])
-        if found is None:
-            return None
-        tcp_z, fill = found
         # y = (p - q)/|p - q|, so y.n is the cosine at the seed (before any turn).
         anti = min(float(y @ n), float(early.cos_exit[k]))
         if x @ self.pref_x < -1e-9 or (abs(x @ self.pref_x) <= 1e-9 and y[1] > 0.0):
             x, y = -x, -y  # the same grasp turned 180 degrees about z
-        pose = se3.make_pose(centre + tcp_z * z, np.stack([x, y, z], axis=1))
+        pose = se3.make_pose(centre + float(tcp_z) * z, np.stack([x, y, z], axis=1))
         anti_q = (anti - self.cos_cone) / (1.0 - self.cos_cone)
         app_q = (cos_app - self.cos_max_approach) / (1.0 - self.cos_max_approach)
         width_q = 1.0 - width / cfg.max_width
-        score = 0.4 * anti_q + 0.25 * app_q + 0.15 * width_q + 0.2 * fill
+        score = 0.4 * anti_q + 0.25 * app_q + 0.15 * width_q + 0.2 * float(fill)
         score = float(np.clip(score, 0.0, 1.0))
         contacts = np.stack([p, q]) if pose[:3, 1] @ (p - q) > 0 else np.stack([q, p])
-        return pose, width, score, contacts, int(self.ids[seed]), opening
+        return pose, float(width), score, contacts, int(self.ids[seed]), float(opening)
 
 
 def _near_outline(
@@ -692,12 +669,11 @@ def _search(
         batch = slice(tried, tried + _BATCH)
         early = sampler.first_stage(order[batch], spreads[batch], depths[batch])
         tried = min(attempts, tried + _BATCH)
-        for k in range(len(early.seeds)):
-            cand = sampler.finish(early, k)
-            if cand is not None:
-                found.append(cand)
-                if len(found) == wanted:
-                    break
+        for rows in range(0, len(early.seeds), _FINISH_BATCH):
+            kept = [c for c in sampler.finish(early.rows(rows, _FINISH_BATCH)) if c is not None]
+            found.extend(kept[: wanted - len(found)])
+            if len(found) == wanted:
+                break
     logger.debug("antipodal sampler: %d candidates from %d seeds", len(found), tried)
     return found
 

@@ -239,9 +239,9 @@ def test_the_first_stage_shortcuts_change_no_candidate(case: str, monkeypatch) -
     checked = {"n": 0}
     finish = antipodal._Sampler.finish
 
-    def counted(self, early, k):
-        checked["n"] += 1
-        return finish(self, early, k)
+    def counted(self, early):
+        checked["n"] += len(early.seeds)
+        return finish(self, early)
 
     monkeypatch.setattr(antipodal._Sampler, "finish", counted)
     fast = sample_grasps(pts, nrm, np.random.default_rng(3), cfg, ids)
