@@ -1,5 +1,9 @@
 """Sensors: wrist camera sees a held plate, segmentation maps to names, tactile sees depth."""
 
+import os
+import subprocess
+import sys
+
 import mujoco
 import numpy as np
 import pytest
@@ -155,3 +159,13 @@ def test_retrieval_compliance_keeps_the_plate_in_hand(holding):
     target[2, 3] += 0.05
     holding.move_to(target)
     assert scene.object_pose("blue_plate")[2, 3] - before == pytest.approx(0.05, abs=0.01)
+
+
+def test_importing_pvp_renders_on_the_calling_thread_unless_told_otherwise():
+    probe = "import os, pvp; print(os.environ['LP_NUM_THREADS'])"
+    env = {k: v for k, v in os.environ.items() if k != "LP_NUM_THREADS"}
+    run = subprocess.run([sys.executable, "-c", probe], env=env, capture_output=True, text=True)
+    assert run.stdout.strip() == "0", run.stderr
+    env["LP_NUM_THREADS"] = "2"  # a user's own setting stands
+    run = subprocess.run([sys.executable, "-c", probe], env=env, capture_output=True, text=True)
+    assert run.stdout.strip() == "2", run.stderr
