@@ -290,8 +290,8 @@ class _Sampler:
     A candidate is checked in two stages. The first (:meth:`first_stage`) runs on a batch of
     seeds at once and looks at few points: the exit point, the closing axis, the approach and
     its angle, and a bound of the depth check. On a packed rack more than nine seeds in ten
-    fail it. The survivors go one by one through :meth:`finish`, which looks at the whole
-    neighbourhood the hand can touch.
+    fail it. The survivors go through :meth:`finish` a few dozen at a time, which looks at the
+    whole neighbourhood the hand can touch.
     """
 
     def __init__(
