@@ -489,6 +489,8 @@ class _Sampler:
         p, q = self.points[early.seeds], early.exits
         centres = 0.5 * (p + q)
         xs = np.cross(early.y, early.z)
+        # One norm per row, as a single vector's is taken: a norm along an axis sums
+        # differently and may differ in the last bit.
         widths = np.array([float(np.linalg.norm(d)) for d in p - q])
         openings = self._opening(widths)
         # Sorted, as a single point's query is: each neighbourhood's rows in the same order.

@@ -7,8 +7,9 @@ first TCP depth whose pads hold enough of the object, whose fingers and housing 
 object outside the pads, and whose hand misses every other object is the grasp; a depth that
 fails on the object itself ends the search (going shallower would only hold less of it).
 
-Every comparison is the one the per-candidate numpy code made, in the same floating-point
-operations, so the candidates are bit for bit the same; only the interpreter is gone.
+The hand-frame coordinates come from numpy (its BLAS product, which the grasp pose is also
+built from); the kernel only compares them and does plain IEEE arithmetic on them, so a
+candidate's depth and pose do not depend on how the kernel was compiled.
 """
 
 from __future__ import annotations
