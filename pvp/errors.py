@@ -44,3 +44,10 @@ class StalledError(PvpError, RuntimeError):
 
 class SimulationError(PvpError, RuntimeError):
     """The simulation cannot run as it is set up (the message says what to change)."""
+
+
+class PhysicsFailure(SimulationError):
+    """MuJoCo could not step an episode (its message is the one line a run reports).
+
+    A rollout counts it as its own failure mode; the next reset recovers the world.
+    """

@@ -35,9 +35,11 @@ PVP_RANK = {
     "pvp.actions": 5,
     "pvp.grasping": 5,
     "pvp.render": 6,
+    "pvp.world": 6,
     "pvp.collection": 7,
     "pvp.policy": 7,
     "pvp.evaluation": 8,
+    "pvp.envs": 9,
 }
 # The learning half may use these and nothing else of pvp.
 POLICY_MAY_IMPORT = frozenset(

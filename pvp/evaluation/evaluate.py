@@ -4,26 +4,16 @@ from __future__ import annotations
 
 from collections import Counter
 from collections.abc import Callable, Sequence
-from contextlib import ExitStack
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from pvp.errors import ConfigError
-from pvp.evaluation.rollout import (
-    FAILURES,
-    EvalStart,
-    RolloutConfig,
-    RolloutRecord,
-    run_rollout,
-)
+from pvp.evaluation.env import PlaceEnv
+from pvp.evaluation.rollout import FAILURES, EvalStart, RolloutConfig, RolloutRecord
 from pvp.evaluation.video import RolloutVideo, video_name
 from pvp.policy.runner import PlacePolicy
-from pvp.sim.config import SceneConfig
-from pvp.sim.robot import SimRobot
-from pvp.sim.scene import build_scene
-from pvp.sim.sensors import WristCamera
 
 
 @dataclass(frozen=True)
@@ -66,26 +56,22 @@ def summarize_rollouts(records: Sequence[RolloutRecord]) -> EvalSummary:
     )
 
 
-class _Worlds:
-    """One simulation per scene the starts were drawn in, built when first needed."""
-
-    def __init__(self) -> None:
-        self._stack = ExitStack()
-        self._built: dict[SceneConfig, tuple[SimRobot, WristCamera]] = {}
-
-    def of(self, start: EvalStart) -> tuple[SimRobot, WristCamera]:
-        """The robot and wrist camera of the start's scene."""
-        if start.scene not in self._built:
-            robot = SimRobot(build_scene(start.scene))
-            wrist = self._stack.enter_context(WristCamera(robot.scene))
-            self._built[start.scene] = robot, wrist
-        return self._built[start.scene]
-
-    def __enter__(self) -> _Worlds:
-        return self
-
-    def __exit__(self, *exc) -> None:
-        self._stack.close()
+def _rolled_out(
+    env: PlaceEnv,
+    policy: PlacePolicy,
+    start: EvalStart,
+    on_frame: Callable[[np.ndarray], None] | None,
+) -> RolloutRecord:
+    """One rollout through the environment: the policy sees the newest frame."""
+    obs, _ = env.reset(options={"start": start})
+    policy.reset(start.seed)
+    while True:
+        frame = obs["wrist"][-1]
+        if on_frame is not None:
+            on_frame(frame)
+        obs, _, terminated, truncated, info = env.step(policy.act(frame))
+        if terminated or truncated:
+            return info["rollout"]
 
 
 def evaluate(
@@ -96,7 +82,8 @@ def evaluate(
     video_dir: Path | None = None,
     on_rollout: Callable[[RolloutRecord], None] | None = None,
 ) -> tuple[RolloutRecord, ...]:
-    """Roll ``policy`` out from every start, in order, each in the scene it was drawn in.
+    """Roll ``policy`` out from every start, in order, each in the scene it was drawn in,
+    through the task's environment (:class:`~pvp.evaluation.env.PlaceEnv`).
 
     Args:
         policy: The policy (reset with each start's seed).
@@ -117,15 +104,14 @@ def evaluate(
                 f"not the {task} task's"
             )
     records = []
-    with _Worlds() as worlds:
+    with PlaceEnv(task, kind="rack", rollout=cfg) as env:
         for start in starts:
-            robot, wrist = worlds.of(start)
             if video_dir is None:
-                record = run_rollout(robot, wrist, policy, start, cfg)
+                record = _rolled_out(env, policy, start, None)
             else:
                 path = Path(video_dir) / video_name(start.index)
-                with RolloutVideo(path, robot.scene) as video:
-                    record = run_rollout(robot, wrist, policy, start, cfg, video.add)
+                with RolloutVideo(path, env.world_of(start).scene) as video:
+                    record = _rolled_out(env, policy, start, video.add)
             records.append(record)
             if on_rollout is not None:
                 on_rollout(record)

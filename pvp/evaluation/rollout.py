@@ -1,13 +1,15 @@
 """One policy rollout: from a held start, 5 Hz actions until the policy lets go, then judged.
 
-The policy sees only the wrist camera. Each of its actions is executed by
-:func:`pvp.actions.apply_action`, exactly as a demo's action was. The rollout ends when the
-policy has held the gripper open for as many steps as the demos' release (the paper's N = 5),
-when the object is no longer in a closed hand (dropped, or let go by an opening the policy
-took back), or when the horizon passes. Only a released
-object is judged by the shared placement test, which then backs the hand away and waits for
-the object to rest; a policy that never opened the gripper failed, whatever the placement
-test would have said.
+A rollout is a loop over a :class:`~pvp.world.World`: :class:`Rollout` holds the episode
+and is stepped from outside, one action at a time, so a policy (:func:`drive`), an
+environment wrapper or a person who takes over can act in it. The policy sees only the wrist
+camera. Each action is executed by :func:`pvp.actions.apply_action`, exactly as a demo's
+action was. The rollout ends when the policy has held the gripper open for as many steps as
+the demos' release (the paper's N = 5), when the object is no longer in a closed hand
+(dropped, or let go by an opening the policy took back), or when the horizon passes. Only a
+released object is judged by the shared placement test, which then backs the hand away and
+waits for the object to rest; a policy that never opened the gripper failed, whatever the
+placement test would have said.
 """
 
 from __future__ import annotations
@@ -17,19 +19,15 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Literal
 
-import mujoco
 import numpy as np
 
-from pvp.actions import apply_action, gripper_closed
-from pvp.errors import ConfigError
+from pvp.actions import gripper_closed
+from pvp.errors import ConfigError, PhysicsFailure
 from pvp.evaluation.kinds import StartKind, kind_of
-from pvp.placement import check_placement, placement_status, touches_fingers
 from pvp.policy.runner import PlacePolicy
 from pvp.sim.config import SceneConfig
-from pvp.sim.controller import STIFF
-from pvp.sim.robot import SimRobot
-from pvp.sim.scene import PHYSICS_FAILURE, physics_failure_reason
-from pvp.sim.sensors import WristCamera
+from pvp.sim.scene import PHYSICS_FAILURE
+from pvp.world import World
 
 logger = logging.getLogger(__name__)
 
@@ -138,21 +136,19 @@ class RolloutRecord:
     reason: str
 
 
-def restore(robot: SimRobot, start: EvalStart) -> None:
-    """Put the simulation back at a start: state, stiff controller, target.
+def restore(world: World, start: EvalStart) -> None:
+    """Put the world back at a start: state, stiff controller, target.
 
     Raises:
-        ConfigError: The robot's scene is not the one the start was drawn in (a rack start's
+        ConfigError: The world's scene is not the one the start was drawn in (a rack start's
             state would load into the scene with the plate stand, and mean another scene).
     """
-    if robot.scene.config != start.scene:
+    if world.scene_config != start.scene:
         raise ConfigError(
             f"start {start.index} ({start.kind}, {start.object_name}) was drawn in another "
             "scene; roll it out in build_scene(start.scene)"
         )
-    robot.reset(np.asarray(start.state))
-    robot.set_stiffness(STIFF)
-    robot.set_target(np.asarray(start.target))
+    world.reset_to(np.asarray(start.state), np.asarray(start.target))
 
 
 # The placement test's fault -> the rollout's failure mode.
@@ -163,43 +159,178 @@ FAILURE_OF_FAULT: dict[str, str] = {
 }
 
 
-@dataclass
-class _Run:
-    steps: int = 0
-    open_run: int = 0
-    release_step: int = -1
-    loose: int = 0
-    ended: str = ""
+class Rollout:
+    """One placing episode over a world, stepped from outside, one action at a time.
+
+    :meth:`begin` restores the start; each :meth:`step` executes one action and decides
+    whether the episode has ended (the release held for ``release_steps``, the object loose in
+    a closed hand, the horizon, or a step the physics could not take); :meth:`record` judges
+    it, once. Whoever steps it decides the actions: a policy (:func:`run_rollout`), an
+    environment's caller (:class:`pvp.evaluation.env.PlaceEnv`), or a person who took over.
+
+    Args:
+        world: The world of the start's scene.
+        start: Where the episode starts.
+        cfg: Horizon, period and release length.
+    """
+
+    def __init__(self, world: World, start: EvalStart, cfg: RolloutConfig | None = None):
+        self.world, self.start = world, start
+        self.cfg = cfg or RolloutConfig()
+        self.steps = 0
+        self.release_step = -1  # the first step with the gripper open
+        self._open_run = 0
+        self._loose = 0
+        self._ended = ""  # why it ended before the placement test, if it did
+        self._reason = ""
+        self._done = False
+        self._frame: np.ndarray | None = None
+        self._record: RolloutRecord | None = None
+
+    def begin(self) -> np.ndarray:
+        """Restore the start; the first wrist frame."""
+        restore(self.world, self.start)
+        self._frame = None
+        return self.frame
+
+    @property
+    def frame(self) -> np.ndarray:
+        """The wrist frame now (rendered once per step, when first asked for)."""
+        if self._frame is None:
+            self._frame = self.world.wrist_frame()
+        return self._frame
+
+    @property
+    def done(self) -> bool:
+        """Whether the episode has ended: no further step is taken."""
+        return self._done
+
+    @property
+    def truncated(self) -> bool:
+        """Whether it ended at the horizon rather than by the policy's release or a loss."""
+        return self._done and self._ended in ("timeout", "gripper never opened")
+
+    def step(self, action: np.ndarray) -> None:
+        """Execute ``action`` over one period and update the episode's state.
+
+        Raises:
+            ConfigError: The episode has already ended.
+        """
+        if self._done:
+            raise ConfigError("the rollout has ended; begin another from a start")
+        self._frame = None
+        try:
+            self.world.act(action, self.cfg.dt)
+        except PhysicsFailure as exc:
+            logger.warning("rollout from start %d: %s", self.start.index, exc)
+            self._end(PHYSICS_FAILURE, reason=str(exc))
+            return
+        self.steps += 1
+        if gripper_closed(action):
+            self._after_closed()
+        else:
+            self._after_open()
+        if not self._done and self.steps >= self.cfg.horizon:
+            self._end("timeout" if self.release_step >= 0 else "gripper never opened")
+
+    def _after_closed(self) -> None:
+        self._open_run = 0
+        held = self.world.holds(self.start.object_name)
+        self._loose = 0 if held else self._loose + 1
+        if self._loose >= DROP_STEPS:  # it fell from a closed hand, or after a brief opening
+            self._end("early release" if self.release_step >= 0 else "dropped")
+
+    def _after_open(self) -> None:
+        if self.release_step < 0:
+            self.release_step = self.steps - 1
+        self._open_run += 1
+        if self._open_run >= self.cfg.release_steps:
+            self._done = True  # released as the demos release: the placement test judges
+
+    def _end(self, failure: str, reason: str = "") -> None:
+        self._ended, self._reason, self._done = failure, reason or failure, True
+
+    def record(self) -> RolloutRecord:
+        """The judged episode (the placement test runs once, on the first call).
+
+        Raises:
+            ConfigError: The episode has not ended yet.
+        """
+        if not self._done:
+            raise ConfigError("the rollout has not ended; step it until done")
+        if self._record is None:
+            self._record = self._judged()
+        return self._record
+
+    def _judged(self) -> RolloutRecord:
+        """Where the object is, and whether that counts as placed."""
+        name = self.start.object_name
+        if self._ended == PHYSICS_FAILURE:
+            return self._made("", PHYSICS_FAILURE, self._reason)
+        if self._ended:
+            where = self.world.where(name).target or ""
+            return self._made(where, self._ended, self._reason)
+        try:
+            result = self.world.judge(name)
+        except PhysicsFailure as exc:
+            return self._made("", PHYSICS_FAILURE, str(exc))
+        target = result.target or ""
+        if result.success and target in self.start.taken:
+            return self._made(target, "slot taken", f"{target} already held another object")
+        if result.success:
+            return self._made(target, "", "")
+        return self._made("", FAILURE_OF_FAULT[result.fault], result.reason)
+
+    def _made(self, target: str, failure: str, reason: str) -> RolloutRecord:
+        start = self.start
+        return RolloutRecord(
+            index=start.index,
+            seed=start.seed,
+            object_name=start.object_name,
+            home=start.home,
+            success=not failure,
+            target=target,
+            own_target=bool(target) and target == start.home,
+            steps=self.steps,
+            release_step=self.release_step,
+            failure=failure,
+            reason=reason,
+        )
 
 
-def _act(robot, wrist, policy, start, cfg, on_frame, run: _Run) -> None:
-    """Step the policy until it releases, drops the object, or the horizon passes."""
-    scene = robot.scene
-    while run.steps < cfg.horizon:
-        frame = wrist.rgb()
+# Called between steps with the rollout so far; True ends the policy's control there.
+StepHook = Callable[[Rollout], bool]
+
+
+def drive(
+    rollout: Rollout,
+    policy: PlacePolicy,
+    on_frame: Callable[[np.ndarray], None] | None = None,
+    hook: StepHook | None = None,
+) -> bool:
+    """Step ``rollout`` with ``policy``'s actions from its start until it ends, or until
+    ``hook`` takes over; whether it was taken over.
+
+    Args:
+        rollout: Not yet begun.
+        policy: Reset with the start's seed before the first frame.
+        on_frame: Called with every wrist frame the policy sees (videos).
+        hook: Asked before every step (the first included) whether to take over.
+    """
+    rollout.begin()
+    policy.reset(rollout.start.seed)
+    while not rollout.done:
+        if hook is not None and hook(rollout):
+            return True
+        frame = rollout.frame
         if on_frame is not None:
             on_frame(frame)
-        action = policy.act(frame)
-        apply_action(robot, action, cfg.dt)
-        run.steps += 1
-        if gripper_closed(action):
-            run.open_run = 0
-            held = touches_fingers(scene, start.object_name)
-            run.loose = 0 if held else run.loose + 1
-            if run.loose >= DROP_STEPS:  # it fell from a closed hand, or after a brief opening
-                run.ended = "early release" if run.release_step >= 0 else "dropped"
-                return
-        else:
-            run.release_step = run.steps - 1 if run.release_step < 0 else run.release_step
-            run.open_run += 1
-            if run.open_run >= cfg.release_steps:
-                return
-    run.ended = "timeout" if run.release_step >= 0 else "gripper never opened"
+        rollout.step(policy.act(frame))
+    return False
 
 
 def run_rollout(
-    robot: SimRobot,
-    wrist: WristCamera,
+    world: World,
     policy: PlacePolicy,
     start: EvalStart,
     cfg: RolloutConfig | None = None,
@@ -208,54 +339,12 @@ def run_rollout(
     """Roll ``policy`` out from ``start`` and judge it.
 
     Args:
-        robot: The simulation of the start's scene.
-        wrist: Its wrist camera (the policy's only input).
+        world: The world of the start's scene.
         policy: Reset with the start's seed before the first frame.
         start: Where the episode starts.
         cfg: Horizon, period and release length.
         on_frame: Called with every wrist frame the policy sees (videos).
     """
-    cfg = cfg or RolloutConfig()
-    restore(robot, start)
-    policy.reset(start.seed)
-    run = _Run()
-    try:
-        _act(robot, wrist, policy, start, cfg, on_frame, run)
-        return _judged(robot, start, run)
-    except mujoco.FatalError as exc:  # the next restore() recovers the data
-        reason = physics_failure_reason(exc)
-        logger.warning("rollout from start %d: %s", start.index, reason)
-        return _record(start, run, "", failure=PHYSICS_FAILURE, reason=reason)
-
-
-def _record(start: EvalStart, run: _Run, target: str, failure: str, reason: str) -> RolloutRecord:
-    return RolloutRecord(
-        index=start.index,
-        seed=start.seed,
-        object_name=start.object_name,
-        home=start.home,
-        success=not failure,
-        target=target,
-        own_target=bool(target) and target == start.home,
-        steps=run.steps,
-        release_step=run.release_step,
-        failure=failure,
-        reason=reason,
-    )
-
-
-def _judged(robot: SimRobot, start: EvalStart, run: _Run) -> RolloutRecord:
-    """The record of a rollout that ran to its end: where the object is, and whether that
-    counts as placed."""
-    if run.ended:
-        where = placement_status(robot.scene, start.object_name).target or ""
-        return _record(start, run, where, failure=run.ended, reason=run.ended)
-    result = check_placement(robot, start.object_name)
-    target = result.target or ""
-    if result.success and target in start.taken:
-        failure, reason = "slot taken", f"{target} already held another object"
-    elif result.success:
-        failure, reason = "", ""
-    else:
-        failure, reason = FAILURE_OF_FAULT[result.fault], result.reason
-    return _record(start, run, target if result.success else "", failure, reason)
+    rollout = Rollout(world, start, cfg)
+    drive(rollout, policy, on_frame)
+    return rollout.record()

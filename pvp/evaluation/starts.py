@@ -141,18 +141,53 @@ class _TableCollectors:
         self._stack.close()
 
 
-def _table_starts(
-    cfg: CollectionConfig, count: int, seed: int, on_start: Callable[[int], None] | None
-) -> list[EvalStart]:
-    starts = []
-    with _TableCollectors(cfg, seed) as collectors:
-        plates = collectors.plates()
-        for i in range(count):
-            plate = plates[i % len(plates)]
-            starts.append(draw_start(collectors.for_plate(plate), i, seed, query=plate))
-            if on_start is not None:
-                on_start(i + 1)
-    return starts
+class StartSource:
+    """Draws the starts of one list (``task``, ``seed``, ``query``, ``kind``) one at a time.
+
+    Start ``i`` is the same whenever it is drawn, alone or in a list, in any order: its draws
+    come from its own streams. The one shared stream, the table scenes' depth noise, is drawn
+    in the order of the starts, so draw a table list in order. Use as a context manager (the
+    collectors hold renderers).
+
+    Raises:
+        ConfigError: ``seed`` is negative, or ``kind`` is not a start the task has.
+    """
+
+    def __init__(self, task: str, seed: int = 0, query: str = "", kind: str = "rack") -> None:
+        if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+            raise ConfigError(f"--seed must be a non-negative integer, got {seed!r}")
+        check_kind(task, kind)
+        self.task, self.seed, self.kind = task, seed, kind
+        self.cfg = CollectionConfig(task=task, query=query)
+        self._stack = ExitStack()
+        self._rack: Collector | None = None
+        self._table: _TableCollectors | None = None
+        self._plates: list[str] = []
+
+    def draw(self, index: int) -> EvalStart:
+        """Start ``index`` of the list."""
+        if self.kind == "table":
+            if self._table is None:
+                self._table = self._stack.enter_context(_TableCollectors(self.cfg, self.seed))
+                self._plates = self._table.plates()
+            plate = self._plates[index % len(self._plates)]
+            return draw_start(self._table.for_plate(plate), index, self.seed, query=plate)
+        if self._rack is None:
+            streams = SeedTree(self.seed).evaluation_streams(self.cfg.seed)
+            self._rack = self._stack.enter_context(Collector(self.cfg, streams))
+        objects = list(self._rack.scene.objects.values())
+        name = scheduled_query("round-robin", self.cfg.query, objects, index)
+        return draw_start(self._rack, index, self.seed, query=name)
+
+    def close(self) -> None:
+        """Free the collectors' renderers."""
+        self._stack.close()
+
+    def __enter__(self) -> StartSource:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
 
 
 def make_starts(
@@ -182,18 +217,10 @@ def make_starts(
     """
     if isinstance(count, bool) or not isinstance(count, int) or count < 1:
         raise ConfigError(f"--rollouts must be a positive integer, got {count!r}")
-    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
-        raise ConfigError(f"--seed must be a non-negative integer, got {seed!r}")
-    check_kind(task, kind)
-    cfg = CollectionConfig(task=task, query=query)
-    if kind == "table":
-        return tuple(_table_starts(cfg, count, seed, on_start))
     starts = []
-    with Collector(cfg, SeedTree(seed).evaluation_streams(cfg.seed)) as collector:
-        objects = list(collector.scene.objects.values())
+    with StartSource(task, seed, query, kind) as source:
         for i in range(count):
-            name = scheduled_query("round-robin", cfg.query, objects, i)
-            starts.append(draw_start(collector, i, seed, query=name))
+            starts.append(source.draw(i))
             if on_start is not None:
                 on_start(i + 1)
     return tuple(starts)

@@ -13,6 +13,7 @@ from pvp.placement import touches_fingers
 from pvp.sim.config import DEFAULT_PLATES, SceneConfig
 from pvp.sim.robot import SimRobot
 from pvp.sim.scene import build_scene
+from pvp.world import SimWorld
 
 
 class HoldStill:
@@ -49,7 +50,7 @@ def test_starts_hold_their_plate_up_high_and_repeat_under_their_seed(starts):
     scene = build_scene()
     robot = SimRobot(scene)
     for s in starts:
-        restore(robot, s)
+        restore(SimWorld(robot), s)
         assert touches_fingers(scene, s.object_name)
         assert scene.object_pose(s.object_name)[2, 3] > 0.3  # lifted far out of the rack
         assert s.home.startswith("slot_") and s.home not in s.taken and len(s.taken) == 3

@@ -23,6 +23,7 @@ from pvp.seeding import SeedTree
 from pvp.sim.config import DEFAULT_PLATES, SceneConfig
 from pvp.sim.robot import SimRobot
 from pvp.sim.scene import build_scene
+from pvp.world import SimWorld
 
 from .test_starts import HoldStill
 
@@ -44,7 +45,7 @@ def test_each_plate_is_picked_up_from_the_stand_and_held_at_the_clearance_pose(t
         assert s.attempts <= 3, f"{s.object_name} took {s.attempts} pick-ups off the stand"
         scene = build_scene(s.scene)
         robot = SimRobot(scene)
-        restore(robot, s)
+        restore(SimWorld(robot), s)
         assert touches_fingers(scene, s.object_name)
         assert not _touches_stand(scene, s.object_name)  # carried off the stand
         assert plate_bottom(scene, s.object_name)[2] > scene.stand.top + 0.2  # high above it
@@ -63,10 +64,10 @@ def _touches_stand(scene, name: str) -> bool:
 def test_a_start_restores_only_in_the_scene_it_was_drawn_in(table_starts):
     table = table_starts[0]
     with pytest.raises(ConfigError, match="was drawn in another scene"):
-        restore(SimRobot(build_scene()), table)
+        restore(SimWorld(SimRobot(build_scene())), table)
     rack = dataclasses.replace(table, scene=SceneConfig())
     with pytest.raises(ConfigError, match="was drawn in another scene"):
-        restore(SimRobot(build_scene(table.scene)), rack)
+        restore(SimWorld(SimRobot(build_scene(table.scene))), rack)
 
 
 def test_evaluate_rolls_table_starts_out_in_their_own_scenes(table_starts):
@@ -106,7 +107,7 @@ def test_the_stand_hides_no_part_of_the_rack_from_the_wrist_camera(table_starts)
     stand = scene.model.body("plate_stand").id
     scene.model.geom_group[scene.model.geom_bodyid == stand] = HIDDEN
     robot = SimRobot(scene)
-    restore(robot, start)
+    restore(SimWorld(robot), start)
     own = scene.slots[start.scene.rack.plate_slots[0]]
     path = np.linspace(start.target[:3, 3], [*own.center[:2], scene.rack.tine_top + 0.25], 4)
     with mujoco.Renderer(scene.model, 128, 128) as renderer:

@@ -1,0 +1,176 @@
+"""The running world a placing episode acts in, and its one implementation on MuJoCo.
+
+:class:`World` names what a rollout, a takeover and an environment wrapper need of a world:
+reset to a start, act and wait, the wrist camera, the TCP pose and the controller's target,
+the gripper command, whether the hand still holds the object, and the placement judgement.
+:class:`SimWorld` is that world in simulation: a :class:`~pvp.sim.robot.SimRobot` and its
+wrist camera. Code written against :class:`World` does not import MuJoCo; a step MuJoCo cannot
+take comes out as :class:`~pvp.errors.PhysicsFailure`, never as MuJoCo's own error.
+"""
+
+from __future__ import annotations
+
+from typing import Protocol
+
+import mujoco
+import numpy as np
+
+from pvp.actions import apply_action, controller_target
+from pvp.errors import PhysicsFailure
+from pvp.placement import (
+    PlacementResult,
+    check_placement,
+    placement_now,
+    placement_status,
+    touches_fingers,
+)
+from pvp.sim.config import SceneConfig
+from pvp.sim.controller import STIFF
+from pvp.sim.panda import FINGER_CLOSED_TARGET, FINGER_OPEN_TARGET
+from pvp.sim.robot import SimRobot
+from pvp.sim.scene import physics_failure_reason
+from pvp.sim.sensors import WristCamera
+
+
+class World(Protocol):
+    """What an episode needs of a running world (simulated or, one day, real)."""
+
+    @property
+    def scene_config(self) -> SceneConfig:
+        """The scene this world is (a start's state means nothing in any other)."""
+
+    @property
+    def time(self) -> float:
+        """Seconds since the world's clock started."""
+
+    def reset_to(self, state: np.ndarray, target: np.ndarray) -> None:
+        """Put the world in a stored state, the arm stiff and its target at ``target`` (4, 4)."""
+
+    def act(self, action: np.ndarray, dt: float) -> None:
+        """Execute one relative action ``[dx, dy, dz, rx, ry, rz, gripper]`` over ``dt`` s."""
+
+    def wait(self, seconds: float) -> None:
+        """Let time pass, the arm holding its target."""
+
+    def wrist_frame(self) -> np.ndarray:
+        """The wrist camera's frame now (H, W, 3) uint8."""
+
+    def tcp_pose(self) -> np.ndarray:
+        """The measured TCP pose (4, 4)."""
+
+    def target_pose(self) -> np.ndarray:
+        """The controller's TCP target (4, 4): where the next action starts."""
+
+    def gripper_closed(self) -> bool:
+        """Whether the gripper is commanded closed."""
+
+    def state(self) -> np.ndarray:
+        """The full state, storable and restorable with :meth:`reset_to`."""
+
+    def holds(self, name: str) -> bool:
+        """Whether the fingers touch the object."""
+
+    def where(self, name: str) -> PlacementResult:
+        """Which target the object is in now, by geometry alone (moves nothing)."""
+
+    def resting(self, name: str) -> PlacementResult:
+        """The placement judgement on the world as it is, moving nothing."""
+
+    def judge(self, name: str) -> PlacementResult:
+        """The full placement test: open, back the hand away, wait, judge."""
+
+
+class SimWorld:
+    """:class:`World` on MuJoCo: a simulated robot and its wrist camera.
+
+    Use as a context manager, or call :meth:`close`: the camera holds a renderer.
+    """
+
+    def __init__(self, robot: SimRobot, wrist: WristCamera | None = None) -> None:
+        self.robot = robot
+        self._wrist = wrist
+        self._own_wrist = False
+
+    @property
+    def wrist(self) -> WristCamera:
+        """The wrist camera (made on first use when none was given: it holds a renderer)."""
+        if self._wrist is None:
+            self._wrist, self._own_wrist = WristCamera(self.robot.scene), True
+        return self._wrist
+
+    @property
+    def scene(self):
+        """The simulated scene (for code that draws it: videos, the browser view)."""
+        return self.robot.scene
+
+    @property
+    def scene_config(self) -> SceneConfig:
+        return self.robot.scene.config
+
+    @property
+    def time(self) -> float:
+        return self.robot.time
+
+    def reset_to(self, state: np.ndarray, target: np.ndarray) -> None:
+        self.robot.reset(np.asarray(state))
+        self.robot.set_stiffness(STIFF)
+        self.robot.set_target(np.asarray(target))
+
+    def act(self, action: np.ndarray, dt: float) -> None:
+        self._guarded(apply_action, self.robot, action, dt)
+
+    def wait(self, seconds: float) -> None:
+        self._guarded(self.robot.wait, seconds)
+
+    def wrist_frame(self) -> np.ndarray:
+        return self.wrist.rgb()
+
+    def tcp_pose(self) -> np.ndarray:
+        return self.robot.scene.tcp_pose()
+
+    def target_pose(self) -> np.ndarray:
+        return controller_target(self.robot)
+
+    def gripper_closed(self) -> bool:
+        # After a reset the set point is the restored drive's, near (not at) either end.
+        target = self.robot.gripper_target
+        return abs(target - FINGER_CLOSED_TARGET) < abs(target - FINGER_OPEN_TARGET)
+
+    def state(self) -> np.ndarray:
+        return self.robot.scene.get_state()
+
+    def holds(self, name: str) -> bool:
+        return touches_fingers(self.robot.scene, name)
+
+    def where(self, name: str) -> PlacementResult:
+        return placement_status(self.robot.scene, name)
+
+    def resting(self, name: str) -> PlacementResult:
+        return placement_now(self.robot.scene, name)
+
+    def judge(self, name: str) -> PlacementResult:
+        return self._guarded(check_placement, self.robot, name)
+
+    def open_gripper(self) -> None:
+        """Command the fingers open (they open as the next steps run)."""
+        self.robot.gripper_target = FINGER_OPEN_TARGET
+
+    @staticmethod
+    def _guarded(fn, *args):
+        """Run ``fn``; MuJoCo's fatal error becomes the project's (the next reset recovers)."""
+        try:
+            return fn(*args)
+        except mujoco.FatalError as exc:
+            raise PhysicsFailure(physics_failure_reason(exc)) from None
+
+    def close(self) -> None:
+        """Free the camera's renderer if this world made it."""
+        if self._own_wrist and self._wrist is not None:
+            self._wrist.close()
+            self._wrist, self._own_wrist = None, False
+
+    def __enter__(self) -> SimWorld:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
