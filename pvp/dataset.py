@@ -59,9 +59,13 @@ _OBS_WIDTH = {"ee_pose": (7,), "gripper": (1,), "wrist_rgb": IMAGE_SHAPE}
 _RESERVED_ATTRS = ("num_samples", "complete")
 _VERSIONED_PACKAGES = ("numpy", "mujoco", "h5py")
 
-Source = Literal["pvp", "kinesthetic"]
+Source = Literal["pvp", "kinesthetic", "correction"]
 AttrValue = Union[int, float, str, bool]  # noqa: UP007 (a runtime alias; py3.10 target)
-_TEACHERS: dict[str, tuple[str, ...]] = {"pvp": ("none",), "kinesthetic": ("human", "simulated")}
+_TEACHERS: dict[str, tuple[str, ...]] = {
+    "pvp": ("none",),
+    "kinesthetic": ("human", "simulated"),
+    "correction": ("human", "simulated"),
+}
 
 
 def package_versions() -> dict[str, str]:

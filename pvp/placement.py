@@ -86,9 +86,29 @@ def plate_bottom(scene: Scene, name: str) -> np.ndarray:
     return pose[:3, 3] + down * radius
 
 
-def _plate_in_slot(scene: Scene, name: str) -> PlacementResult:
+def plate_tilt_deg(scene: Scene, name: str) -> float:
+    """How far a plate leans from upright in the rack's plane, degrees."""
     normal = scene.object_pose(name)[:3, 2]
-    tilt = np.degrees(np.arccos(min(1.0, abs(float(normal[1])))))
+    return float(np.degrees(np.arccos(min(1.0, abs(float(normal[1]))))))
+
+
+def slot_between_tines(scene: Scene, name: str) -> str | None:
+    """The slot whose gap holds a plate's lowest point, below the tine tops and over the
+    rack (it may still be above the rails); None when it is not down in any slot."""
+    bottom = plate_bottom(scene, name)
+    rack = scene.rack
+    if abs(bottom[0] - scene.config.rack.center[0]) > rack.rail_offset:
+        return None
+    if bottom[2] > rack.tine_top:
+        return None
+    for slot in scene.slots:
+        if abs(bottom[1] - slot.center[1]) < slot.half_width:
+            return slot.name
+    return None
+
+
+def _plate_in_slot(scene: Scene, name: str) -> PlacementResult:
+    tilt = plate_tilt_deg(scene, name)
     if tilt > PLATE_MAX_TILT_DEG:
         return PlacementResult(False, None, f"plate tilted {tilt:.0f} deg from upright", "tilted")
     bottom = plate_bottom(scene, name)

@@ -21,8 +21,10 @@ that position in its key::
     |     |-- 1 policy seeds, at (index): the policy's own draws in that rollout
     |     |-- 2 depth noise: the scene camera's noise while the starts are drawn
     |     `-- 3 the collector's own cycles (drawing starts does not use them)
-    `-- 5 rack arrangement, at (index): the slots the plates are re-stood in, the index-th
-          time a run shuffles them (the same for a resumed or a split run)
+    |-- 5 rack arrangement, at (index): the slots the plates are re-stood in, the index-th
+    |     time a run shuffles them (the same for a resumed or a split run)
+    `-- 6 corrections: as evaluation (0-3), for the starts a policy is corrected from
+          `-- 4 the simulated corrector's choices, at (index)
 
 A branch is ``SeedSequence(seed, spawn_key=(branch, *position))``, and SeedSequence hashes
 the seed together with the whole key into the generator's state. Two keys that differ are two
@@ -49,11 +51,13 @@ BRANCHES = {
     "policy_training": 3,
     "evaluation": 4,
     "rack_arrangement": 5,
+    "correction": 6,
 }
+START_BRANCHES = ("evaluation", "correction")  # the branches held-out starts are drawn from
 _CYCLES, _DEPTH_NOISE = 0, 1
 _TEACH_STARTS, _TEACH_DEPTH_NOISE, _TEACHER = 0, 1, 2
 _BATCHES, _WEIGHTS = 0, 1
-_STARTS, _POLICY_SEEDS, _EVAL_DEPTH_NOISE, _EVAL_CYCLES = 0, 1, 2, 3
+_STARTS, _POLICY_SEEDS, _EVAL_DEPTH_NOISE, _EVAL_CYCLES, _CORRECTOR = 0, 1, 2, 3, 4
 MAX_SEED = 2**32 - 1  # what every consumer takes: numpy's legacy seeds and torch's alike
 
 
@@ -178,19 +182,54 @@ class SeedTree:
         """Policy training: the seed of the network's initial weights (torch takes an int)."""
         return int(self.sequence("policy_training", _WEIGHTS).generate_state(1)[0])
 
+    def starts(self, branch: str = "evaluation") -> StartStreams:
+        """The streams of the held-out starts of ``branch``: ``"evaluation"`` (what policies
+        are judged on) or ``"correction"`` (what policies are corrected from).
+
+        Raises:
+            ConfigError: ``branch`` is neither.
+        """
+        if branch not in START_BRANCHES:
+            raise ConfigError(f"unknown start branch {branch!r}: valid are {START_BRANCHES}")
+        return StartStreams(self, branch)
+
     def evaluation_start(self, index: int, attempt: int) -> np.random.Generator:
         """The draws of evaluation start ``index``, pick-up attempt ``attempt``."""
-        return self._generator("evaluation", _STARTS, index, attempt)
+        return self.starts().start(index, attempt)
 
     def evaluation_policy_seed(self, index: int) -> int:
         """The seed a policy's own draws take at evaluation start ``index``."""
-        return int(self.sequence("evaluation", _POLICY_SEEDS, index).generate_state(1)[0])
+        return self.starts().policy_seed(index)
 
     def evaluation_streams(self, camera_seed: int) -> CollectionStreams:
         """The collector's streams while evaluation starts are drawn: its own depth noise and
         cycles, and the calibration of the camera collections with ``camera_seed`` see."""
+        return self.starts().collector(camera_seed)
+
+
+class StartStreams:
+    """The streams of one branch of held-out starts (see :meth:`SeedTree.starts`)."""
+
+    def __init__(self, tree: SeedTree, branch: str) -> None:
+        self.tree, self.branch = tree, branch
+
+    def start(self, index: int, attempt: int) -> np.random.Generator:
+        """The draws of start ``index``, pick-up attempt ``attempt``."""
+        return self.tree._generator(self.branch, _STARTS, index, attempt)
+
+    def policy_seed(self, index: int) -> int:
+        """The seed a policy's own draws take at start ``index``."""
+        return int(self.tree.sequence(self.branch, _POLICY_SEEDS, index).generate_state(1)[0])
+
+    def collector(self, camera_seed: int) -> CollectionStreams:
+        """The collector's streams while the starts are drawn: its own depth noise and
+        cycles, and the calibration of the camera collections with ``camera_seed`` see."""
         return CollectionStreams(
-            cycles=self._generator("evaluation", _EVAL_CYCLES),
-            depth_noise=self._generator("evaluation", _EVAL_DEPTH_NOISE),
+            cycles=self.tree._generator(self.branch, _EVAL_CYCLES),
+            depth_noise=self.tree._generator(self.branch, _EVAL_DEPTH_NOISE),
             calibration=SeedTree(camera_seed).camera_calibration(),
         )
+
+    def corrector(self, index: int) -> np.random.Generator:
+        """The simulated corrector's choices at start ``index``."""
+        return self.tree._generator(self.branch, _CORRECTOR, index)

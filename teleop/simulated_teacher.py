@@ -36,13 +36,13 @@ from pvp.collection.run import MAX_FAILED_IN_A_ROW
 from pvp.collection.start import PickUp, Unretrieved, pick_up
 from pvp.dataset import DatasetWriter
 from pvp.errors import ConfigError
-from pvp.placement import check_placement
+from pvp.placement import check_placement, plate_bottom
 from pvp.se3 import interpolate, pregrasp_of
 from pvp.sim.scene import Scene, physics_failure_reason
 from pvp.words import counted
 from teleop.errors import TeachingStalled
 from teleop.session import Recording, TeachingSession
-from teleop.start import place_pose_now
+from teleop.start import HeldObject, place_pose_now
 
 log = logging.getLogger(__name__)
 
@@ -194,21 +194,53 @@ class SimulatedTeacher:
             session.advance(period)
 
     # ----- one demonstration --------------------------------------------------------------------
-    def demonstrate(self, session: TeachingSession, start: PickUp) -> Recording:
+    def demonstrate(self, session: TeachingSession, start: HeldObject) -> Recording:
         """Record one placing demonstration from the held start; returns the samples."""
         scene = session.scene
         place = place_pose_now(start, scene.tcp_pose(), scene.object_pose(start.object_name))
         here = scene.tcp_pose()
         session.start_recording()
         self._wait(session, self._u(self.params.start_pause))
+        self._place_and_leave(session, start, place, here)
+        return session.stop_recording()
+
+    def finish(self, session: TeachingSession, held: HeldObject) -> Recording:
+        """Take over from wherever the hand is and finish the place; returns the samples.
+
+        The person reacts (the start pause), lifts the plate straight up out of the rack if
+        it is down among the tines (dragging it sideways there would knock it on them), then
+        places it as in a demonstration.
+        """
+        scene = session.scene
+        session.start_recording()
+        self._wait(session, self._u(self.params.start_pause))
+        here = self._lift_clear(session, held.object_name)
+        place = place_pose_now(held, scene.tcp_pose(), scene.object_pose(held.object_name))
+        self._place_and_leave(session, held, place, here)
+        return session.stop_recording()
+
+    def _lift_clear(self, session: TeachingSession, plate: str) -> np.ndarray:
+        """Raise the hand until the plate's lowest point clears the tine tops; where it is."""
+        scene = session.scene
+        here = scene.tcp_pose()
+        depth = scene.rack.tine_top - plate_bottom(scene, plate)[2]
+        if depth <= 0.0:
+            return here
+        up = here.copy()
+        up[2, 3] += depth + self.params.approach_height
+        self._drag(session, here, up, self._speed(self.params.descent_speed))
+        return up
+
+    def _place_and_leave(
+        self, session: TeachingSession, start: HeldObject, place: np.ndarray, here: np.ndarray
+    ) -> None:
+        """Carry, lower, release, pull the hand away and press Stop (recording goes on)."""
         above, aim = self._transport(session, place, here)
         place, near = self._descend(session, start, place, above, aim)
         last = self._release(session, place, near)
-        # Pull the hand away and press Stop.
         away = pregrasp_of(last, self._u(self.params.retreat_distance))
         self._drag(session, last, away, self._speed(self.params.retreat_speed))
         self._wait(session, self._u(self.params.stop_reaction))
-        return session.stop_recording()
 
     def _transport(
         self, session: TeachingSession, place: np.ndarray, here: np.ndarray
@@ -244,7 +276,7 @@ class SimulatedTeacher:
     def _descend(
         self,
         session: TeachingSession,
-        start: PickUp,
+        start: HeldObject,
         place: np.ndarray,
         above: np.ndarray,
         aim: np.ndarray,

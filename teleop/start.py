@@ -10,11 +10,12 @@ where the hand must go to put the plate back given how it sits in the hand now.
 
 from __future__ import annotations
 
+from typing import Protocol
+
 import numpy as np
 
 from pvp.collection.config import CollectionConfig
 from pvp.collection.cycle import Collector
-from pvp.collection.start import PickUp
 from pvp.dataset import DatasetMeta
 from pvp.errors import ConfigError
 from pvp.placement import placement_status
@@ -56,7 +57,17 @@ def teaching_meta(teacher: str, cfg: CollectionConfig) -> DatasetMeta:
     return DatasetMeta("kinesthetic", teacher, cfg.task, False, cfg.seed, config)
 
 
-def place_pose_now(start: PickUp, tcp: np.ndarray, plate_pose: np.ndarray) -> np.ndarray:
+class HeldObject(Protocol):
+    """An object in the hand and where it stood (a :class:`PickUp`, or a start's record)."""
+
+    @property
+    def object_name(self) -> str: ...
+
+    @property
+    def object_goal(self) -> np.ndarray: ...
+
+
+def place_pose_now(start: HeldObject, tcp: np.ndarray, plate_pose: np.ndarray) -> np.ndarray:
     """The TCP pose that puts the plate back where it stood, given how it sits in the hand now.
 
     A person aims the plate, not the hand: if the plate has slipped in the fingers, the hand

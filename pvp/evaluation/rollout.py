@@ -87,6 +87,8 @@ class EvalStart:
         taken: Targets other objects occupy at the start (a plate put there is not placed).
         scene: The scene it was drawn in; its state means nothing in any other.
         attempts: Pick-ups drawn for it, the last one held (earlier ones failed).
+        goal: The object's pose (4, 4) where it stood before the pick-up (where a person
+            finishing the place would put it back), if known.
     """
 
     index: int
@@ -98,6 +100,7 @@ class EvalStart:
     taken: tuple[str, ...]
     scene: SceneConfig
     attempts: int = 1
+    goal: np.ndarray | None = None
 
     @property
     def kind(self) -> StartKind:
@@ -298,8 +301,9 @@ class Rollout:
         )
 
 
-# Called between steps with the rollout so far; True ends the policy's control there.
-StepHook = Callable[[Rollout], bool]
+# Called between steps with the rollout so far and the policy's proposed action; True ends
+# the policy's control there, before that action.
+StepHook = Callable[[Rollout, np.ndarray], bool]
 
 
 def drive(
@@ -315,17 +319,19 @@ def drive(
         rollout: Not yet begun.
         policy: Reset with the start's seed before the first frame.
         on_frame: Called with every wrist frame the policy sees (videos).
-        hook: Asked before every step (the first included) whether to take over.
+        hook: Shown the rollout and the action the policy proposes, before every step;
+            True takes over there (the action is not executed).
     """
     rollout.begin()
     policy.reset(rollout.start.seed)
     while not rollout.done:
-        if hook is not None and hook(rollout):
-            return True
         frame = rollout.frame
         if on_frame is not None:
             on_frame(frame)
-        rollout.step(policy.act(frame))
+        action = policy.act(frame)
+        if hook is not None and hook(rollout, action):
+            return True
+        rollout.step(action)
     return False
 
 

@@ -63,20 +63,20 @@ def _taken(collector: Collector, held: str) -> tuple[str, ...]:
     return tuple(out)
 
 
-def policy_seed(seed: int, index: int) -> int:
+def policy_seed(seed: int, index: int, branch: str = "evaluation") -> int:
     """The seed a policy is reset with at start ``index`` (its own mixture draws)."""
-    return SeedTree(seed).evaluation_policy_seed(index)
+    return SeedTree(seed).starts(branch).policy_seed(index)
 
 
 def _snapshot(
-    collector: Collector, picked: PickUp, index: int, seed: int, attempts: int
+    collector: Collector, picked: PickUp, index: int, seed: int, attempts: int, branch: str
 ) -> EvalStart:
     robot = collector.robot
     scene = collector.scene.config
     from_stand = scene.rack.table_plate == picked.object_name
     return EvalStart(
         index=index,
-        seed=policy_seed(seed, index),
+        seed=policy_seed(seed, index, branch),
         object_name=picked.object_name,
         home=TABLE_HOME if from_stand else picked.home,
         state=robot.scene.get_state(),
@@ -84,24 +84,28 @@ def _snapshot(
         taken=_taken(collector, picked.object_name),
         scene=scene,
         attempts=attempts,
+        goal=picked.object_goal.copy(),
     )
 
 
-def draw_start(collector: Collector, index: int, seed: int, query: str = "") -> EvalStart:
+def draw_start(
+    collector: Collector, index: int, seed: int, query: str = "", branch: str = "evaluation"
+) -> EvalStart:
     """Start ``index`` of the list seeded by ``seed`` (from a reset scene): the object the
     grasp planner chooses under ``query`` (the collector's query when empty). :func:`make_starts`
     gives the name of one object, so the planner chooses among the grasps on it alone.
+    ``branch`` is the seed tree's branch of starts (:meth:`pvp.seeding.SeedTree.starts`).
 
     Raises:
         DatasetError: No attempt picked an object up (the scene cannot be evaluated).
     """
-    tree = SeedTree(seed)
+    streams = SeedTree(seed).starts(branch)
     query = query or collector.cfg.query
     for attempt in range(MAX_ATTEMPTS):
         collector.reset_scene()
-        picked = pick_up(collector, query, tree.evaluation_start(index, attempt))
+        picked = pick_up(collector, query, streams.start(index, attempt))
         if isinstance(picked, PickUp):
-            return _snapshot(collector, picked, index, seed, attempt + 1)
+            return _snapshot(collector, picked, index, seed, attempt + 1, branch)
         log.info("start %d attempt %d: %s; drawing again", index, attempt, picked.reason)
     raise DatasetError(f"start {index}: nothing was picked up in {MAX_ATTEMPTS} tries")
 
@@ -113,16 +117,17 @@ class _TableCollectors:
     they share one depth-noise stream, drawn from in the order of the starts.
     """
 
-    def __init__(self, cfg: CollectionConfig, seed: int) -> None:
-        self.cfg, self._seed = cfg, seed
-        self._streams = SeedTree(seed).evaluation_streams(cfg.seed)
+    def __init__(self, cfg: CollectionConfig, seed: int, branch: str) -> None:
+        self.cfg, self._seed, self._branch = cfg, seed, branch
+        self._streams = SeedTree(seed).starts(branch).collector(cfg.seed)
         self._built: dict[str, Collector] = {}
         self._stack = ExitStack()
 
     def for_plate(self, name: str) -> Collector:
         """The collector of the scene where ``name`` starts on the stand."""
         if name not in self._built:
-            calibration = SeedTree(self._seed).evaluation_streams(self.cfg.seed).calibration
+            calibration = SeedTree(self._seed).starts(self._branch).collector(self.cfg.seed)
+            calibration = calibration.calibration
             streams = dataclasses.replace(self._streams, calibration=calibration)
             cfg = dataclasses.replace(self.cfg, scene=start_scene(self.cfg.task, "table", name))
             self._built[name] = self._stack.enter_context(Collector(cfg, streams))
@@ -153,11 +158,19 @@ class StartSource:
         ConfigError: ``seed`` is negative, or ``kind`` is not a start the task has.
     """
 
-    def __init__(self, task: str, seed: int = 0, query: str = "", kind: str = "rack") -> None:
+    def __init__(
+        self,
+        task: str,
+        seed: int = 0,
+        query: str = "",
+        kind: str = "rack",
+        branch: str = "evaluation",
+    ) -> None:
         if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
             raise ConfigError(f"--seed must be a non-negative integer, got {seed!r}")
         check_kind(task, kind)
-        self.task, self.seed, self.kind = task, seed, kind
+        self.streams = SeedTree(seed).starts(branch)
+        self.task, self.seed, self.kind, self.branch = task, seed, kind, branch
         self.cfg = CollectionConfig(task=task, query=query)
         self._stack = ExitStack()
         self._rack: Collector | None = None
@@ -168,16 +181,18 @@ class StartSource:
         """Start ``index`` of the list."""
         if self.kind == "table":
             if self._table is None:
-                self._table = self._stack.enter_context(_TableCollectors(self.cfg, self.seed))
+                tables = _TableCollectors(self.cfg, self.seed, self.branch)
+                self._table = self._stack.enter_context(tables)
                 self._plates = self._table.plates()
             plate = self._plates[index % len(self._plates)]
-            return draw_start(self._table.for_plate(plate), index, self.seed, query=plate)
+            collector = self._table.for_plate(plate)
+            return draw_start(collector, index, self.seed, plate, self.branch)
         if self._rack is None:
-            streams = SeedTree(self.seed).evaluation_streams(self.cfg.seed)
+            streams = self.streams.collector(self.cfg.seed)
             self._rack = self._stack.enter_context(Collector(self.cfg, streams))
         objects = list(self._rack.scene.objects.values())
         name = scheduled_query("round-robin", self.cfg.query, objects, index)
-        return draw_start(self._rack, index, self.seed, query=name)
+        return draw_start(self._rack, index, self.seed, name, self.branch)
 
     def close(self) -> None:
         """Free the collectors' renderers."""
@@ -240,6 +255,18 @@ _FIELDS = (
 )
 
 
+def _goal_or_nan(goal: np.ndarray | None) -> np.ndarray:
+    return np.full((4, 4), np.nan) if goal is None else np.asarray(goal, dtype=np.float64)
+
+
+def _goal_of(a: dict[str, np.ndarray], i: int) -> np.ndarray | None:
+    """A stored start's goal (files written before goals were stored have none)."""
+    goal = a.get("goal")
+    if goal is None or not np.all(np.isfinite(goal[i])):
+        return None
+    return goal[i]
+
+
 def _storable(start: EvalStart) -> EvalStart:
     """The start, if its scene is the one its task and kind imply (all a file stores)."""
     if start_scene(start.scene.task, start.kind, start.object_name) != start.scene:
@@ -269,6 +296,8 @@ def save_starts(path: Path, starts: tuple[EvalStart, ...]) -> None:
         "task": np.array([s.scene.task for s in starts], dtype=str),
         "kind": np.array([s.kind for s in starts], dtype=str),
         "attempts": np.array([s.attempts for s in starts], dtype=np.int64),
+        # NaN where a start does not know where its object stood.
+        "goal": np.stack([_goal_or_nan(s.goal) for s in starts]),
     }
     path = Path(path)
     tmp = path.with_name(f".{path.name}.tmp.npz")
@@ -289,6 +318,8 @@ def load_starts(path: Path) -> tuple[EvalStart, ...]:
     try:
         with np.load(Path(path), allow_pickle=False) as f:
             a = {k: f[k] for k in _FIELDS}
+            if "goal" in f:
+                a["goal"] = f["goal"]
         scenes = [
             start_scene(str(task), str(kind), str(name))
             for task, kind, name in zip(a["task"], a["kind"], a["object_name"], strict=True)
@@ -306,6 +337,7 @@ def load_starts(path: Path) -> tuple[EvalStart, ...]:
             taken=tuple(t for t in str(a["taken"][i]).split(",") if t),
             scene=scenes[i],
             attempts=int(a["attempts"][i]),
+            goal=_goal_of(a, i),
         )
         for i in range(len(a["index"]))
     )

@@ -169,7 +169,7 @@ def test_a_hook_takes_the_rollout_over_between_steps(demo, world):
 
     robot, wrist = world
     rollout = Rollout(SimWorld(robot, wrist), start_of(demo, world))
-    taken = drive(rollout, ReplayPolicy(demo.actions), hook=lambda r: r.steps == 7)
+    taken = drive(rollout, ReplayPolicy(demo.actions), hook=lambda r, _action: r.steps == 7)
     assert taken and rollout.steps == 7 and not rollout.done
     with pytest.raises(ConfigError):
         rollout.record()  # not judged while someone else is acting

@@ -38,6 +38,7 @@ from pvp.errors import PvpError  # noqa: E402
 from workbench.cli import ablate as ablate_cmd  # noqa: E402
 from workbench.cli import collect as collect_cmd  # noqa: E402
 from workbench.cli import compare as compare_cmd  # noqa: E402
+from workbench.cli import correct as correct_cmd  # noqa: E402
 from workbench.cli import evaluate as eval_cmd  # noqa: E402
 from workbench.cli import info as info_cmd  # noqa: E402
 from workbench.cli import scene as scene_cmd  # noqa: E402
@@ -55,6 +56,7 @@ SUBCOMMANDS = (
     teach_cmd,
     train_cmd,
     eval_cmd,
+    correct_cmd,
     compare_cmd,
 )
 
