@@ -19,6 +19,7 @@ import numpy as np
 
 from pvp import se3
 from pvp.errors import ArrayError, ConfigError
+from pvp.timing import POLICY_DT, RELEASE_STEPS
 
 ACTION_DIM = 7  # [dx, dy, dz, rx, ry, rz, gripper]
 GRIPPER_CLOSED = 1.0  # an action's gripper entry: the command, not a finger position
@@ -39,8 +40,8 @@ class ReversalConfig:
             reversed trajectory (the paper's N = 5); must be in [0, 1000].
     """
 
-    dt: float = 0.2
-    release_steps: int = 5
+    dt: float = POLICY_DT
+    release_steps: int = RELEASE_STEPS
 
     def __post_init__(self) -> None:
         if not isinstance(self.dt, (int, float)) or isinstance(self.dt, bool):

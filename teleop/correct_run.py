@@ -22,6 +22,7 @@ from pvp.seeding import SeedTree
 from pvp.sim.config import SceneConfig
 from pvp.sim.robot import SimRobot
 from pvp.sim.scene import build_scene
+from pvp.timing import POLICY_RATE_HZ
 from pvp.world import SimWorld
 from teleop.correction import (
     CorrectionOutcome,
@@ -30,8 +31,6 @@ from teleop.correction import (
     correct_rollout,
 )
 from teleop.simulated_teacher import SimulatedTeacher
-
-CORRECTION_RATE_HZ = 5.0  # the policy's rate, and the recorder's
 
 
 @dataclass(frozen=True)
@@ -71,7 +70,7 @@ class CorrectionSettings:
         config = {
             "task": self.task,
             "seed": self.seed,
-            "rate_hz": CORRECTION_RATE_HZ,
+            "rate_hz": POLICY_RATE_HZ,
             "scene": dataclasses.asdict(SceneConfig(task=self.task)),
             "starts": "correction",
             "rules": dataclasses.asdict(self.rules),

@@ -26,17 +26,23 @@ import numpy as np
 
 from pvp.dataset import AttrValue, DatasetWriter, EpisodeData
 from pvp.errors import ArrayError, ConfigError
-from pvp.reversal import GRIPPER_CLOSED, GRIPPER_OPEN, action_vectors, relative_actions
+from pvp.reversal import (
+    GRIPPER_CLOSED,
+    GRIPPER_OPEN,
+    action_vectors,
+    relative_actions,
+)
 from pvp.se3 import angle_between, interpolate, pose_vector
 from pvp.sim.controller import STIFF, Stiffness
 from pvp.sim.panda import HOME_Q
 from pvp.sim.robot import SimRobot
+from pvp.timing import POLICY_RATE_HZ
 from teleop.errors import TeachingError
 from teleop.ik import ArmIK, IKConfig, IKResult
 
 log = logging.getLogger(__name__)
 
-RECORD_RATE_HZ = 5.0  # the policy rate of the paper (dt = 0.2 s)
+RECORD_RATE_HZ = POLICY_RATE_HZ
 
 
 @dataclass(frozen=True)

@@ -22,6 +22,7 @@ from pvp.placement import placement_status
 from pvp.seeding import TeachingStreams
 from pvp.sim.arrangement import RESTAND_SETTLE, shift_plates
 from pvp.sim.robot import SimRobot
+from pvp.timing import POLICY_RATE_HZ
 
 
 def teaching_collector(
@@ -38,7 +39,7 @@ def teaching_collector(
     return Collector(cfg if cfg is not None else CollectionConfig(task=task), streams.pick_up)
 
 
-TEACH_RATE_HZ = 5.0  # the recorder's rate, stored with the data
+TEACH_RATE_HZ = POLICY_RATE_HZ  # the recorder's rate, stored with the data
 
 
 def teaching_meta(teacher: str, cfg: CollectionConfig) -> DatasetMeta:

@@ -23,6 +23,7 @@ PVP_RANK = {
     "pvp": 0,  # the package itself: sets up headless rendering
     "pvp.errors": 0,
     "pvp.words": 0,
+    "pvp.timing": 0,
     "pvp.se3": 1,
     "pvp.seeding": 1,
     "pvp.executor": 1,

@@ -31,6 +31,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
+from pvp.dataset import IMAGE_SHAPE
 from pvp.errors import ConfigError
 from pvp.evaluation.kinds import check_kind
 from pvp.evaluation.rollout import EvalStart, Rollout, RolloutConfig
@@ -44,7 +45,6 @@ from pvp.sim.sensors import WristCamera
 from pvp.world import SimWorld
 
 FRAMES = 4  # the policies' frame stack
-FRAME_SHAPE = (128, 128, 3)  # the wrist camera's frame
 WORKSPACE_M = 3.0  # the TCP stays far inside a cube this far from the world origin
 MAX_STEP_M = 0.5  # action bounds: far beyond any 0.2 s step of the data
 MAX_STEP_RAD = np.pi
@@ -55,7 +55,7 @@ def observation_space(frames: int = FRAMES) -> gym.spaces.Dict:
     """The observation: wrist frames, TCP pose, gripper command."""
     return gym.spaces.Dict(
         {
-            "wrist": gym.spaces.Box(0, 255, (frames, *FRAME_SHAPE), np.uint8),
+            "wrist": gym.spaces.Box(0, 255, (frames, *IMAGE_SHAPE), np.uint8),
             "tcp_pose": gym.spaces.Box(-_POSE_BOUND, _POSE_BOUND, dtype=np.float64),
             "gripper": gym.spaces.Box(GRIPPER_OPEN, GRIPPER_CLOSED, (1,), np.float64),
         }

@@ -27,6 +27,7 @@ from pvp.evaluation.kinds import StartKind, kind_of
 from pvp.policy.runner import PlacePolicy
 from pvp.sim.config import SceneConfig
 from pvp.sim.scene import PHYSICS_FAILURE
+from pvp.timing import HORIZON, POLICY_DT, RELEASE_STEPS
 from pvp.world import World
 
 logger = logging.getLogger(__name__)
@@ -67,9 +68,9 @@ class RolloutConfig:
         release_steps: Consecutive open-gripper steps that end the rollout (the demos' N).
     """
 
-    dt: float = 0.2
-    horizon: int = 100
-    release_steps: int = 5
+    dt: float = POLICY_DT
+    horizon: int = HORIZON
+    release_steps: int = RELEASE_STEPS
 
 
 @dataclass(frozen=True)

@@ -7,6 +7,7 @@ from collections import Counter
 from pathlib import Path
 
 from pvp.errors import ConfigError, DatasetError
+from pvp.timing import HORIZON
 from pvp.words import counted
 
 
@@ -35,7 +36,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--rollouts", type=int, default=16, help="rollouts to run (default 16)")
     p.add_argument("--seed", type=int, default=0, help="seed of the starts and the corrector")
     p.add_argument("--simulated", action="store_true", help="headless simulated corrector")
-    p.add_argument("--horizon", type=int, default=100, help="most policy steps per rollout")
+    p.add_argument(
+        "--horizon", type=int, default=HORIZON, help=f"most policy steps per rollout ({HORIZON})"
+    )
     p.add_argument("--resume", action="store_true", help="continue an existing --out")
     p.set_defaults(func=run, kept=kept)
 

@@ -9,6 +9,7 @@ from pathlib import Path
 
 from pvp.evaluation.kinds import START_KINDS, check_kind
 from pvp.policy.config import CHUNKINGS, MODE_CHOICES
+from pvp.timing import HORIZON
 
 DEFAULT_OUT = {"rack": "eval.json", "table": "eval_table.json"}  # in the run folder
 
@@ -62,7 +63,9 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="receding horizon: actions of each chunk executed before predicting again "
         "(default: the whole chunk)",
     )
-    p.add_argument("--horizon", type=int, default=100, help="most policy steps per rollout")
+    p.add_argument(
+        "--horizon", type=int, default=HORIZON, help=f"most policy steps per rollout ({HORIZON})"
+    )
     p.add_argument("--video", type=Path, default=None, help="write an MP4 per rollout here")
     p.add_argument(
         "--force",
