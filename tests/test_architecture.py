@@ -2,7 +2,10 @@
 
 Within ``pvp`` each part has a rank, and a module may import only parts of a lower rank (and
 its own part). ``pvp/policy`` is the learning half: it reads datasets and actions, never the
-simulator. Between the top-level packages: ``workbench -> analysis -> teleop -> pvp``.
+simulator. Between the top-level packages: ``workbench -> analysis -> teleop -> pvp``; within
+``workbench``, ``cli -> tui -> workbench``'s own modules (the CLI opens the app; the app and
+the CLI share what lives beside them). Inside a part, module-level imports form no cycle.
+Imports by name (``importlib.import_module("...")``, ``__import__("...")``) count too.
 """
 
 from __future__ import annotations
@@ -42,6 +45,8 @@ PVP_RANK = {
     "pvp.evaluation": 8,
     "pvp.envs": 9,
 }
+# Parts of workbench: the command line may open the app, the app may not call into the CLI.
+WORKBENCH_RANK = {"workbench": 0, "workbench.tui": 1, "workbench.cli": 2}
 # The learning half may use these and nothing else of pvp.
 POLICY_MAY_IMPORT = frozenset(
     {"pvp", "pvp.errors", "pvp.se3", "pvp.seeding", "pvp.reversal", "pvp.dataset", "pvp.locks"}
@@ -55,6 +60,7 @@ class Import:
     module: str  # dotted name of the importing module
     target: str  # dotted name of the imported module
     line: int
+    lazy: bool = False  # inside a function: runs when called, not when the module loads
 
 
 def module_name(root: Path, path: Path) -> str:
@@ -77,10 +83,13 @@ def imports_of(root: Path, path: Path) -> list[Import]:
     """
     name = module_name(root, path)
     package = name if path.name == "__init__.py" else name.rpartition(".")[0]
+    tree = ast.parse(path.read_text(), filename=str(path))
+    lazy_lines = _lines_inside_functions(tree)
     found: list[Import] = []
-    for node in ast.walk(ast.parse(path.read_text(), filename=str(path))):
+    for node in ast.walk(tree):
+        lazy = node.lineno in lazy_lines if hasattr(node, "lineno") else False
         if isinstance(node, ast.Import):
-            found += [Import(name, alias.name, node.lineno) for alias in node.names]
+            found += [Import(name, alias.name, node.lineno, lazy) for alias in node.names]
         elif isinstance(node, ast.ImportFrom):
             if node.level:
                 base = package.split(".")[: len(package.split(".")) - node.level + 1]
@@ -89,15 +98,43 @@ def imports_of(root: Path, path: Path) -> list[Import]:
                 source = node.module or ""
             for alias in node.names:
                 full = f"{source}.{alias.name}"
-                found.append(Import(name, full if _is_module(root, full) else source, node.lineno))
+                target = full if _is_module(root, full) else source
+                found.append(Import(name, target, node.lineno, lazy))
+        elif isinstance(node, ast.Call) and _imports_by_name(node):
+            found.append(Import(name, node.args[0].value, node.lineno, lazy))
     return found
 
 
+def _imports_by_name(call: ast.Call) -> bool:
+    """``importlib.import_module("a.b")``, ``import_module("a.b")`` or ``__import__("a.b")``."""
+    func = call.func
+    called = func.attr if isinstance(func, ast.Attribute) else getattr(func, "id", "")
+    if called not in ("import_module", "__import__") or not call.args:
+        return False
+    first = call.args[0]
+    return isinstance(first, ast.Constant) and isinstance(first.value, str)
+
+
+def _lines_inside_functions(tree: ast.Module) -> set[int]:
+    """The line numbers of every statement inside a function body."""
+    lines: set[int] = set()
+    for node in ast.walk(tree):
+        if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef, ast.Lambda)):
+            for inner in ast.walk(node):
+                if hasattr(inner, "lineno") and inner is not node:
+                    lines.add(inner.lineno)
+    return lines
+
+
 def part_of(target: str) -> str | None:
-    """The layered part a module belongs to (``pvp.sim``, ``teleop``...), None if external."""
+    """The layered part a module belongs to (``pvp.sim``, ``workbench.cli``, ``teleop``...),
+    None if external."""
     top = target.split(".")[0]
     if top not in PACKAGES:
         return None
+    if top == "workbench":
+        second = ".".join(target.split(".")[:2])
+        return second if second in WORKBENCH_RANK else "workbench"
     if top != "pvp":
         return top
     return ".".join(target.split(".")[:2])
@@ -113,6 +150,10 @@ def violation(imp: Import) -> str | None:
     if src_pkg != dst_pkg:
         if PACKAGE_RANK[dst_pkg] > PACKAGE_RANK[src_pkg]:
             return f"{where}: {src_pkg} may not import {dst_pkg}"
+        return None
+    if src_pkg == "workbench":
+        if WORKBENCH_RANK[target] > WORKBENCH_RANK[source]:
+            return f"{where}: {source} may not import {target}"
         return None
     if src_pkg != "pvp":
         return None
@@ -144,6 +185,45 @@ def test_imports_only_run_down() -> None:
     assert layer_violations(ROOT) == []
 
 
+def _module_graph(root: Path) -> dict[str, set[str]]:
+    """Each module's module-level imports of other modules in its own part."""
+    graph: dict[str, set[str]] = {}
+    for package in PACKAGES:
+        for path in sorted((root / package).rglob("*.py")) if (root / package).is_dir() else ():
+            name = module_name(root, path)
+            graph[name] = {
+                imp.target
+                for imp in imports_of(root, path)
+                if not imp.lazy
+                and imp.target != name
+                and part_of(imp.target) == part_of(name)
+                and not name.startswith(imp.target + ".")  # a module's own package
+            }
+    return graph
+
+
+def import_cycles(root: Path) -> list[list[str]]:
+    """Every cycle of module-level imports inside a part, each once, as a path of modules."""
+    graph, cycles, seen = _module_graph(root), [], set()
+    for start in sorted(graph):
+        stack = [(start, [start])]
+        while stack:
+            node, path = stack.pop()
+            for nxt in sorted(graph.get(node, ())):
+                if nxt == start:
+                    key = frozenset(path)
+                    if key not in seen:
+                        seen.add(key)
+                        cycles.append([*path, start])
+                elif nxt not in path and nxt > start:
+                    stack.append((nxt, [*path, nxt]))
+    return cycles
+
+
+def test_no_part_imports_itself_in_a_circle() -> None:
+    assert import_cycles(ROOT) == []
+
+
 def test_every_pvp_part_has_a_rank() -> None:
     parts = {
         module_name(ROOT, p) if p.suffix == ".py" else f"pvp.{p.name}"
@@ -155,7 +235,8 @@ def test_every_pvp_part_has_a_rank() -> None:
 
 def _tree(tmp_path: Path, files: dict[str, str]) -> Path:
     """A synthetic source tree: every package with an ``__init__.py``, and ``files``."""
-    for package in ("pvp", "pvp/sim", "pvp/grasping", "pvp/policy", *PACKAGES[1:]):
+    parts = ("pvp", "pvp/sim", "pvp/grasping", "pvp/policy", *PACKAGES[1:])
+    for package in (*parts, "workbench/cli", "workbench/tui"):
         (tmp_path / package).mkdir(parents=True, exist_ok=True)
         (tmp_path / package / "__init__.py").write_text("")
     for rel, text in files.items():
@@ -192,18 +273,50 @@ def _tree(tmp_path: Path, files: dict[str, str]) -> Path:
         ({"pvp/sim/s.py": "import teleop\n"}, "pvp.sim.s (line 1) imports teleop: pvp may not"),
         (
             {"teleop/t.py": "from workbench import cli\n"},
-            "teleop.t (line 1) imports workbench: teleop may not import workbench",
+            "teleop.t (line 1) imports workbench.cli: teleop may not import workbench",
         ),
         (
             {"analysis/a.py": "import workbench.x\n"},
             "analysis may not import workbench",
         ),
         ({"pvp/newpart.py": "from pvp import se3\n"}, "give pvp.newpart a rank"),
+        (
+            {"pvp/sim/s.py": "import importlib\nM = importlib.import_module('teleop.t')\n"},
+            "pvp.sim.s (line 2) imports teleop.t: pvp may not import teleop",
+        ),
+        (
+            {"pvp/sim/s.py": "def f():\n    return __import__('pvp.grasping')\n"},
+            "pvp.sim.s (line 2) imports pvp.grasping",
+        ),
+        (
+            {"workbench/tui/app.py": "from workbench.cli.teach import run\n"},
+            "workbench.tui may not import workbench.cli",
+        ),
+        (
+            {"workbench/output.py": "def f():\n    from workbench.tui import app\n"},
+            "workbench may not import workbench.tui",
+        ),
     ],
 )
 def test_an_upward_import_is_caught(tmp_path: Path, files: dict[str, str], message: str) -> None:
     found = layer_violations(_tree(tmp_path, files))
     assert len(found) == 1 and message in found[0], found
+
+
+def test_a_cycle_inside_a_part_is_caught_and_a_lazy_import_breaks_it(tmp_path: Path) -> None:
+    files = {
+        "pvp/sim/scene.py": "from pvp.sim import robot\n",
+        "pvp/sim/robot.py": "from pvp.sim.scene import Scene\n",
+        "teleop/a.py": "import teleop.b\n",
+        "teleop/b.py": "import teleop.c\n",
+        "teleop/c.py": "from teleop import a\n",
+    }
+    assert import_cycles(_tree(tmp_path, files)) == [
+        ["pvp.sim.robot", "pvp.sim.scene", "pvp.sim.robot"],
+        ["teleop.a", "teleop.b", "teleop.c", "teleop.a"],
+    ]
+    (tmp_path / "pvp/sim/robot.py").write_text("def f():\n    from pvp.sim.scene import S\n")
+    assert import_cycles(tmp_path) == [["teleop.a", "teleop.b", "teleop.c", "teleop.a"]]
 
 
 def test_downward_imports_pass(tmp_path: Path) -> None:
@@ -216,5 +329,7 @@ def test_downward_imports_pass(tmp_path: Path) -> None:
         "pvp/policy/p.py": "from pvp.dataset import Episode\nfrom pvp.se3 import invert\n",
         "teleop/t.py": "from pvp.grasping import g\n",
         "workbench/w.py": "import teleop.t\nimport analysis\n",
+        "workbench/cli/c.py": "from workbench.tui import app\nfrom workbench import w\n",
+        "workbench/tui/app.py": "from workbench.w import X\n",
     }
     assert layer_violations(_tree(tmp_path, files)) == []

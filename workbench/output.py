@@ -120,3 +120,17 @@ def dataset_kept(path: Path, noun: str) -> str:
     except PvpError as exc:
         return f"{path} could not be read back ({exc})"
     return f"{path} keeps {counted(count, noun)}; rerun with --resume to continue"
+
+
+def written_so_far(out: Path, resume: bool) -> tuple[int, int]:
+    """(demos, discarded attempts) already in a file this run appends to; (0, 0) otherwise.
+
+    Raises:
+        DatasetError: ``out`` is to be resumed but is not a dataset.
+    """
+    if not (resume and out.exists()):
+        return 0, 0
+    from pvp.dataset import open_dataset
+
+    reader = open_dataset(out)
+    return reader.num_episodes, reader.interventions

@@ -7,8 +7,8 @@ import pytest
 from pvp.sim.config import DEFAULT_PLATES, DishRackConfig, SceneConfig
 from workbench.cli import build_parser
 from workbench.cli.collect import collection_config
-from workbench.cli.scene_options import describe_rack, plate_size, scene_config
 from workbench.cli.teach import pick_up_config
+from workbench.scene_options import describe_rack, plate_size, scene_config
 
 COMMANDS = {
     "scene": ["scene", "--out", "x"],

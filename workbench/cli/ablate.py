@@ -11,9 +11,9 @@ from analysis.settings import NOISE_ROLLOUTS
 from pvp.words import counted
 from workbench.cli.collect import add_collection_arguments, collection_config
 from workbench.cli.compare import add_sweep_arguments, run_study_command
-from workbench.cli.scene_options import describe_rack
 from workbench.cli.workers import collection_executor, running
 from workbench.output import check_writable_dir, write_files
+from workbench.scene_options import describe_rack
 
 
 def register(sub: argparse._SubParsersAction) -> None:

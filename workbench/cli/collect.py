@@ -10,8 +10,8 @@ from pathlib import Path
 from pvp.collection.config import ABLATIONS, DEFAULT_SCHEDULE, SCHEDULES, CollectionConfig
 from pvp.sim.config import DEPTH_MODELS, TASKS, CameraConfig, SceneConfig
 from pvp.words import counted
-from workbench.cli.scene_options import add_scene_arguments, scene_config
 from workbench.cli.workers import add_worker_arguments, collection_executor, running
+from workbench.scene_options import add_scene_arguments, scene_config
 
 
 def add_collection_arguments(p: argparse.ArgumentParser) -> None:

@@ -10,22 +10,11 @@ from pathlib import Path
 from pvp.errors import OutputError
 from pvp.seeding import check_seed
 from pvp.sim.config import TASKS
-from workbench.cli.scene_options import add_scene_arguments, scene_config
 from workbench.output import check_writable_dir, write_files
+from workbench.scene_options import add_scene_arguments, scene_config
+from workbench.scene_outputs import FILES, IMAGES
 
 log = logging.getLogger(__name__)
-
-IMAGES = (
-    "overview",
-    "scene_rgb",
-    "scene_depth",
-    "scene_segmentation",
-    "scene_points",
-    "wrist",
-    "tactile_left",
-    "tactile_right",
-)
-FILES = (*(f"{name}.png" for name in IMAGES), "objects.json")
 
 
 def register(sub: argparse._SubParsersAction) -> None:

@@ -12,8 +12,9 @@ from typing import TYPE_CHECKING
 from pvp.errors import ConfigError, DatasetError
 from pvp.words import counted
 from workbench.cli.collect import add_coverage_arguments
-from workbench.cli.scene_options import add_scene_arguments, scene_config
 from workbench.cli.workers import add_worker_arguments, collection_executor, running
+from workbench.output import written_so_far
+from workbench.scene_options import add_scene_arguments, scene_config
 
 if TYPE_CHECKING:
     from pvp.collection.config import CollectionConfig
@@ -69,20 +70,6 @@ def _check_out(args: argparse.Namespace) -> None:
         # The view's writer locks the file at its first save; a run writing the file now
         # is refused here, before anyone records a demo that could not be saved.
         OutputLock(dataset_lock_file(out), str(out)).release()
-
-
-def _written_so_far(out: Path, resume: bool) -> tuple[int, int]:
-    """(demos, discarded attempts) already in a file this run appends to; (0, 0) otherwise.
-
-    Raises:
-        DatasetError: ``out`` is to be resumed but is not a dataset.
-    """
-    if not (resume and out.exists()):
-        return 0, 0
-    from pvp.dataset import open_dataset
-
-    reader = open_dataset(out)
-    return reader.num_episodes, reader.interventions
 
 
 def pick_up_config(args: argparse.Namespace) -> CollectionConfig:
@@ -170,7 +157,7 @@ def _run_interactive(args: argparse.Namespace, cfg: CollectionConfig) -> int:
     from workbench.teach_view import TeachView
 
     # A resumed file continues with fresh randomness derived from where it stopped.
-    streams = SeedTree(args.seed).teaching(*_written_so_far(args.out, args.resume))
+    streams = SeedTree(args.seed).teaching(*written_so_far(args.out, args.resume))
     scene = build_scene(cfg.scene)
     plates = [n for n, o in scene.objects.items() if o.category == "plate"]
     server = server_on_loopback(args.host, args.port)  # PortInUseError: one line, exit 2

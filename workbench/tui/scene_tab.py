@@ -13,7 +13,7 @@ from textual.widgets import Checkbox, DataTable, Input, Select, Static
 
 from pvp.errors import ConfigError, PvpError
 from pvp.sim.config import TASKS
-from workbench.cli.scene import FILES
+from workbench.scene_outputs import FILES
 from workbench.tui.confirm import ConfirmReplace
 from workbench.tui.forms import (
     FieldError,

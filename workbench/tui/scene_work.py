@@ -55,7 +55,7 @@ class PreviewSettings:
 
 def scene_config(task: str, slots: int | None) -> SceneConfig:
     """The scene ``pvp-workbench scene --task TASK --slots N`` builds (same rule for the plates)."""
-    from workbench.cli.scene_options import scene_config as from_options
+    from workbench.scene_options import scene_config as from_options
 
     slots = slots if task == "dishrack" else None
     return from_options(argparse.Namespace(slots=slots, pitch=None, plate=None), task)

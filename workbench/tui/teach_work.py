@@ -73,9 +73,9 @@ def teaching_streams(settings: TeachSettings):
     """The run's teaching streams, as ``pvp-workbench teach`` draws them: a resumed file goes
     on with fresh randomness derived from what it already holds."""
     from pvp.seeding import SeedTree
-    from workbench.cli.teach import _written_so_far
+    from workbench.output import written_so_far
 
-    return SeedTree(settings.seed).teaching(*_written_so_far(settings.out, settings.resume))
+    return SeedTree(settings.seed).teaching(*written_so_far(settings.out, settings.resume))
 
 
 class CountingTeachApp(TeachApp):
