@@ -11,7 +11,8 @@ Layout::
         obs/ee_pose (T, 7)    float64  position + quaternion (w, x, y, z)
         obs/gripper (T, 1)    float64
         obs/<extra> (T, ...)
-    mask/<N>_demos            byte strings: the names of the first N demos
+    mask/<key>                byte strings: demo names; robomimic's filter keys, kept up to
+                              date by the writer (:mod:`pvp.filter_keys`)
 
 Crash safety: the file is opened, written and closed once per episode, so a crash (even
 SIGKILL) between episodes leaves a valid file. Within an episode ``complete=True`` is set
@@ -43,6 +44,7 @@ from typing import Any, Literal, Union
 import h5py
 import numpy as np
 
+from pvp import filter_keys
 from pvp.errors import ArrayError, DatasetError, OutputError, PvpError
 from pvp.locks import OutputLock, dataset_lock_file
 from pvp.reversal import ACTION_DIM
@@ -636,6 +638,7 @@ class DatasetWriter:
         self._path = Path(path)
         self._meta = meta
         self._good: list[int] = []
+        self._placed: list[int] = []  # the good demos that placed their object
         _check_output_location(self._path)
         made = _make_folders(self._path.absolute().parent)
         try:
@@ -753,6 +756,8 @@ class DatasetWriter:
             data.attrs["total"] = int(
                 sum(int(data[f"demo_{i}"].attrs["num_samples"]) for i in scan.good)
             )
+            self._placed = [i for i in scan.good if _was_placed(data[f"demo_{i}"].attrs)]
+            filter_keys.update(f, _demo_names(self._placed))  # a crash may have left them behind
             stored_versions = json.loads(data.attrs.get("versions_json", "{}"))
             if stored_versions != package_versions():
                 log.warning(
@@ -811,11 +816,14 @@ class DatasetWriter:
         try:
             with self._open_append() as f:
                 _write_demo(f, name, episode, attrs, frames)
+                self._good.append(index)
+                if _was_placed(attrs):
+                    self._placed.append(index)
+                filter_keys.update(f, _demo_names(self._placed))
         except PvpError:
             raise
         except _READ_ERRORS as exc:
             raise self._write_failed(name, exc) from None
-        self._good.append(index)
         log.debug("wrote %s (%d steps) to %s", name, episode.num_samples, self._path)
         return index
 
@@ -866,28 +874,22 @@ class DatasetWriter:
         return self._interventions
 
     def write_masks(self, sizes: Iterable[int]) -> None:
-        """Write ``mask/<N>_demos`` (the first N good demos) for each N, replacing old ones.
+        """Write ``mask/<N>_demos`` (the first N placed demos) for each N, replacing old ones.
+
+        Appends keep them right afterwards, as they do the keys every writer keeps
+        (:mod:`pvp.filter_keys`).
 
         Raises:
-            DatasetError: A size is not an integer in [1, episodes].
+            DatasetError: A size is not an integer in [1, placed demos].
         """
         self._require_open()
-        sizes = list(sizes)
-        for n in sizes:
-            if not isinstance(n, (int, np.integer)) or isinstance(n, bool):
-                raise DatasetError(f"mask sizes must be integers, got {n!r}")
-            if not 1 <= n <= self.episodes:
-                raise DatasetError(
-                    f"mask size {n} must be in [1, {self.episodes}] (the episodes written)"
-                )
+        checked = filter_keys.check_subset_sizes(sizes, len(self._placed))
         with self._open_append() as f:
-            mask = f.require_group("mask")
-            for n in sizes:
-                key = f"{int(n)}_demos"
-                if key in mask:
-                    del mask[key]
-                names = np.array([f"demo_{i}".encode() for i in self._good[: int(n)]], dtype="S")
-                mask.create_dataset(key, data=names)
+            filter_keys.write_subsets(f, _demo_names(self._placed), checked)
+
+
+def _demo_names(indices: Iterable[int]) -> list[str]:
+    return [f"demo_{i}" for i in indices]
 
 
 class DatasetReader:

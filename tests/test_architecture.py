@@ -27,6 +27,7 @@ PVP_RANK = {
     "pvp.seeding": 1,
     "pvp.executor": 1,
     "pvp.locks": 1,
+    "pvp.filter_keys": 2,
     "pvp.reversal": 2,
     "pvp.noise": 2,
     "pvp.dataset": 3,
@@ -38,6 +39,7 @@ PVP_RANK = {
     "pvp.collection": 7,
     "pvp.policy": 7,
     "pvp.evaluation": 8,
+    "pvp.export": 8,
 }
 # The learning half may use these and nothing else of pvp.
 POLICY_MAY_IMPORT = frozenset(

@@ -241,20 +241,22 @@ def test_resume_accepts_equivalent_config(tmp_path: Path) -> None:
 
 def test_nested_masks(tmp_path: Path) -> None:
     path = tmp_path / "d.hdf5"
-    w = write(path, 5)
+    w = DatasetWriter(path, make_meta())
+    for i, placed in enumerate([True, False, True, True, True, True]):
+        w.add_episode(episode(i, attrs={"placed": placed}))
     w.write_masks([1, 3, 5])
     w.write_masks([3])  # rewriting a mask replaces it
     with pytest.raises(DatasetError, match=r"\[1, 5\]"):
-        w.write_masks([6])
+        w.write_masks([6])  # six demos, five of them placed
     r = open_dataset(path)
-    assert set(r.masks) == {"1_demos", "3_demos", "5_demos"}
-    assert r.masks["3_demos"] == ("demo_0", "demo_1", "demo_2")
+    assert {"1_demos", "3_demos", "5_demos"} <= set(r.masks)
+    assert r.masks["3_demos"] == ("demo_0", "demo_2", "demo_3")  # the unplaced demo_1 left out
     for small, big in (("1_demos", "3_demos"), ("3_demos", "5_demos")):
         assert set(r.masks[small]) < set(r.masks[big])
     with h5py.File(path, "r") as f:
         raw = f["mask/5_demos"][()]
         assert raw.dtype.kind == "S"
-        assert [s.decode() for s in raw] == [f"demo_{i}" for i in range(5)]
+        assert [s.decode() for s in raw] == [f"demo_{i}" for i in (0, 2, 3, 4, 5)]
 
 
 def _bad_files(tmp_path: Path) -> list[Path]:

@@ -113,7 +113,8 @@ def select_demos(
         raise DatasetError(
             f"--demos {n} is more than {reader.path} holds: {len(usable)} usable demos{extra}"
         )
-    masked = _mask_indices(reader, n)
+    # mask/<N>_demos names the first N placed demos (pvp.filter_keys): not a subset with unplaced
+    masked = None if include_unplaced else _mask_indices(reader, n)
     if masked is not None:
         allowed = set(usable)
         train = tuple(i for i in masked if i in allowed)
