@@ -39,6 +39,7 @@ from workbench.cli import ablate as ablate_cmd  # noqa: E402
 from workbench.cli import collect as collect_cmd  # noqa: E402
 from workbench.cli import compare as compare_cmd  # noqa: E402
 from workbench.cli import evaluate as eval_cmd  # noqa: E402
+from workbench.cli import export as export_cmd  # noqa: E402
 from workbench.cli import info as info_cmd  # noqa: E402
 from workbench.cli import scene as scene_cmd  # noqa: E402
 from workbench.cli import teach as teach_cmd  # noqa: E402
@@ -51,6 +52,7 @@ SUBCOMMANDS = (
     scene_cmd,
     collect_cmd,
     info_cmd,
+    export_cmd,
     ablate_cmd,
     teach_cmd,
     train_cmd,
