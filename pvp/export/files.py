@@ -66,6 +66,10 @@ class Mp4:
             self._writer.write(cv2.cvtColor(frame, cv2.COLOR_RGB2BGR))
         self.frames += len(frames)
 
+    def release(self) -> None:
+        """Finish the file without checking it."""
+        self._writer.release()
+
     def close(self) -> None:
         """Finish the file and check its frame count."""
         self._writer.release()
@@ -138,6 +142,15 @@ class EpisodeFiles:
         video = VIDEO_PATH.format(video_key=self._video_key, chunk_index=chunk, file_index=file)
         self._video = Mp4(self._root / video, self._fps, self._frame_size)
         self._frames = 0
+
+    def abandon(self) -> None:
+        """Let go of the open files unchecked: an export that failed is removed whole."""
+        table, video = self._table, self._video
+        self._table = self._video = None
+        if table is not None:
+            table.close()
+        if video is not None:
+            video.release()
 
     def close(self) -> None:
         """Finish the open pair of files (again: nothing)."""

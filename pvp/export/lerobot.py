@@ -383,8 +383,10 @@ def _write_all(
             frames += ep.num_samples
             if on_episode is not None:
                 on_episode(k + 1, len(reader.indices))
-    finally:
-        out.close()
+    except BaseException:
+        out.abandon()  # the failure, not a check of what it left, is the news
+        raise
+    out.close()
     (root / EPISODES_PATH).parent.mkdir(parents=True, exist_ok=True)
     pq.write_table(pa.Table.from_pylist(rows), root / EPISODES_PATH)
     pq.write_table(_tasks_table([layout.task]), root / TASKS_PATH)

@@ -27,8 +27,9 @@ def vector_stats(values: np.ndarray) -> dict[str, Any]:
         "std": values.std(axis=0).tolist(),
         "count": [int(values.shape[0])],
     }
-    for key, q in QUANTILES.items():
-        out[key] = np.quantile(values, q, axis=0).tolist()
+    quantiles = np.quantile(values, list(QUANTILES.values()), axis=0)  # one sort for all five
+    for key, row in zip(QUANTILES, quantiles, strict=True):
+        out[key] = row.tolist()
     return out
 
 
