@@ -65,6 +65,8 @@ _INDEX_FEATURES = {
     "task_index": "int64",
 }
 _EPISODE_TEXT_ATTRS = ("object", "slot")
+_OWN_COLUMN_ATTRS = frozenset({*_EPISODE_TEXT_ATTRS, "placed", "source"})
+ATTR_PREFIX = "pvp/"  # the demo's other attributes: pvp/regrasps, pvp/placed_target...
 
 
 @dataclass(frozen=True)
@@ -292,10 +294,36 @@ def _episode_row(
     }
     for attr in _EPISODE_TEXT_ATTRS:
         row[attr] = str(ep.attrs.get(attr, ""))
+    for attr, value in ep.attrs.items():
+        if attr not in _OWN_COLUMN_ATTRS:
+            row[f"{ATTR_PREFIX}{attr}"] = value
     for feature, values in own_stats.items():
         for stat, value in values.items():
             row[f"stats/{feature}/{stat}"] = value
     return row
+
+
+def _attr_column(values: list[Any]) -> pa.Array:
+    """One ``pvp/<attr>`` column: null where a demo lacks the attribute; booleans, integers
+    and floats as such, any other mix as text."""
+    present = [v for v in values if v is not None]
+    kinds = {type(v) for v in present}
+    if kinds <= {bool}:
+        return pa.array(values, pa.bool_())
+    if kinds <= {int}:
+        return pa.array(values, pa.int64())
+    if kinds <= {int, float}:
+        return pa.array([None if v is None else float(v) for v in values], pa.float64())
+    return pa.array([None if v is None else str(v) for v in values], pa.string())
+
+
+def _episodes_table(rows: list[dict[str, Any]]) -> pa.Table:
+    """meta/episodes from its rows; the demos' own attributes may differ from demo to demo."""
+    attrs = sorted({key for row in rows for key in row if key.startswith(ATTR_PREFIX)})
+    table = pa.Table.from_pylist([{k: v for k, v in r.items() if k not in attrs} for r in rows])
+    for key in attrs:
+        table = table.append_column(key, _attr_column([row.get(key) for row in rows]))
+    return table
 
 
 def _tasks_table(tasks: Sequence[str]) -> pa.Table:
@@ -388,7 +416,7 @@ def _write_all(
         raise
     out.close()
     (root / EPISODES_PATH).parent.mkdir(parents=True, exist_ok=True)
-    pq.write_table(pa.Table.from_pylist(rows), root / EPISODES_PATH)
+    pq.write_table(_episodes_table(rows), root / EPISODES_PATH)
     pq.write_table(_tasks_table([layout.task]), root / TASKS_PATH)
     _write_json(root / "meta/info.json", _info(layout, len(rows), frames, config))
     _write_json(root / "meta/stats.json", totals.total())

@@ -43,6 +43,9 @@ def write_dataset(path: Path, lengths=LENGTHS, placed=PLACED, config=None) -> Pa
             }
             actions = rng.normal(scale=0.01, size=(t, 7))
             attrs = {"placed": ok, "object": f"plate_{i % 2}", "slot": f"slot_{i}"}
+            attrs["regrasps"] = i % 3
+            if i == 2:
+                attrs["tactile_status"] = "partial"  # one demo's own attribute
             writer.add_episode(EpisodeData(actions, rng.normal(size=(t, 4)), obs, attrs))
     return path
 

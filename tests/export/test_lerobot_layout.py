@@ -161,6 +161,8 @@ def test_episodes_say_placed_source_and_task(exported: Path, dataset: Path):
     assert all(r["tasks"] == [QUERY] for r in episodes)
     assert [r["hdf5_demo"] for r in episodes] == [f"demo_{i}" for i in range(len(LENGTHS))]
     assert [r["slot"] for r in episodes] == [f"slot_{i}" for i in range(len(LENGTHS))]
+    assert [r["pvp/regrasps"] for r in episodes] == [0, 1, 2, 0, 1]
+    assert [r["pvp/tactile_status"] for r in episodes] == [None, None, "partial", None, None]
     tasks = pq.read_table(exported / "meta/tasks.parquet")
     assert tasks.column("task").to_pylist() == [QUERY]
     assert tasks.column("task_index").to_pylist() == [0]
