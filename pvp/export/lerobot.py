@@ -391,13 +391,13 @@ def _provenance(reader: DatasetReader, source: Path, layout: _Layout) -> dict[st
 def _write_all(
     reader: DatasetReader,
     source: Path,
+    first: Episode,
+    layout: _Layout,
     root: Path,
     config: LeRobotExportConfig,
     on_episode: Callable[[int, int], None] | None,
 ) -> tuple[int, int]:
     """Write the whole folder under ``root``; returns (frames, data files)."""
-    first = reader.episode(reader.indices[0])
-    layout = _layout(reader, first)
     out = files.EpisodeFiles(root, VIDEO_KEY, layout.fps, IMAGE_SHAPE[:2], config.max_file_frames)
     totals, rows, frames = _StatsSum(), [], 0
     try:
@@ -498,6 +498,8 @@ def export_lerobot(
     reader = open_dataset(source)
     if not reader.indices:
         raise DatasetError(f"{source} holds no episodes; there is nothing to export")
+    first = reader.episode(reader.indices[0])
+    layout = _layout(reader, first)  # a file LeRobot cannot hold is refused here
     _check_out(out, force)
     made = _missing_folders(out.absolute().parent)
     try:
@@ -509,7 +511,7 @@ def export_lerobot(
         why = exc.strerror or exc
         raise OutputError(f"cannot write {out}: {why}; choose another OUT") from None
     try:
-        frames, data_files = _write_all(reader, source, tmp, config, on_episode)
+        frames, data_files = _write_all(reader, source, first, layout, tmp, config, on_episode)
         size = _folder_bytes(tmp)
         _move_into_place(tmp, out)
     except BaseException as exc:  # a full disk, a bad demo, Ctrl-C: nothing stays behind
@@ -527,7 +529,7 @@ def export_lerobot(
         episodes=len(reader.indices),
         placed=sum(reader.placed),
         frames=frames,
-        tasks=(_task_text(reader),),
+        tasks=(layout.task,),
         files=data_files,
         bytes=size,
     )

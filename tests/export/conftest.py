@@ -26,9 +26,9 @@ def frames(t: int, seed: int) -> np.ndarray:
     return out
 
 
-def write_dataset(path: Path, lengths=LENGTHS, placed=PLACED, config=None) -> Path:
-    config = config or {"query": QUERY, "reversal": {"dt": 0.2, "release_steps": 5}}
-    meta = DatasetMeta("pvp", "none", "dishrack", True, 11, config)
+def write_dataset(path: Path, lengths=LENGTHS, placed=PLACED, meta=None) -> Path:
+    config = {"query": QUERY, "reversal": {"dt": 0.2, "release_steps": 5}}
+    meta = meta or DatasetMeta("pvp", "none", "dishrack", True, 11, config)
     with DatasetWriter(path, meta) as writer:
         for i, (t, ok) in enumerate(zip(lengths, placed, strict=True)):
             rng = np.random.default_rng(i)

@@ -12,7 +12,8 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
 
-from pvp.dataset import open_dataset
+from pvp.dataset import DatasetMeta, open_dataset
+from pvp.errors import DatasetError
 from pvp.export.lerobot import (
     STATE_KEY,
     VIDEO_KEY,
@@ -20,7 +21,7 @@ from pvp.export.lerobot import (
     export_lerobot,
 )
 
-from .conftest import LENGTHS, PLACED, QUERY
+from .conftest import LENGTHS, PLACED, QUERY, write_dataset
 
 
 @pytest.fixture
@@ -195,3 +196,27 @@ def test_the_provenance_keeps_what_the_format_has_no_place_for(exported: Path):
     assert kept["seed"] == 11 and kept["noise_augmented"] is True
     assert kept["config"]["query"] == QUERY
     assert kept["filter_keys"]["placed"] == ["demo_0", "demo_2", "demo_3"]
+
+
+def test_taught_demos_take_their_rate_and_the_tasks_default_query(tmp_path: Path):
+    meta = DatasetMeta("kinesthetic", "simulated", "dishrack", False, 4, {"rate_hz": 5.0})
+    path = write_dataset(tmp_path / "kin.hdf5", meta=meta)
+    result = export_lerobot(path, tmp_path / "out")
+    assert result.tasks == ("plates",)  # what a collection on the rack names by default
+    assert _info(tmp_path / "out")["fps"] == 5
+    episodes = _episodes(tmp_path / "out")
+    assert {(r["source"], r["teacher"]) for r in episodes} == {("kinesthetic", "simulated")}
+
+
+@pytest.mark.parametrize(
+    "config, message",
+    [({}, "does not say its data rate"), ({"rate_hz": 7.5}, "whole number of frames/s")],
+)
+def test_a_rate_lerobot_cannot_hold_is_refused_before_anything_is_written(
+    tmp_path: Path, config, message
+):
+    meta = DatasetMeta("kinesthetic", "simulated", "dishrack", False, 4, config)
+    path = write_dataset(tmp_path / "kin.hdf5", meta=meta)
+    with pytest.raises(DatasetError, match=message):
+        export_lerobot(path, tmp_path / "out")
+    assert [p.name for p in tmp_path.iterdir()] == ["kin.hdf5"]
