@@ -159,7 +159,10 @@ def _frame_rate(reader: DatasetReader) -> int:
     elif isinstance(config.get("reversal"), dict) and "dt" in config["reversal"]:
         rate = 1.0 / float(config["reversal"]["dt"])
     else:
-        raise DatasetError(f"{reader.path} does not say its data rate (config reversal.dt)")
+        raise DatasetError(
+            f"{reader.path} does not say its data rate (its config has neither reversal.dt nor "
+            "rate_hz); it was not written by collect or teach"
+        )
     if abs(rate - round(rate)) > 1e-6 or round(rate) < 1:
         raise DatasetError(
             f"{reader.path} runs at {rate:g} steps/s; LeRobot needs a whole number of frames/s"
@@ -198,7 +201,8 @@ def _check_like_first(ep: Episode, layout: _Layout) -> None:
     if have != wanted or ep.obs["wrist_rgb"].shape[1:] != IMAGE_SHAPE:
         raise DatasetError(
             f"demo_{ep.index} has other observations than the first demo "
-            f"({sorted(have.items())} against {sorted(wanted.items())}); export them apart"
+            f"({sorted(have.items())} against {sorted(wanted.items())}); a LeRobot dataset holds "
+            "one layout"
         )
 
 
