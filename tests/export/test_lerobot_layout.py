@@ -7,6 +7,7 @@ import json
 from pathlib import Path
 
 import cv2
+import h5py
 import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
@@ -220,3 +221,12 @@ def test_a_rate_lerobot_cannot_hold_is_refused_before_anything_is_written(
     with pytest.raises(DatasetError, match=message):
         export_lerobot(path, tmp_path / "out")
     assert [p.name for p in tmp_path.iterdir()] == ["kin.hdf5"]
+
+
+def test_demos_with_other_observations_than_the_first_are_refused_whole(tmp_path: Path):
+    path = write_dataset(tmp_path / "pvp.hdf5")
+    with h5py.File(path, "r+") as f:  # demo_3 without the target pose the others have
+        del f["data/demo_3/obs/target_pose"]
+    with pytest.raises(DatasetError, match="demo_3 has other observations than the first"):
+        export_lerobot(path, tmp_path / "out")
+    assert [p.name for p in tmp_path.iterdir()] == ["pvp.hdf5"]
