@@ -46,6 +46,8 @@ def write_dataset(path: Path, lengths=LENGTHS, placed=PLACED, meta=None) -> Path
             attrs["regrasps"] = i % 3
             if i == 2:
                 attrs["tactile_status"] = "partial"  # one demo's own attribute
+            if i == 4:
+                attrs["source"] = "correction"  # a corrected rollout among PvP demos
             writer.add_episode(EpisodeData(actions, rng.normal(size=(t, 4)), obs, attrs))
     return path
 

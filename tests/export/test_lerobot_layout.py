@@ -159,7 +159,7 @@ def test_the_video_shows_each_step_at_its_time(exported: Path, dataset: Path):
 def test_episodes_say_placed_source_and_task(exported: Path, dataset: Path):
     episodes = _episodes(exported)
     assert [r["placed"] for r in episodes] == list(PLACED)
-    assert {r["source"] for r in episodes} == {"pvp"}
+    assert [r["source"] for r in episodes] == ["pvp"] * 4 + ["correction"]
     assert all(r["tasks"] == [QUERY] for r in episodes)
     assert [r["hdf5_demo"] for r in episodes] == [f"demo_{i}" for i in range(len(LENGTHS))]
     assert [r["slot"] for r in episodes] == [f"slot_{i}" for i in range(len(LENGTHS))]
