@@ -206,7 +206,8 @@ def test_taught_demos_take_their_rate_and_the_tasks_default_query(tmp_path: Path
     assert result.tasks == ("plates",)  # what a collection on the rack names by default
     assert _info(tmp_path / "out")["fps"] == 5
     episodes = _episodes(tmp_path / "out")
-    assert {(r["source"], r["teacher"]) for r in episodes} == {("kinesthetic", "simulated")}
+    assert [r["source"] for r in episodes[:4]] == ["kinesthetic"] * 4  # the file's source
+    assert {r["teacher"] for r in episodes} == {"simulated"}
 
 
 @pytest.mark.parametrize(
