@@ -73,12 +73,33 @@ class Mp4:
     def close(self) -> None:
         """Finish the file and check its frame count."""
         self._writer.release()
-        held = frames_in(self.path)
+        held = frames_in(self.path) if _has_index(self.path) else 0
         if held != self.frames:
             raise OutputError(
-                f"the video {self.path} holds {held} frames of the {self.frames} written; "
-                "is the disk full?"
+                f"the video {self.path.name} holds {max(held, 0)} of the {self.frames} "
+                "frames written"
             )
+
+
+def _has_index(path: Path) -> bool:
+    """Whether an MP4 file has its ``moov`` box, the index written when the file is closed:
+    a disk that filled up leaves the file without it (and FFmpeg complains aloud)."""
+    try:
+        with open(path, "rb") as f:
+            while header := f.read(8):
+                if len(header) < 8:
+                    return False
+                size, kind = int.from_bytes(header[:4], "big"), header[4:]
+                if kind == b"moov":
+                    return True
+                if size == 1:  # a 64-bit size follows the type
+                    size = int.from_bytes(f.read(8), "big") - 8
+                if size < 8:  # 0: the box runs to the end of the file
+                    return False
+                f.seek(size - 8, 1)
+    except OSError:
+        return False
+    return False
 
 
 def frames_in(path: Path) -> int:

@@ -522,7 +522,7 @@ def export_lerobot(
         free = shutil.disk_usage(tmp.parent).free / 1e6
         shutil.rmtree(tmp, ignore_errors=True)
         _remove_empty(made)
-        if isinstance(exc, OSError) and not isinstance(exc, OutputError):
+        if isinstance(exc, OSError):  # OutputError too: a video that lost frames
             raise OutputError(
                 f"cannot write {out}: {exc.strerror or exc} ({free:.1f} MB free on its disk); "
                 "nothing was written"

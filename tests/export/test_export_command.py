@@ -4,6 +4,9 @@ Ctrl-C part-way leaves nothing behind, ``--force`` replaces only with a whole ex
 from __future__ import annotations
 
 import json
+import os
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -11,9 +14,12 @@ import pytest
 from pvp.dataset import DatasetMeta, DatasetWriter
 from pvp.export import files
 from tests.cli.test_bad_input import refused
+from tests.processes import can_mount_tmpfs
 from workbench.cli import main
 
 from .conftest import LENGTHS, write_dataset
+
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def _tree(root: Path) -> set[str]:
@@ -109,3 +115,26 @@ def test_force_replaces_an_old_folder_only_with_a_whole_export(
     assert main([*argv, "--force"]) == 2
     after = {p: (folder / p).read_bytes() for p in _tree(folder) if (folder / p).is_file()}
     assert after == before  # the earlier export stays as it was
+
+
+@pytest.mark.skipif(not can_mount_tmpfs(), reason="needs a user mount namespace for a tmpfs")
+@pytest.mark.parametrize("size", ["16k", "96k"])  # full in the frame rows, or in the video
+def test_a_disk_that_fills_up_ends_in_one_line_and_leaves_it_empty(tmp_path, size):
+    data = write_dataset(tmp_path / "pvp.hdf5")
+    disk = tmp_path / "disk"
+    disk.mkdir()
+    export = f"{sys.executable} -m workbench.cli export --format lerobot {data} {disk}/out"
+    script = f"mount -t tmpfs -o size={size} tmpfs {disk} && ({export}; echo rc=$?) && ls -A {disk}"
+    env = dict(os.environ, PYTHONPATH=str(ROOT), MUJOCO_GL="egl")
+    done = subprocess.run(
+        ["unshare", "-rm", "sh", "-c", script], env=env, capture_output=True, text=True
+    )
+    lines = done.stdout.split("\n")
+    rc = next(line for line in lines if line.startswith("rc="))
+    assert rc == "rc=2", done.stdout + done.stderr
+    err = done.stderr.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith(
+        f"pvp-workbench export: error: cannot write {disk}/out"
+    )
+    assert "nothing was written" in err[0]
+    assert lines[lines.index(rc) + 1 :] == [""], done.stdout  # nothing left on the disk
