@@ -31,6 +31,7 @@ PVP_RANK = {
     "pvp.seeding": 1,
     "pvp.executor": 1,
     "pvp.locks": 1,
+    "pvp.filter_keys": 2,
     "pvp.reversal": 2,
     "pvp.noise": 2,
     "pvp.dataset": 3,
@@ -44,6 +45,7 @@ PVP_RANK = {
     "pvp.policy": 7,
     "pvp.evaluation": 8,
     "pvp.envs": 9,
+    "pvp.export": 8,
 }
 # Parts of workbench: the command line may open the app, the app may not call into the CLI.
 WORKBENCH_RANK = {"workbench": 0, "workbench.tui": 1, "workbench.cli": 2}
