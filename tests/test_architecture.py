@@ -31,6 +31,7 @@ PVP_RANK = {
     "pvp.seeding": 1,
     "pvp.executor": 1,
     "pvp.locks": 1,
+    "pvp.atomic": 1,
     "pvp.filter_keys": 2,
     "pvp.reversal": 2,
     "pvp.noise": 2,
@@ -51,7 +52,17 @@ PVP_RANK = {
 WORKBENCH_RANK = {"workbench": 0, "workbench.tui": 1, "workbench.cli": 2}
 # The learning half may use these and nothing else of pvp.
 POLICY_MAY_IMPORT = frozenset(
-    {"pvp", "pvp.errors", "pvp.se3", "pvp.seeding", "pvp.reversal", "pvp.dataset", "pvp.locks"}
+    {
+        "pvp",
+        "pvp.errors",
+        "pvp.se3",
+        "pvp.seeding",
+        "pvp.reversal",
+        "pvp.dataset",
+        "pvp.locks",
+        "pvp.atomic",
+        "pvp.timing",
+    }
 )
 
 

@@ -7,6 +7,7 @@ import shutil
 import tempfile
 from pathlib import Path
 
+from pvp.atomic import write_bytes_atomic
 from pvp.errors import OutputError, PvpError
 from pvp.words import counted
 
@@ -81,16 +82,13 @@ def _cannot_make_in(folder: Path) -> bool:
 def write_files(folder: Path, files: dict[str, bytes]) -> None:
     """Create ``folder`` if needed and write every file (each via a temporary name)."""
     folder = Path(folder)
-    tmp = None
     try:
         folder.mkdir(parents=True, exist_ok=True)
         for name, content in files.items():
-            tmp = folder / f".{name}.tmp"
-            tmp.write_bytes(content)
-            tmp.replace(folder / name)
+            write_bytes_atomic(folder / name, content)
+    except OutputError as exc:  # one file's write, cut short: the earlier files are whole
+        raise OutputError(f"{exc} ({_free_megabytes(folder)} free on its disk)") from None
     except OSError as exc:
-        if tmp is not None:  # a write cut short (a full disk) leaves a part of the file
-            tmp.unlink(missing_ok=True)
         free = _free_megabytes(folder)
         raise OutputError(
             f"cannot write to {folder}: {exc.strerror} ({free} free on its disk)"

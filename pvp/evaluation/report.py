@@ -7,7 +7,7 @@ import json
 from pathlib import Path
 from typing import Any
 
-from pvp.errors import OutputError
+from pvp.atomic import write_text_atomic
 from pvp.evaluation.evaluate import EvalSummary, summarize_rollouts
 from pvp.evaluation.rollout import RolloutConfig, RolloutRecord
 from pvp.policy.checkpoint import CheckpointMeta, package_versions
@@ -93,11 +93,5 @@ def existing_settings(path: Path) -> dict[str, Any] | None:
 
 
 def write_eval_json(path: Path, content: dict[str, Any]) -> None:
-    """Write ``content`` to ``path`` through a temporary file."""
-    tmp = path.with_name(f".{path.name}.tmp")
-    try:
-        tmp.write_text(json.dumps(content, indent=1))
-        tmp.replace(path)
-    except OSError as exc:
-        tmp.unlink(missing_ok=True)
-        raise OutputError(f"cannot write {path}: {exc.strerror or exc}") from None
+    """Write ``content`` to ``path`` whole or not at all."""
+    write_text_atomic(path, json.dumps(content, indent=1))

@@ -35,11 +35,12 @@ from pathlib import Path
 import numpy as np
 
 from pvp.actions import controller_target
+from pvp.atomic import write_atomic
 from pvp.collection.config import CollectionConfig
 from pvp.collection.cycle import Collector
 from pvp.collection.schedule import scheduled_query
 from pvp.collection.start import PickUp, pick_up
-from pvp.errors import ConfigError, DatasetError, OutputError
+from pvp.errors import ConfigError, DatasetError
 from pvp.evaluation.kinds import TABLE_HOME, check_kind, start_scene
 from pvp.evaluation.rollout import EvalStart
 from pvp.grasping.query import select_objects
@@ -299,14 +300,7 @@ def save_starts(path: Path, starts: tuple[EvalStart, ...]) -> None:
         # NaN where a start does not know where its object stood.
         "goal": np.stack([_goal_or_nan(s.goal) for s in starts]),
     }
-    path = Path(path)
-    tmp = path.with_name(f".{path.name}.tmp.npz")
-    try:
-        np.savez(tmp, **arrays)
-        tmp.replace(path)
-    except OSError as exc:
-        tmp.unlink(missing_ok=True)
-        raise OutputError(f"cannot write {path}: {exc.strerror or exc}") from None
+    write_atomic(Path(path), lambda tmp: np.savez(tmp, **arrays), suffix=".tmp.npz")
 
 
 def load_starts(path: Path) -> tuple[EvalStart, ...]:

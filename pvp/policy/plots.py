@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from pvp.errors import OutputError
+from pvp.atomic import write_atomic
 from pvp.policy.checkpoint import CheckpointMeta
 
 
@@ -34,12 +34,7 @@ def write_loss_curve(meta: CheckpointMeta, path: Path) -> None:
         ax.grid(alpha=0.3)
         ax.legend()
         fig.tight_layout()
-        tmp = path.with_name(f".{path.name}.tmp.png")
-        try:
-            fig.savefig(tmp)
-            tmp.replace(path)
-        except OSError as exc:  # a full disk: the checkpoint before it is whole
-            tmp.unlink(missing_ok=True)
-            raise OutputError(f"cannot write {path}: {exc.strerror or exc}") from None
+        # A full disk fails here in one line: the checkpoint before it is whole.
+        write_atomic(path, fig.savefig, suffix=".tmp.png")
     finally:
         plt.close(fig)
