@@ -25,6 +25,8 @@ DH_TABLE: tuple[tuple[float, float, float], ...] = (
     (0.088, 0.0, np.pi / 2),
 )
 FLANGE_DH: tuple[float, float, float] = (0.0, 0.107, 0.0)
+BASE_TOP = 0.14  # metres: the top of link0's cylinder above the base frame
+LINK1_RADIUS = 0.06  # link 1's drawn column, as wide as the shoulder's joint housing
 HAND_YAW = -np.pi / 4  # the hand is mounted rotated -45 degrees about the flange z axis
 TCP_OFFSET = 0.1034  # metres from the flange along its z axis to the point between the pads
 
@@ -237,6 +239,7 @@ def add_panda(
     hand = hand or HandGeometry()
     _add_links(spec, base_pos)
     _add_link_geoms(spec)
+    _add_link1_column(spec)
     link7 = spec.body("link7")
     link7.add_site(name="flange", pos=[0, 0, FLANGE_DH[1]])
     body = _add_hand_body(link7)
@@ -257,8 +260,8 @@ def _add_links(spec: mujoco.MjSpec, base_pos: tuple[float, float, float]) -> Non
         base,
         name="link0_geom",
         type=mujoco.mjtGeom.mjGEOM_CYLINDER,
-        size=[0.07, 0.07, 0],
-        pos=[0, 0, 0.07],
+        size=[0.07, BASE_TOP / 2, 0],
+        pos=[0, 0, BASE_TOP / 2],
         rgba=list(ARM_RGBA),
     )
     parent = base
@@ -309,6 +312,27 @@ def _add_link_geoms(spec: mujoco.MjSpec) -> None:
             size=[radius * 1.02, radius * 0.9, 0],
             rgba=list(DARK_RGBA if i % 2 else ARM_RGBA),
         )
+
+
+def _add_link1_column(spec: mujoco.MjSpec) -> None:
+    """Link 1's column from the base's top up to the shoulder, drawn but never touched.
+
+    Joint 2 sits on joint 1's axis (a = d = 0 in its DH row), so the chain gives link 1 no
+    length to draw; without the column the arm floats 19 cm above its base. It has no
+    contacts and no mass (the links' inertials are explicit), so the physics is unchanged.
+    """
+    shoulder_height = DH_TABLE[0][1]
+    bottom = BASE_TOP - shoulder_height + LINK1_RADIUS  # the cap's lowest point on the base
+    geom = spec.body("link1").add_geom(
+        name="link1_column",
+        type=mujoco.mjtGeom.mjGEOM_CAPSULE,
+        size=[LINK1_RADIUS, 0, 0],
+        fromto=[0, 0, bottom, 0, 0, 0],
+        rgba=list(ARM_RGBA),
+    )
+    geom.contype = 0
+    geom.conaffinity = 0
+    geom.group = 1
 
 
 def _add_hand_body(link7: mujoco.MjsBody) -> mujoco.MjsBody:
