@@ -12,6 +12,8 @@ Stop and save judges where the demo ended with the shared placement test
 is not placed, and a second Stop and save keeps it (``placed=False``); Discard drops it.
 A demo whose write fails (a full disk) is kept in memory: Stop and save tries again. Only
 Discard drops a demo: Record and Reset scene refuse, saying why, while one records or waits.
+While every browser has gone the simulation holds, so a recording counts no steps until a page
+opens again.
 """
 
 from __future__ import annotations
@@ -254,6 +256,25 @@ class TeachApp:
             raise RuntimeError("the simulation thread has not started")
         return self.collector.robot
 
+    def _pause_while_unattended(self, stop: threading.Event) -> float:
+        """Hold the simulation, and so a recording, while no browser is connected.
+
+        Returns:
+            The wall seconds it held (0.0 when a browser is connected).
+        """
+        if not self.view.unattended:
+            return 0.0
+        session = self.session
+        recording = session is not None and session.recording
+        log.info(
+            "no browser connected: paused%s until a page opens",
+            " (the demo recording keeps its steps)" if recording else "",
+        )
+        start = time.perf_counter()
+        while self.view.unattended and not stop.wait(0.05):
+            pass
+        return time.perf_counter() - start
+
     def _run(self, stop: threading.Event) -> None:
         # The collector's cameras hold EGL contexts: made and used on this thread only.
         cfg = CollectionConfig(task=self.scene.config.task, scene=self.scene.config)
@@ -267,6 +288,7 @@ class TeachApp:
             wall0, sim0 = time.perf_counter(), self.robot.time
             next_mirror = next_wrist = 0.0
             while not stop.is_set():
+                wall0 += self._pause_while_unattended(stop)
                 for cmd in drain(self.view.commands):
                     self.apply(cmd)
                     if isinstance(cmd, ResetCmd):  # the reset's grasp ran in sim time

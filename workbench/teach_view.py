@@ -122,6 +122,7 @@ class TeachView:
         self._gripper_closed = False
         self._controller: int | None = None  # the client id of the browser that steers
         self._clients: dict[int, tuple[viser.GuiMarkdownHandle, viser.GuiButtonHandle]] = {}
+        self._ever_connected = False
         self._told_watching: dict[int, float] = {}  # client id -> when its notice went up
         self._tcp = (np.asarray(tcp_position, dtype=float), np.asarray(tcp_wxyz, dtype=float))
 
@@ -248,6 +249,12 @@ class TeachView:
         with self._lock:
             return self._controller
 
+    @property
+    def unattended(self) -> bool:
+        """Whether every browser has gone since one connected: nobody steers or watches."""
+        with self._lock:
+            return self._ever_connected and not self._clients
+
     def _steers(self, event: viser.GuiEvent | viser.TransformControlsEvent) -> bool:
         """Whether an event comes from the steering browser; tells a watcher why not."""
         if event.client_id is None:  # sent by the server itself
@@ -278,6 +285,7 @@ class TeachView:
         take.on_click(lambda _event, cid=client.client_id: self._take_control(cid))
         with self._lock:
             self._clients[client.client_id] = (role, take)
+            self._ever_connected = True
             if self._controller is None:
                 self._controller = client.client_id
         self._show_roles()
