@@ -48,13 +48,16 @@ WRIST_SHAPE = (128, 128, 3)
 HANDLE_OFFSET = np.array([0.0, 0.0, 0.22])
 """Where the handle sits relative to the TCP (world frame, m): above the hand and its plate."""
 LOOK_AT = (0.5, 0.0, 0.25)
+# Each eye sits well above the handle (35 degrees for oblique, over 20 for front and side): the
+# rotation rings, drawn in the hand's horizontal plane, seen edge-on would lie over the arrows'
+# shafts, and a grab meant to move the hand would turn it.
 VIEWS: dict[str, tuple[tuple[float, float, float], tuple[float, float, float]]] = {
-    "oblique": ((1.4, -1.2, 1.0), LOOK_AT),
-    "front": ((1.7, 0.0, 0.6), LOOK_AT),
-    "side": ((0.5, -1.6, 0.5), LOOK_AT),
+    "oblique": ((1.25, -1.05, 1.75), LOOK_AT),
+    "front": ((1.7, 0.0, 1.3), LOOK_AT),
+    "side": ((0.5, -1.6, 1.3), LOOK_AT),
     "top": ((0.45, -0.05, 1.9), (0.5, 0.0, 0.0)),
 }
-"""The camera choices of the View dropdown: (position, look-at) in the world frame."""
+"""The camera choices of the View buttons: (position, look-at) in the world frame."""
 STATUS_ORDER = 1_000_000.0
 """viser's order of the status line: after every button, each browser's own ones included."""
 
@@ -92,7 +95,7 @@ class TeachView:
         tcp_wxyz: Sequence[float] = (0.0, 1.0, 0.0, 0.0),
         groups: Collection[int] = DEFAULT_GROUPS,
         handle_scale: float = 0.3,
-        camera_position: Sequence[float] = (1.4, -1.2, 1.0),
+        camera_position: Sequence[float] = VIEWS["oblique"][0],
     ) -> None:
         """Build the scene mirror and the GUI.
 
@@ -147,8 +150,10 @@ class TeachView:
         self.plate_dropdown = gui.add_dropdown("Plate", tuple(plates), initial_value=plates[0])
         self.slot_dropdown = gui.add_dropdown("Slot", tuple(slots), initial_value=slots[0])
         self.buttons["reset"] = gui.add_button("Reset scene")
-        self.view_dropdown = gui.add_dropdown("View", tuple(VIEWS), initial_value="oblique")
-        self.view_dropdown.on_update(self._on_view)
+        # Buttons, not a dropdown: a dropdown sends nothing when its current choice is picked
+        # again, so the view an orbit left could not be had back.
+        self.view_buttons = gui.add_button_group("View", tuple(VIEWS))
+        self.view_buttons.on_click(self._on_view)
         # The status grows and shrinks with its message, and each browser's role line and Take
         # control button come and go: below every button, so that none moves under the pointer.
         self._status = gui.add_markdown("**Status:** ready", order=STATUS_ORDER)
@@ -236,7 +241,7 @@ class TeachView:
     async def _on_view(self, event: viser.GuiEvent) -> None:
         if event.client is None:
             return
-        position, look_at = VIEWS[str(self.view_dropdown.value)]
+        position, look_at = VIEWS[str(event.target.value)]
         with event.client.atomic():
             event.client.camera.position = np.asarray(position, dtype=float)
             event.client.camera.look_at = np.asarray(look_at, dtype=float)
