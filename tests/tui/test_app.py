@@ -137,3 +137,22 @@ async def test_the_log_pane_shows_library_logs_and_hides_on_its_key(workdir: Pat
         await pilot.press("ctrl+l")
         assert pane.display
     assert root.handlers == before  # the terminal's handlers are back after the app
+
+
+@drive
+async def test_the_log_maximizes_from_the_palette_and_comes_back(workdir: Path) -> None:
+    app = WorkbenchApp(workdir)
+    async with app.run_test(size=(80, 24)) as pilot:
+        await pilot.pause()
+        pane = app.query_one(LogPane)
+        normal = pane.region.height
+        commands = {c.title: c for c in app.get_system_commands(app.screen)}
+        commands["Log: maximize"].callback()
+        await pilot.pause()
+        assert app.screen.maximized is pane and pane.display
+        assert pane.region.height >= 20  # the whole screen but the footer
+        commands = {c.title: c for c in app.get_system_commands(app.screen)}
+        assert "Log: maximize" not in commands
+        commands["Minimize"].callback()
+        await pilot.pause()
+        assert app.screen.maximized is None and pane.region.height == normal

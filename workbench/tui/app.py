@@ -119,7 +119,19 @@ class WorkbenchApp(App[None]):
     def action_toggle_log(self) -> None:
         """Show or hide the log pane."""
         pane = self.query_one(LogPane)
+        if self.screen.maximized is pane:
+            self.screen.minimize()
         pane.display = not pane.display
+
+    def maximize_log(self) -> None:
+        """Let the log fill the screen (the palette's Minimize puts it back).
+
+        Textual's own Maximize takes the focused widget, and the log never has the focus: it
+        filled the screen with the tab and so hid the log.
+        """
+        pane = self.query_one(LogPane)
+        pane.display = True
+        self.screen.maximize(pane, container=False)
 
     def datasets_changed(self) -> None:
         """A job wrote a dataset: rescan the working folder."""
@@ -128,6 +140,8 @@ class WorkbenchApp(App[None]):
     # ----- command palette ---------------------------------------------------------------------
     def get_system_commands(self, screen: Screen) -> Iterable[SystemCommand]:
         yield from super().get_system_commands(screen)
+        if screen.maximized is None and screen.query(LogPane):
+            yield SystemCommand("Log: maximize", "Let the log fill the screen", self.maximize_log)
         for pane in self.panes():
             name = pane.tab_name
             yield SystemCommand(

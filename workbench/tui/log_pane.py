@@ -19,6 +19,7 @@ class LogPane(RichLog):
     """A scrolling log that never takes the focus (so the tab's keys stay active)."""
 
     can_focus = False
+    ALLOW_MAXIMIZE = True  # through the app's "Log: maximize" command: it never has the focus
 
     class Line(Message):
         """One formatted record, posted by :class:`PaneHandler`."""
