@@ -61,3 +61,26 @@ async def test_the_table_lists_them_and_the_histogram_follows_the_cursor(tmp_pat
         await wait_until(pilot, lambda: "2 datasets" in text_of(app, "#datasets .status"), "scan")
         await pilot.pause()
         assert table.cursor_row == 1 and pane.drawn.path.name == "top.hdf5"
+
+
+@drive
+async def test_at_80x24_every_column_shows_whole_and_a_long_path_keeps_its_name(
+    tmp_path: Path,
+) -> None:
+    data = tmp_path / "studies" / "quick_seed7" / "data"
+    data.mkdir(parents=True)
+    write_demos(data / "kinesthetic.hdf5", [40] * 6, source="kinesthetic", placed=[1] * 5 + [0])
+    write_demos(data / "pvp.hdf5", [30] * 6)
+    app = WorkbenchApp(tmp_path)
+    async with app.run_test(size=(80, 24)) as pilot:
+        await pilot.pause()
+        await pilot.press("f4")
+        table = app.query_one("#datasets-table", DataTable)
+        await wait_until(pilot, lambda: table.row_count == 2, "the listing")
+        await pilot.pause(0.2)
+        columns = list(table.columns.values())
+        drawn = sum(c.get_render_width(table) for c in columns)
+        assert drawn <= table.scrollable_content_region.width
+        assert all(c.width >= len(c.label.plain) for c in columns)
+        assert table.get_row_at(1)[0].endswith("data/pvp.hdf5")
+        assert table.get_row_at(0)[3] == "6 (1 unpl.)"  # the others whole

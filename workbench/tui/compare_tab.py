@@ -4,6 +4,7 @@ across dataset sizes and seeds, with its progress, results, chart and report."""
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 from textual.app import ComposeResult
 from textual.binding import Binding
@@ -69,6 +70,22 @@ class ComparePane(StudyPane):
         self.start_study()
 
     # ----- form --------------------------------------------------------------------------------
+    def fill_form(self, settings: dict[str, Any]) -> None:
+        pvp, kin = (spec["given"] for spec in settings["datasets"])
+        root = self.app.workdir
+        self.set_fields(
+            {
+                "sizes": ",".join(str(n) for n in settings["sizes"]),
+                "seeds": str(settings["seeds"]),
+                "rollouts": str(settings["rollouts"]),
+                "preset": str(settings["preset"]),
+                "policy": str(settings["arms"][0]["head"]),
+                "pvp": "" if pvp is None else shown_path(Path(pvp), root),
+                "kin": "" if kin is None else shown_path(Path(kin), root),
+                "horizon": str(settings["horizon"]),
+            }
+        )
+
     def read_request(self) -> StudyRequest:
         from analysis.settings import compare_settings
 

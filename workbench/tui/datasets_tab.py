@@ -71,12 +71,17 @@ class DatasetsPane(WorkPane):
             )
             for key, row in self.rows.items()
         ]
-        fill_table(table, COLUMNS, cells)
+        fill_table(table, COLUMNS, cells, squeeze=0)
         if highlighted in self.rows:
             table.move_cursor(row=table.get_row_index(highlighted))
         count = f"{len(rows)} dataset" + ("" if len(rows) == 1 else "s")
         self.set_status(f"{count} under {root}; ctrl+r rescans")
         self._draw(self.rows.get(self._highlighted_key() or ""))
+
+    def on_resize(self) -> None:
+        # The table fits its columns to its width: again once the new width is laid out.
+        if self.rows:
+            self.call_after_refresh(self._show, list(self.rows.values()))
 
     def _highlighted_key(self) -> str | None:
         table = self.query_one("#datasets-table", DataTable)

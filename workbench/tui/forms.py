@@ -194,7 +194,12 @@ class Tick(Checkbox):
         super().__init__(label, value, compact=True, id=id)
 
 
-def fill_table(table: DataTable, columns: tuple[str, ...], rows: list[tuple[str, tuple]]) -> None:
+def fill_table(
+    table: DataTable,
+    columns: tuple[str, ...],
+    rows: list[tuple[str, tuple]],
+    squeeze: int | None = None,
+) -> None:
     """Replace a table's columns and rows; each column as wide as its widest cell.
 
     Widths are set here, not measured by the table later: a table left to measure on its idle
@@ -204,12 +209,37 @@ def fill_table(table: DataTable, columns: tuple[str, ...], rows: list[tuple[str,
         table: The table.
         columns: Column labels.
         rows: (key, cells) per row, cells as str or rich Text.
+        squeeze: The column that gives way when the table is wider than its widget: its
+            texts lose their starts to an ellipsis (a path keeps its file name), down to its
+            label's width, so that every other column shows whole. None: none gives way.
     """
     widths = [cell_len(label) for label in columns]
     for _key, cells in rows:
         widths = [max(w, cell_len(str(c))) for w, c in zip(widths, cells, strict=True)]
+    room = table.scrollable_content_region.width
+    excess = sum(w + 2 * table.cell_padding for w in widths) - room
+    if squeeze is not None and room > 0 and excess > 0:
+        widths[squeeze] = max(cell_len(columns[squeeze]), widths[squeeze] - excess)
+        rows = [
+            (
+                key,
+                (
+                    *cells[:squeeze],
+                    _tail(str(cells[squeeze]), widths[squeeze]),
+                    *cells[squeeze + 1 :],
+                ),
+            )
+            for key, cells in rows
+        ]
     table.clear(columns=True)
     for label, width in zip(columns, widths, strict=True):
         table.add_column(label, width=width, key=label)
     for key, cells in rows:
         table.add_row(*cells, key=key)
+
+
+def _tail(text: str, width: int) -> str:
+    """``text`` in ``width`` cells: its end, after an ellipsis, when it is longer."""
+    if cell_len(text) <= width:
+        return text
+    return "…" + text[len(text) - (width - 1) :]

@@ -11,13 +11,14 @@ ends; what the output folder holds is shown when the app starts.
 
 from __future__ import annotations
 
+import logging
 from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from textual import on, work
 from textual.app import ComposeResult
-from textual.widgets import DataTable, Input, ProgressBar
+from textual.widgets import DataTable, Input, ProgressBar, Select
 from textual.worker import get_current_worker
 from textual_plotext import PlotextPlot
 
@@ -43,6 +44,8 @@ from workbench.tui.study_work import (
     run_study_job,
     stored_study,
 )
+
+log = logging.getLogger(__name__)
 
 if TYPE_CHECKING:
     from analysis.stats import Cell
@@ -173,6 +176,10 @@ class StudyPane(WorkPane):
         if self.job is not None or stored.study != self.study:
             return
         self.out = out
+        try:
+            self.fill_form(stored.settings)
+        except (KeyError, TypeError, ValueError, IndexError):  # settings of another version
+            log.info("%s: its settings do not fit the form; the form is left as it was", out)
         self.show_records(stored.arms, {r["key"]: r for r in stored.records})
         bar = self.query_one(f"#{self.widget_id('progress')}", ProgressBar)
         bar.update(total=1, progress=1 if stored.finished else 0)
@@ -194,6 +201,16 @@ class StudyPane(WorkPane):
     def read_request(self) -> StudyRequest:
         """The study the form asks for, checked; or a :class:`FieldError`."""
         raise NotImplementedError
+
+    def fill_form(self, settings: dict[str, Any]) -> None:
+        """Show a stored study's settings in the form, so that ctrl+r continues that study."""
+
+    def set_fields(self, values: dict[str, str]) -> None:
+        """Put values into this tab's inputs and choices by field name (the id less the tab's)."""
+        for name, value in values.items():
+            widget = self.query_one(f"#{self.widget_id(name)}", Input | Select)
+            with widget.prevent(Select.Changed):  # a stored study's choice sets nothing else
+                widget.value = value
 
     def check_out(self, settings: StudySettings, out: Path) -> None:
         """Refuse an output folder that cannot be made or written, or that holds another

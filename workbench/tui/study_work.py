@@ -145,12 +145,14 @@ class StoredStudy:
         arms: Its arms' labels, in report order.
         records: Its finished runs' records.
         finished: Whether results.json is there (else the runs of an interrupted study).
+        settings: Its settings as stored (:meth:`analysis.settings.StudySettings.to_json`).
     """
 
     study: str
     arms: tuple[str, ...]
     records: tuple[dict[str, Any], ...]
     finished: bool
+    settings: dict[str, Any]
 
 
 def stored_study(out: Path) -> StoredStudy | None:
@@ -171,7 +173,7 @@ def stored_study(out: Path) -> StoredStudy | None:
         records, finished = finished_records(out), False
     try:
         arms = tuple(str(a["label"]) for a in settings["arms"])
-        return StoredStudy(str(settings["study"]), arms, tuple(records), finished)
+        return StoredStudy(str(settings["study"]), arms, tuple(records), finished, settings)
     except (KeyError, TypeError):
         log.info("%s: not a study's settings, left out", out)
         return None

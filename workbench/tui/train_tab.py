@@ -3,12 +3,16 @@ starts, as a ``sizes`` study of :mod:`analysis.sweep` (the engine ``compare`` ru
 
 from __future__ import annotations
 
+from pathlib import Path
+from typing import Any
+
+from textual import on
 from textual.app import ComposeResult
 from textual.binding import Binding
 from textual.containers import Horizontal, Vertical
 from textual.widgets import Input, Select, Static
 
-from analysis.settings import MAX_ROLLOUTS, MAX_SEEDS, MAX_SIZE
+from analysis.settings import DEFAULT_SCALES, MAX_ROLLOUTS, MAX_SEEDS, MAX_SIZE
 from pvp.policy.config import HEADS, PRESETS
 from workbench.tui.forms import (
     choice_field,
@@ -52,7 +56,8 @@ class TrainPane(StudyPane):
                 yield field_row("Seeds", text_input("train-seeds", "1", "seeds per size"))
                 yield field_row("Preset", choice_field("train-preset", PRESETS, "cpu"))
                 yield field_row("Policy", choice_field("train-policy", HEADS, "gmm"))
-                yield field_row("Rollouts", text_input("train-rollouts", "8"))
+                rollouts = str(DEFAULT_SCALES["cpu"].rollouts)
+                yield field_row("Rollouts", text_input("train-rollouts", rollouts, "per policy"))
                 yield field_row("Horizon", text_input("train-horizon", "100", "policy steps"))
                 yield field_row("Workers", text_input("train-workers", "", "one per core"))
                 yield field_row("Out", text_input("train-out", "train", "folder"))
@@ -66,6 +71,27 @@ class TrainPane(StudyPane):
         self.start_study()
 
     # ----- form --------------------------------------------------------------------------------
+    @on(Select.Changed, "#train-preset")
+    def _preset_changed(self, event: Select.Changed) -> None:
+        # Rollouts follows the preset's default (compare's) unless someone typed another.
+        field = self.query_one("#train-rollouts", Input)
+        if field.value in {str(scale.rollouts) for scale in DEFAULT_SCALES.values()}:
+            field.value = str(DEFAULT_SCALES[str(event.value)].rollouts)
+
+    def fill_form(self, settings: dict[str, Any]) -> None:
+        (data,) = settings["datasets"]
+        self.set_fields(
+            {
+                "data": shown_path(Path(data["given"]), self.app.workdir),
+                "sizes": ",".join(str(n) for n in settings["sizes"]),
+                "seeds": str(settings["seeds"]),
+                "preset": str(settings["preset"]),
+                "policy": str(settings["arms"][0]["head"]),
+                "rollouts": str(settings["rollouts"]),
+                "horizon": str(settings["horizon"]),
+            }
+        )
+
     def read_request(self) -> StudyRequest:
         from analysis.settings import sizes_settings
         from pvp.dataset import open_dataset

@@ -1,0 +1,101 @@
+"""The study tabs' forms: filled in from the study their Out folder holds, so ctrl+r continues
+it, and the Train tab's Rollouts is the comparison's own default for its preset."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from textual.widgets import Input, Select
+
+from analysis.settings import DEFAULT_SCALES, compare_settings, sizes_settings
+from analysis.sweep import SETTINGS_FILE
+from tests.policy.conftest import write_demos
+from tests.tui.conftest import drive, fill, wait_until
+from workbench.tui.app import WorkbenchApp
+
+DEMOS = [6, 5, 7, 6, 5, 6]
+
+
+def _store(out: Path, settings) -> None:
+    """What a study writes first into its folder: its settings (an interrupted study)."""
+    out.mkdir()
+    (out / SETTINGS_FILE).write_text(json.dumps(settings.to_json(), indent=1))
+
+
+def _value(app: WorkbenchApp, field: str) -> str:
+    return str(app.query_one(f"#{field}", Input | Select).value)
+
+
+@drive
+async def test_the_compare_form_shows_the_study_its_out_folder_holds(workdir: Path) -> None:
+    write_demos(workdir / "pvp.hdf5", DEMOS)
+    write_demos(workdir / "kin.hdf5", DEMOS, seed=1, source="kinesthetic")
+    stored = compare_settings(
+        sizes=(1, 3),
+        seeds=2,
+        rollouts=3,
+        head="gaussian",
+        preset="ci",
+        pvp=str(workdir / "pvp.hdf5"),
+        kinesthetic=str(workdir / "kin.hdf5"),
+        horizon=7,
+    )
+    _store(workdir / "report", stored)
+    app = WorkbenchApp(workdir)
+    async with app.run_test() as pilot:
+        await pilot.pause()
+        pane = app.query_one("#compare")
+        await wait_until(pilot, lambda: _value(app, "compare-sizes") == "1,3", "the form")
+        assert [_value(app, f"compare-{f}") for f in ("seeds", "rollouts", "preset")] == [
+            "2",
+            "3",
+            "ci",
+        ]
+        assert [_value(app, f"compare-{f}") for f in ("policy", "pvp", "kin", "horizon")] == [
+            "gaussian",
+            "pvp.hdf5",
+            "kin.hdf5",
+            "7",
+        ]
+        fill(app, {"compare-workers": "1"})
+        assert pane.read_request().settings == stored  # ctrl+r continues it
+
+
+@drive
+async def test_the_train_form_shows_its_study_and_rollouts_follow_the_preset(
+    workdir: Path,
+) -> None:
+    data = workdir / "pvp.hdf5"
+    write_demos(data, DEMOS)
+    stored = sizes_settings(str(data), "pvp", "dishrack", False, (2, 4), 1, 5, preset="ci")
+    _store(workdir / "sweep", stored)
+    app = WorkbenchApp(workdir)
+    async with app.run_test() as pilot:
+        await pilot.pause()
+        await pilot.press("f5")
+        assert _value(app, "train-rollouts") == str(DEFAULT_SCALES["cpu"].rollouts)
+        preset = app.query_one("#train-preset", Select)
+        preset.value = "ci"
+        await wait_until(
+            pilot,
+            lambda: _value(app, "train-rollouts") == str(DEFAULT_SCALES["ci"].rollouts),
+            "the ci preset's rollouts",
+        )
+        fill(app, {"train-rollouts": "9"})
+        preset.value = "quick"
+        await pilot.pause(0.2)
+        assert _value(app, "train-rollouts") == "9"  # typed: kept
+        out = app.query_one("#train-out", Input)
+        out.value = "sweep"
+        out.focus()
+        await pilot.press("enter")
+        await wait_until(pilot, lambda: _value(app, "train-sizes") == "2,4", "the stored study")
+        await pilot.pause(0.2)
+        assert [_value(app, f"train-{f}") for f in ("rollouts", "preset", "data")] == [
+            "5",
+            "ci",
+            "pvp.hdf5",
+        ]
+        fill(app, {"train-workers": "1"})
+        assert app.query_one("#train").read_request().settings == stored
