@@ -175,6 +175,25 @@ def test_ctrl_c_while_starting_is_one_line_too(tmp_path) -> None:
     assert not (tmp_path / "never.hdf5").exists()
 
 
+CTRL_C_WHILE_THE_PARSER_IS_BUILT = """
+import os, signal, sys
+import workbench.cli as cli
+real_build = cli.build_parser
+def building():
+    os.kill(os.getpid(), signal.SIGINT)  # Ctrl-C a second in, after the imports
+    return real_build()
+cli.build_parser = building
+sys.exit(cli.main(["collect", "--episodes", "1", "--out", "never.hdf5"]))
+"""
+
+
+def test_ctrl_c_while_the_parser_is_built_is_one_line(tmp_path) -> None:
+    proc = _python(CTRL_C_WHILE_THE_PARSER_IS_BUILT, tmp_path)
+    assert proc.returncode == INTERRUPTED, proc.stderr
+    assert proc.stderr.strip() == "pvp-workbench: interrupted while starting; nothing was written"
+    assert not (tmp_path / "never.hdf5").exists()
+
+
 def test_the_command_line_imports_from_a_thread_too(tmp_path) -> None:
     # Only the main thread may set a signal handler; the start-up one must not be tried elsewhere.
     script = (

@@ -19,9 +19,12 @@ import threading
 os.environ.setdefault("MUJOCO_GL", "egl")  # before anything imports mujoco
 
 
+STARTING_INTERRUPTED = "pvp-workbench: interrupted while starting; nothing was written\n"
+
+
 def _interrupted_while_starting(signum, frame) -> None:
     # The imports below take a second or two, and nothing has been written yet.
-    sys.stderr.write("pvp-workbench: interrupted while starting; nothing was written\n")
+    sys.stderr.write(STARTING_INTERRUPTED)
     os._exit(130)
 
 
@@ -95,8 +98,12 @@ def in_terminal() -> bool:
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the console script; returns the process exit code."""
-    parser = build_parser()
-    args = parser.parse_args(argv)
+    try:  # the sub-commands' parsers import what their choices list: a second or so
+        parser = build_parser()
+        args = parser.parse_args(argv)
+    except KeyboardInterrupt:
+        sys.stderr.write(STARTING_INTERRUPTED)
+        return 130
     logging.basicConfig(
         level=logging.INFO if args.verbose else logging.WARNING,
         format="%(levelname)s %(name)s: %(message)s",
