@@ -5,28 +5,48 @@ from __future__ import annotations
 import dataclasses
 import json
 from dataclasses import dataclass, field
-from typing import Any, Literal
+from typing import TYPE_CHECKING, Any, Literal
 
 from pvp.errors import ConfigError
-from pvp.grasping.planner import PlannerConfig, dishrack_planner, table_planner
-from pvp.grasping.tactile import TactileConfig
 from pvp.noise import NoiseConfig
 from pvp.reversal import ReversalConfig
 from pvp.seeding import check_seed
 from pvp.sim.config import TASKS, SceneConfig
+
+if TYPE_CHECKING:  # the planner and TR modules load numba, MuJoCo and OpenCV: on first use
+    from pvp.grasping.planner import PlannerConfig
+    from pvp.grasping.tactile import TactileConfig
 
 Ablation = Literal["naive", "ccg", "ccg+tr"]
 ABLATIONS: tuple[str, ...] = ("naive", "ccg", "ccg+tr")
 Schedule = Literal["best", "round-robin"]
 SCHEDULES: tuple[str, ...] = ("best", "round-robin")
 DEFAULT_SCHEDULE: Schedule = "round-robin"
-MAX_SHUFFLE_EVERY = 100_000  # the most episodes a run collects
+MAX_EPISODES = 100_000  # the most episodes a run collects
+MAX_SHUFFLE_EVERY = MAX_EPISODES
 DEFAULT_QUERIES = {"dishrack": "plates", "table": "objects"}
+
+
+def _dishrack_planner(scene: SceneConfig) -> PlannerConfig:
+    from pvp.grasping.planner import dishrack_planner
+
+    return dishrack_planner(scene.rack)
+
+
+def _table_planner(_scene: SceneConfig) -> PlannerConfig:
+    from pvp.grasping.planner import table_planner
+
+    return table_planner()
+
+
+def _default_tactile() -> TactileConfig:
+    from pvp.grasping.tactile import TactileConfig
+
+    return TactileConfig()
+
+
 # Each task's planner, from the scene: the rack's approach limit follows its slots' lean.
-DEFAULT_PLANNERS = {
-    "dishrack": lambda scene: dishrack_planner(scene.rack),
-    "table": lambda scene: table_planner(),
-}
+DEFAULT_PLANNERS = {"dishrack": _dishrack_planner, "table": _table_planner}
 # Above the rack's centre (anchored on the rails) high enough that the largest plate, held by
 # its rim, clears the rims of the plates standing in the rack by 3 sigma of clearance noise;
 # above the table setting at the height of its per-object clearance poses.
@@ -135,7 +155,7 @@ class CollectionConfig:
     scan_tolerance: float = 0.01
     settle: SettleTimes = field(default_factory=SettleTimes)
     planner: PlannerConfig | None = None
-    tactile: TactileConfig = field(default_factory=TactileConfig)
+    tactile: TactileConfig = field(default_factory=_default_tactile)
     reversal: ReversalConfig = field(default_factory=ReversalConfig)
     noise_config: NoiseConfig = field(default_factory=NoiseConfig)
     scene: SceneConfig | None = None

@@ -14,13 +14,11 @@ from pvp.executor import Executor, in_order
 from pvp.words import counted
 
 from .chunks import MAX_FAILED_IN_A_ROW, ChunkRunner, plan_chunks, run_chunk
-from .config import CollectionConfig
+from .config import MAX_EPISODES, CollectionConfig
 from .cycle import Collector, collection_scene
 from .result import CycleResult
 
 logger = logging.getLogger(__name__)
-
-MAX_EPISODES = 100_000
 
 
 @dataclass

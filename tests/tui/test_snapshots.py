@@ -19,6 +19,7 @@ import pytest
 from textual.pilot import Pilot
 from textual.widgets import DataTable, Input
 
+from analysis.settings import sizes_settings
 from analysis.sweep import FORMAT, RESULTS_FILE
 from tests.policy.conftest import write_demos
 from tests.tui.conftest import text_of, wait_until
@@ -31,7 +32,7 @@ SHOWN_TIME = "12:00:00"
 STAMP = re.compile(r"^\d\d:\d\d:\d\d")
 
 
-def _finished_train_study(out: Path) -> None:
+def _finished_train_study(out: Path, data: Path) -> None:
     """A results.json as a finished sizes study leaves it, cut to what the tab reads."""
     runs = []
     for demos, successes in ((4, ((1, 0, 0, 1), (0, 0, 1, 0))), (8, ((1, 1, 0, 1), (1, 1, 1, 0)))):
@@ -46,7 +47,7 @@ def _finished_train_study(out: Path) -> None:
     out.mkdir(parents=True)
     results = {
         "format": FORMAT,
-        "settings": {"study": "sizes", "arms": [{"label": "pvp"}]},
+        "settings": sizes_settings(str(data), "pvp", "dishrack", False, (4, 8), 2, 4).to_json(),
         "runs": runs,
     }
     (out / RESULTS_FILE).write_text(json.dumps(results))
@@ -59,7 +60,7 @@ def app(workdir: Path, monkeypatch: pytest.MonkeyPatch) -> WorkbenchApp:
     write_demos(
         workdir / "data" / "kin.hdf5", [4, 4, 9, 5], source="kinesthetic", placed=[1, 1, 0, 1]
     )
-    _finished_train_study(workdir / "train")
+    _finished_train_study(workdir / "train", workdir / "data" / "pvp.hdf5")
 
     real = str(workdir.resolve())
     set_status = WorkPane.set_status

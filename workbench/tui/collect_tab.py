@@ -7,8 +7,13 @@ from textual.binding import Binding
 from textual.containers import Horizontal, Vertical
 from textual.widgets import Checkbox, Input, Label, ProgressBar, Select, Static
 
-from pvp.collection.config import ABLATIONS, DEFAULT_SCHEDULE, SCHEDULES, CollectionConfig
-from pvp.collection.run import MAX_EPISODES
+from pvp.collection.config import (
+    ABLATIONS,
+    DEFAULT_SCHEDULE,
+    MAX_EPISODES,
+    SCHEDULES,
+    CollectionConfig,
+)
 from pvp.errors import ConfigError
 from pvp.sim.config import DEPTH_MODELS, TASKS, CameraConfig, SceneConfig
 from pvp.words import counted

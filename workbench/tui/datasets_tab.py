@@ -39,7 +39,7 @@ class DatasetsPane(WorkPane):
 
     def on_mount(self) -> None:
         fill_table(self.query_one("#datasets-table", DataTable), COLUMNS, [])
-        self.action_refresh()
+        self.call_after_refresh(self.action_refresh)  # after the first frame: h5py loads
 
     def action_refresh(self) -> None:
         """Scan the working folder again (on a worker thread)."""

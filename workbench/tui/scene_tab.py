@@ -86,7 +86,8 @@ class ScenePane(WorkPane):
 
     def on_mount(self) -> None:
         fill_table(self.query_one("#scene-objects", DataTable), OBJECT_COLUMNS, [])
-        self.refresh_objects()
+        # After the first frame: building the scene loads MuJoCo, which would hold it up.
+        self.call_after_refresh(self.refresh_objects)
 
     # ----- the object list -------------------------------------------------------------------
     def _slots(self) -> int | None:

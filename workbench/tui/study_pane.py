@@ -73,6 +73,15 @@ def result_rows(found: Sequence[Cell]) -> list[tuple[str, tuple[str, ...]]]:
     ]
 
 
+def _cells(records: list[dict[str, Any]]) -> list[Cell]:
+    """The records' cells; no records, no import of the statistics (SciPy) at start-up."""
+    if not records:
+        return []
+    from analysis.stats import cells
+
+    return cells(records)
+
+
 def parse_workers(field: str, text: str, preset_name: str) -> int:
     """Worker processes from a field; blank: one per group of cores a run's threads use.
 
@@ -143,7 +152,7 @@ class StudyPane(WorkPane):
 
     def on_mount(self) -> None:
         self.show_records((), {})
-        self.load_stored()
+        self.call_after_refresh(self.load_stored)  # after the first frame: the study loads torch
 
     # ----- the output folder's study -------------------------------------------------------------
     def out_path(self) -> Path:
@@ -168,6 +177,8 @@ class StudyPane(WorkPane):
 
     @work(thread=True, exclusive=True, group="study-results", exit_on_error=False)
     def _load(self, out: Path) -> None:
+        import analysis.stats  # noqa: F401  (SciPy: here, so that the table's import is free)
+
         stored = stored_study(out)
         if stored is not None and not get_current_worker().is_cancelled:
             self.app.call_from_thread(self._show_stored, out, stored)
@@ -287,12 +298,10 @@ class StudyPane(WorkPane):
     # ----- table and chart -----------------------------------------------------------------------
     def show_records(self, arms: tuple[str, ...], records: dict[str, dict[str, Any]]) -> None:
         """Show run records in the table and the chart, per arm (in ``arms`` order) and size."""
-        from analysis.stats import cells
-
         self.arms, self.records = arms, dict(records)
         order = {arm: i for i, arm in enumerate(arms)}
         found = sorted(
-            cells(list(self.records.values())),
+            _cells(list(self.records.values())),
             key=lambda c: (order.get(c.arm, len(order)), c.demos),
         )
         table = self.query_one(f"#{self.widget_id('results')}", DataTable)

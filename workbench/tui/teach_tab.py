@@ -3,6 +3,8 @@ simulated teacher."""
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 from textual.app import ComposeResult
 from textual.binding import Binding
 from textual.containers import Horizontal, Vertical
@@ -22,7 +24,6 @@ from workbench.tui.forms import (
 from workbench.tui.jobs import Job, JobOutcome
 from workbench.tui.pane import WorkPane
 from workbench.tui.teach_work import (
-    CountingTeachApp,
     TeacherProgress,
     TeachResult,
     TeachSettings,
@@ -30,6 +31,9 @@ from workbench.tui.teach_work import (
     run_simulated_teacher,
     run_teach_view,
 )
+
+if TYPE_CHECKING:
+    from workbench.tui.teach_counting import CountingTeachApp
 
 HOST = "127.0.0.1"
 POLL_SECONDS = 0.5

@@ -4,11 +4,13 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-from pvp.dataset import DatasetMeta
-from workbench.commands import TeachCommand
-from workbench.teach_app import TeachApp
 from workbench.tui.jobs import Job
+
+if TYPE_CHECKING:  # the teach app loads MuJoCo, mink and viser: in the job, not at start-up
+    from pvp.dataset import DatasetMeta
+    from workbench.tui.teach_counting import CountingTeachApp
 
 TASK = "dishrack"  # the teach view's only scene, as for ``pvp-workbench teach``
 
@@ -78,37 +80,12 @@ def teaching_streams(settings: TeachSettings):
     return SeedTree(settings.seed).teaching(*_written_so_far(settings.out, settings.resume))
 
 
-class CountingTeachApp(TeachApp):
-    """The teach app, also counting the demos a person dropped (Discard, or too short to save).
-
-    A demo is in hand while recording or while an unplaced one waits for a second save; a
-    command that leaves no demo in hand without a new save dropped it.
-    """
-
-    discarded = 0
-
-    def _in_hand(self) -> tuple[bool, bool]:
-        session = self.session
-        return (session is not None and session.recording, self.unconfirmed is not None)
-
-    def apply(self, cmd: TeachCommand) -> None:
-        recording, waiting = self._in_hand()
-        saved = self.saved
-        super().apply(cmd)
-        if self.saved != saved:
-            return
-        still_recording, still_waiting = self._in_hand()
-        dropped_waiting = waiting and not still_waiting
-        dropped_recording = recording and not still_recording and not still_waiting
-        if dropped_waiting or dropped_recording:
-            self.discarded += 1
-
-
 def run_teach_view(job: Job, settings: TeachSettings) -> TeachResult:
     """Serve the teach view until the job is cancelled; demos are saved as the person saves."""
     from pvp.sim.scene import build_scene
     from workbench.server import server_on_loopback, stop_server
     from workbench.teach_view import TeachView
+    from workbench.tui.teach_counting import CountingTeachApp
 
     scene = build_scene()
     plates = [n for n, o in scene.objects.items() if o.category == "plate"]
