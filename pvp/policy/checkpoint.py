@@ -406,6 +406,22 @@ def _load_tensors(path: Path, what: str) -> dict[str, torch.Tensor]:
         raise CheckpointError(f"{path} is damaged ({exc})") from None
 
 
+def _check_finite(path: Path, tensors: dict[str, torch.Tensor]) -> None:
+    """Refuse weights holding NaN or infinity: a rollout would sample from NaN (torch raises
+    deep in the head), a resumed run would train on from them."""
+    bad = [
+        name
+        for name, tensor in sorted(tensors.items())
+        if tensor.is_floating_point() and not bool(torch.isfinite(tensor).all())
+    ]
+    if bad:
+        more = f" and {len(bad) - 1} more" if len(bad) > 1 else ""
+        raise CheckpointError(
+            f"{path} holds weights that are not finite (NaN or infinity) in {bad[0]}{more}; "
+            "train the policy again into another --out"
+        )
+
+
 def load_network(folder: Path, meta: CheckpointMeta | None = None) -> PolicyNetwork:
     """The trained network of a run folder, in eval mode.
 
@@ -419,6 +435,7 @@ def load_network(folder: Path, meta: CheckpointMeta | None = None) -> PolicyNetw
     tensors = _load_tensors(path, "weights")
     if _sha256(path) != meta.weights_sha256:
         raise CheckpointError(f"{path} does not match {META_FILE} (corrupt or replaced)")
+    _check_finite(path, tensors)
     net = PolicyNetwork(meta.spec.network)
     try:
         net.load_state_dict(tensors, strict=True)

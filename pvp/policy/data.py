@@ -69,8 +69,18 @@ class ActionStats:
 
     @staticmethod
     def from_json(data: dict[str, list[float]]) -> ActionStats:
-        """Inverse of :meth:`to_json`."""
-        return ActionStats(np.asarray(data["mean"], float), np.asarray(data["std"], float))
+        """Inverse of :meth:`to_json`.
+
+        Raises:
+            ValueError: Lengths that differ, or values that are not finite (a deviation also
+                not positive): actions made from them would be NaN or infinite.
+        """
+        mean, std = np.asarray(data["mean"], float), np.asarray(data["std"], float)
+        if mean.shape != std.shape or mean.ndim != 1:
+            raise ValueError(f"action stats of shapes {mean.shape} and {std.shape}")
+        if not (np.isfinite(mean).all() and np.isfinite(std).all() and (std > 0).all()):
+            raise ValueError("action stats that are not finite, or a deviation not above 0")
+        return ActionStats(mean, std)
 
 
 @dataclass(frozen=True)

@@ -2,10 +2,13 @@
 
 from __future__ import annotations
 
+import hashlib
 import json
 from pathlib import Path
 
 import pytest
+import torch
+from safetensors.torch import load_file, save_file
 
 from tests.policy.conftest import write_demos
 from workbench.cli import main
@@ -107,6 +110,35 @@ def test_eval_refuses_weights_of_another_network(data, tmp_path, capsys):
     assert main(["eval", "--ckpt", str(ci), "--rollouts", "1"]) == 2
     _one_line_error(capsys, "does not fit")
     assert not (ci / "eval.json").exists()
+
+
+def test_eval_refuses_weights_that_are_not_finite(data, tmp_path, capsys):
+    out = tmp_path / "run"
+    assert _train(data, out) == 0
+    weights = out / "policy.safetensors"
+    tensors = load_file(str(weights))
+    name = next(n for n, t in sorted(tensors.items()) if t.is_floating_point())
+    tensors[name] = torch.full_like(tensors[name], float("nan"))
+    save_file(tensors, str(weights))  # as a diverged run would have written it, hash and all
+    meta = json.loads((out / "policy.json").read_text())
+    meta["weights_sha256"] = hashlib.sha256(weights.read_bytes()).hexdigest()
+    (out / "policy.json").write_text(json.dumps(meta))
+    capsys.readouterr()
+    assert main(["eval", "--ckpt", str(out), "--rollouts", "1"]) == 2
+    _one_line_error(capsys, "not finite", name)
+    assert not (out / "eval.json").exists()
+
+
+def test_eval_refuses_action_stats_that_are_not_finite(data, tmp_path, capsys):
+    out = tmp_path / "run"
+    assert _train(data, out) == 0
+    meta = json.loads((out / "policy.json").read_text())
+    meta["stats"]["std"][0] = float("nan")
+    (out / "policy.json").write_text(json.dumps(meta))
+    capsys.readouterr()
+    assert main(["eval", "--ckpt", str(out), "--rollouts", "1"]) == 2
+    _one_line_error(capsys, "damaged", "not finite")
+    assert not (out / "eval.json").exists()
 
 
 @pytest.mark.parametrize(
