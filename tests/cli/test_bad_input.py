@@ -136,6 +136,19 @@ CASES = {
         ["teach", "--simulated", "--out", "{dir}/t.hdf5", "--episodes", "0"],
         "--episodes must be a positive integer",
     ),
+    "teach simulated no workers": (
+        ["teach", "--simulated", "--out", "{dir}/t.hdf5", "--workers", "0"],
+        "--workers must be",
+    ),
+    "teach simulated unreachable ray": (
+        ["teach", "--simulated", "--out", "{dir}/t.hdf5", "--ray", "127.0.0.1:1"],
+        "Ray",
+    ),
+    "collect no workers": (["collect", "--out", "{dir}/c.hdf5", "--workers", "0"], "--workers"),
+    "collect unreachable ray": (
+        ["collect", "--out", "{dir}/c.hdf5", "--ray", "127.0.0.1:1"],
+        "Ray",
+    ),
     "teach port 0": (["teach", "--out", "{dir}/t.hdf5", "--port", "0"], "--port must be"),
     "teach unknown host": (
         ["teach", "--out", "{dir}/t.hdf5", "--host", "no-such-host.invalid"],

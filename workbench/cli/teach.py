@@ -122,13 +122,19 @@ def _run_simulated(args: argparse.Namespace, cfg: CollectionConfig) -> int:
     from teleop.start import teaching_meta
 
     check_episodes(args.episodes)
-    with DatasetWriter(args.out, teaching_meta("simulated", cfg), args.resume) as writer:
-        wanted = args.episodes - writer.episodes
-        if wanted <= 0:
-            print(f"{args.out} already holds {counted(writer.episodes, 'demo')}")
-            return 0
-        with running(collection_executor(args, -(-wanted // CHUNK_EPISODES))) as executor:
-            stats = _teach_with_progress(args, cfg, writer, wanted, executor)
+    held, _ = _written_so_far(args.out, args.resume)
+    if held >= args.episodes:
+        print(f"{args.out} already holds {counted(held, 'demo')}")
+        return 0
+    # The workers (or the Ray cluster) first: a bad --workers or an unreachable --ray is
+    # refused before the writer makes the file.
+    chunks = -(-(args.episodes - held) // CHUNK_EPISODES)
+    meta = teaching_meta("simulated", cfg)
+    with (
+        running(collection_executor(args, chunks)) as executor,
+        DatasetWriter(args.out, meta, args.resume) as writer,
+    ):
+        stats = _teach_with_progress(args, cfg, writer, args.episodes - writer.episodes, executor)
     print(
         f"saved {counted(stats.saved, 'demo')}, "
         f"{counted(stats.failed, 'failed placement')} discarded (teacher: simulated)"
