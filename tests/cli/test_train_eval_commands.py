@@ -10,6 +10,7 @@ import pytest
 import torch
 from safetensors.torch import load_file, save_file
 
+import pvp.evaluation.starts
 from tests.policy.conftest import write_demos
 from workbench.cli import main
 
@@ -139,6 +140,21 @@ def test_eval_refuses_action_stats_that_are_not_finite(data, tmp_path, capsys):
     assert main(["eval", "--ckpt", str(out), "--rollouts", "1"]) == 2
     _one_line_error(capsys, "damaged", "not finite")
     assert not (out / "eval.json").exists()
+
+
+def test_eval_refuses_an_out_it_cannot_write_before_any_rollout(
+    data, tmp_path, capsys, monkeypatch
+):
+    out = tmp_path / "run"
+    assert _train(data, out) == 0
+    capsys.readouterr()
+
+    def no_starts(*args, **kwargs):
+        raise AssertionError("starts were drawn before --out was checked")
+
+    monkeypatch.setattr(pvp.evaluation.starts, "make_starts", no_starts)
+    assert main(["eval", "--ckpt", str(out), "--rollouts", "1", "--out", "/proc/x.json"]) == 2
+    _one_line_error(capsys, "/proc", "not writable")
 
 
 @pytest.mark.parametrize(

@@ -108,6 +108,10 @@ def _check_out(out: Path, settings) -> None:
         raise OutputError(f"{out} holds an evaluation with other settings; pass another --out")
     if not out.parent.is_dir():
         raise OutputError(f"cannot write {out}: {out.parent} is not a folder")
+    from workbench.output import check_writable_dir
+
+    # Before the rollouts: the results are written after the last one.
+    check_writable_dir(out.parent, option=f"--out {out}: its folder")
 
 
 def check_video_dir(folder: Path, rollouts: int, force: bool) -> None:
