@@ -414,10 +414,25 @@ def _check_output_location(path: Path) -> None:
         ancestor = ancestor.parent
     if not ancestor.is_dir():
         raise OutputError(f"cannot write {path}: {ancestor} is a file, not a directory")
-    if not os.access(ancestor, os.W_OK | os.X_OK):
+    if not os.access(ancestor, os.W_OK | os.X_OK) or _cannot_write_in(ancestor):
         raise OutputError(
             f"cannot write {path}: directory {ancestor} is not writable; choose another --out"
         )
+
+
+def _cannot_write_in(folder: Path) -> bool:
+    """Whether a file cannot be made in ``folder``, found by making (and removing) one.
+
+    ``os.access`` says yes to root in /proc and where a server maps root to nobody (NFS's
+    root_squash); the writer would fail later, naming something else.
+    """
+    try:
+        handle, probe = tempfile.mkstemp(prefix=".probe-", dir=folder)
+    except OSError:
+        return True
+    os.close(handle)
+    os.unlink(probe)
+    return False
 
 
 def _as_attr(key: str, value: Any) -> AttrValue:

@@ -152,3 +152,18 @@ def test_a_refused_resume_leaves_the_file_as_it_was(tmp_path) -> None:
     with pytest.raises(DatasetError, match="other settings|noise_augmented"):
         DatasetWriter(path, other, resume=True)
     assert (path.read_bytes(), path.stat().st_mtime_ns) == before
+
+
+@pytest.mark.skipif(not os.access("/proc", os.W_OK), reason="only root's access() says yes there")
+def test_a_folder_that_access_calls_writable_but_is_not_is_refused_by_name() -> None:
+    # Root passes os.access in /proc (as where NFS maps root to nobody); only a write tells.
+    meta = dataset.DatasetMeta("pvp", "none", "dishrack", False, 0, {})
+    with pytest.raises(OutputError, match="directory /proc is not writable"):
+        DatasetWriter(Path("/proc/pvp-never.hdf5"), meta)
+    assert not Path("/proc/pvp-never.hdf5").exists()
+
+
+def test_the_write_probe_leaves_nothing_behind(tmp_path) -> None:
+    meta = dataset.DatasetMeta("pvp", "none", "dishrack", False, 0, {})
+    DatasetWriter(tmp_path / "d.hdf5", meta).close()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["d.hdf5"]
