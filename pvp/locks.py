@@ -25,12 +25,13 @@ class OutputLock:
     Args:
         lock_file: The lock file (made if missing; its folder must exist).
         what: What the lock guards, for the refusal (e.g. the dataset's path).
+        option: The option the refusal asks to change.
 
     Raises:
         OutputError: Another writer holds the lock, or the lock file cannot be made.
     """
 
-    def __init__(self, lock_file: str | os.PathLike[str], what: str) -> None:
+    def __init__(self, lock_file: str | os.PathLike[str], what: str, option: str = "--out") -> None:
         self.path = Path(lock_file)
         self._fd: int | None = None
         while self._fd is None:
@@ -43,7 +44,7 @@ class OutputLock:
                 by = f" (process {holder})" if holder.isdigit() else ""
                 raise OutputError(
                     f"{what} is being written by another run{by}; wait for it to finish or "
-                    "choose another --out"
+                    f"choose another {option}"
                 ) from None
             if self._is_current(fd):
                 self._fd = fd

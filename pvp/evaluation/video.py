@@ -3,7 +3,9 @@
 A video is written under a temporary name beside its own (``.rollout_<i>.tmp.mp4``) and
 renamed once its rollout has finished and the file has been read back whole, so a file under
 the normal name is always a finished rollout's: an interrupted or failed rollout's partial
-video is removed, and a disk that fills up ends the evaluation in one line.
+video is removed, and a disk that fills up ends the evaluation in one line. An evaluation
+holds its folder (:class:`VideoFolder`): a second one writing there is refused, and the
+temporary videos a killed one left (SIGKILL removes nothing) are removed.
 """
 
 from __future__ import annotations
@@ -16,6 +18,7 @@ import cv2
 import numpy as np
 
 from pvp.errors import OutputError
+from pvp.locks import OutputLock
 from pvp.sim.scene import Scene
 from pvp.sim.sensors import OverviewCamera
 
@@ -29,6 +32,51 @@ _FRAME_BYTES = (VIDEO_HEIGHT + OVERVIEW_WIDTH) * VIDEO_HEIGHT * 3
 def video_name(index: int) -> str:
     """The file name of start ``index``'s video."""
     return f"rollout_{index}.mp4"
+
+
+def _temporary_of(path: Path) -> Path:
+    """Where a video is written until its rollout has finished."""
+    return path.with_name(f".{path.stem}.tmp{path.suffix}")
+
+
+VIDEO_LOCK = ".videos.lock"
+TEMPORARY_GLOB = ".rollout_*.tmp.mp4"
+
+
+class VideoFolder:
+    """One evaluation's hold on its video folder, from before its first rollout to its end.
+
+    Made (with its parents) if missing, and locked, so that no other evaluation writes there
+    meanwhile; every temporary video in it is then a killed evaluation's and is removed.
+
+    Attributes:
+        folder: The folder.
+        removed: Names of the temporary videos removed.
+
+    Raises:
+        OutputError: Another evaluation holds the folder, or it cannot be written.
+    """
+
+    def __init__(self, folder: Path) -> None:
+        self.folder = Path(folder)
+        try:
+            self.folder.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise OutputError(f"cannot write --video {self.folder}: {exc.strerror}") from None
+        self._lock = OutputLock(self.folder / VIDEO_LOCK, f"--video {self.folder}", "--video")
+        self.removed = tuple(sorted(p.name for p in self.folder.glob(TEMPORARY_GLOB)))
+        for name in self.removed:
+            (self.folder / name).unlink(missing_ok=True)
+
+    def release(self) -> None:
+        """Let go of the folder."""
+        self._lock.release()
+
+    def __enter__(self) -> VideoFolder:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.release()
 
 
 class RolloutVideo:
@@ -45,7 +93,7 @@ class RolloutVideo:
 
     def __init__(self, path: Path, scene: Scene, fps: float = 5.0) -> None:
         self.path = Path(path)
-        self._tmp = self.path.with_name(f".{self.path.stem}.tmp{self.path.suffix}")
+        self._tmp = _temporary_of(self.path)
         self._overview = OverviewCamera(scene, OVERVIEW_WIDTH, VIDEO_HEIGHT)
         size = (VIDEO_HEIGHT + OVERVIEW_WIDTH, VIDEO_HEIGHT)
         self._writer = cv2.VideoWriter(str(self._tmp), cv2.VideoWriter_fourcc(*"mp4v"), fps, size)

@@ -7,8 +7,10 @@ from __future__ import annotations
 import dataclasses
 import os
 import shutil
+import signal
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -21,7 +23,7 @@ from pvp.policy.checkpoint import RunSpec
 from pvp.policy.config import preset
 from pvp.policy.train import train_policy
 from tests.policy.conftest import write_demos
-from tests.processes import can_mount_tmpfs
+from tests.processes import can_mount_tmpfs, spawn
 from workbench.cli import main
 from workbench.cli.evaluate import check_video_dir
 
@@ -140,3 +142,47 @@ def test_videos_of_an_earlier_evaluation_are_kept_without_force(tmp_path, capsys
     assert not (run / "eval.json").exists()
     check_video_dir(videos, 1, force=False)  # rollout_0 only: nothing to replace
     check_video_dir(videos, 2, force=True)
+
+
+@pytest.fixture(scope="module")
+def tiny_run(tmp_path_factory) -> Path:
+    """A policy trained two steps: enough to roll out (badly)."""
+    folder = tmp_path_factory.mktemp("tiny")
+    data = write_demos(folder / "d.hdf5", [6, 5, 7])
+    p = preset("ci", "gaussian")
+    spec = RunSpec(str(data), 3, "ci", p.network, dataclasses.replace(p.train, steps=2))
+    return train_policy(spec, folder / "run", device="cpu").folder
+
+
+def test_a_killed_evaluations_temporary_video_is_removed_by_the_next(tiny_run, tmp_path):
+    videos = tmp_path / "videos"
+    env = dict(os.environ, MUJOCO_GL="egl", PYTHONPATH=str(ROOT))
+    argv = ["eval", "--ckpt", str(tiny_run), "--rollouts", "2", "--video", str(videos)]
+    child = spawn(
+        [sys.executable, "-m", "workbench.cli", *argv, "--out", str(tmp_path / "first.json")],
+        env=env,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
+    litter = videos / ".rollout_1.tmp.mp4"  # the second rollout's: the rerun writes only 0
+    deadline = time.monotonic() + 300
+    while not litter.exists() and child.poll() is None:
+        assert time.monotonic() < deadline, "the second rollout did not start"
+        time.sleep(0.1)
+    os.killpg(child.pid, signal.SIGKILL)  # nothing of it can tidy up
+    child.wait()
+    assert litter.exists(), "the killed rollout left nothing to clean"
+    rerun = [*argv[:4], "1", "--horizon", "2", "--video", str(videos), "--force"]
+    assert main(rerun) == 0
+    assert sorted(p.name for p in videos.iterdir()) == ["rollout_0.mp4"]
+
+
+def test_a_second_evaluation_into_a_held_video_folder_is_refused(tiny_run, tmp_path, capsys):
+    videos = tmp_path / "videos"
+    with video.VideoFolder(videos):
+        argv = ["eval", "--ckpt", str(tiny_run), "--rollouts", "1", "--video", str(videos)]
+        assert main([*argv, "--out", str(tmp_path / "e.json")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "is being written by another run" in err, err
+    assert "choose another --video" in err
+    assert not (tmp_path / "e.json").exists()

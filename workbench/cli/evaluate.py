@@ -3,12 +3,16 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import dataclasses
+import logging
 import time
 from pathlib import Path
 
 from pvp.evaluation.kinds import START_KINDS, check_kind
 from pvp.policy.config import CHUNKINGS, MODE_CHOICES
+
+log = logging.getLogger(__name__)
 
 DEFAULT_OUT = {"rack": "eval.json", "table": "eval_table.json"}  # in the run folder
 
@@ -138,11 +142,9 @@ def check_video_dir(folder: Path, rollouts: int, force: bool) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Evaluate with a progress bar; write the results file; print the summary."""
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn
-
-    from pvp.evaluation.evaluate import evaluate, summarize_rollouts
+    from pvp.evaluation.evaluate import summarize_rollouts
     from pvp.evaluation.report import eval_json, write_eval_json
-    from pvp.evaluation.starts import make_starts
+    from pvp.evaluation.video import VideoFolder
     from pvp.policy.runner import LearnedPolicy
 
     settings = _settings(args)
@@ -151,14 +153,33 @@ def run(args: argparse.Namespace) -> int:
     check_kind(meta.dataset.task, args.start)
     out = args.out or args.ckpt / DEFAULT_OUT[args.start]
     _check_out(out, settings)
-    if args.video is not None:
-        check_video_dir(args.video, args.rollouts, args.force)
     t0 = time.perf_counter()
+    with contextlib.ExitStack() as held:
+        if args.video is not None:
+            check_video_dir(args.video, args.rollouts, args.force)
+            # Held from here to the end: no other evaluation writes there meanwhile.
+            folder = held.enter_context(VideoFolder(args.video))
+            if folder.removed:
+                log.info("removed %d videos a killed evaluation left", len(folder.removed))
+        records = _roll_out(args, policy, meta.dataset.task, settings)
+    seconds = time.perf_counter() - t0
+    write_eval_json(out, eval_json(args.ckpt, meta, settings, records, seconds))
+    _print_table(records, summarize_rollouts(records), out, seconds)
+    return 0
+
+
+def _roll_out(args: argparse.Namespace, policy, task: str, settings):
+    """Draw the starts and roll the policy out from each, under a progress bar."""
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn
+
+    from pvp.evaluation.evaluate import evaluate
+    from pvp.evaluation.starts import make_starts
+
     columns = (TextColumn("[bold]{task.description}"), BarColumn(), MofNCompleteColumn())
     with Progress(*columns, TextColumn("{task.fields[info]}")) as progress:
         bar = progress.add_task("starts", total=args.rollouts, info="")
         starts = make_starts(
-            meta.dataset.task,
+            task,
             args.rollouts,
             args.seed,
             lambda n: progress.update(bar, completed=n),
@@ -171,15 +192,7 @@ def run(args: argparse.Namespace) -> int:
             done.append(record.success)
             progress.update(bar, completed=len(done), info=f"{sum(done)} placed")
 
-        if args.video is not None:
-            args.video.mkdir(parents=True, exist_ok=True)
-        records = evaluate(
-            policy, meta.dataset.task, starts, settings.rollout, args.video, on_rollout
-        )
-    seconds = time.perf_counter() - t0
-    write_eval_json(out, eval_json(args.ckpt, meta, settings, records, seconds))
-    _print_table(records, summarize_rollouts(records), out, seconds)
-    return 0
+        return evaluate(policy, task, starts, settings.rollout, args.video, on_rollout)
 
 
 def _print_table(records, summary, out: Path, seconds: float) -> None:
