@@ -20,14 +20,10 @@ from workbench.teach_app import TeachApp
 from workbench.teach_view import TeachView
 
 
-def _dismiss_notifications(browser: HeadlessBrowser) -> None:
-    """Close viser's toasts (headless Chromium renders WebGL in software and viser says so)."""
-    buttons = browser.page.locator("[class*='Notification'] button")
-    for _ in range(buttons.count()):
-        try:
-            buttons.first.click(timeout=2000)
-        except Exception:  # noqa: BLE001 - a toast that went away on its own is fine
-            break
+def _hide_notifications(browser: HeadlessBrowser) -> None:
+    """Hide viser's toasts (headless Chromium renders WebGL in software and viser says so):
+    a click on their close button does not land while the page is busy drawing the scene."""
+    browser.page.add_style_tag(content="[class*='mantine-Notification'] { display: none; }")
     time.sleep(0.5)
 
 
@@ -58,7 +54,7 @@ def take(out: Path, settle_s: float = 6.0) -> Path:
         with HeadlessBrowser(viewport=(1280, 800)) as browser:
             browser.open(f"http://127.0.0.1:{server.get_port()}", timeout_s=60)
             time.sleep(settle_s)  # software WebGL: let the meshes draw
-            _dismiss_notifications(browser)
+            _hide_notifications(browser)
             browser.screenshot(out)
         stop.set()
         thread.join(timeout=10)
