@@ -99,3 +99,17 @@ async def test_the_train_form_shows_its_study_and_rollouts_follow_the_preset(
         ]
         fill(app, {"train-workers": "1"})
         assert app.query_one("#train").read_request().settings == stored
+
+
+@drive
+async def test_settings_the_form_cannot_show_leave_the_app_running(workdir: Path) -> None:
+    edited = compare_settings(sizes=(1, 3), seeds=2, rollouts=3, preset="ci").to_json()
+    edited["preset"] = "turbo"  # by hand: no such preset
+    (workdir / "report").mkdir()
+    (workdir / "report" / SETTINGS_FILE).write_text(json.dumps(edited))
+    app = WorkbenchApp(workdir)
+    async with app.run_test() as pilot:
+        await pilot.pause()
+        status = app.query_one("#compare .status")
+        await wait_until(pilot, lambda: "unfinished study" in str(status.render()), "the study")
+        assert _value(app, "compare-preset") == "cpu"  # the choice it could not take

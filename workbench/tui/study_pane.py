@@ -19,6 +19,7 @@ from typing import TYPE_CHECKING, Any
 from textual import on, work
 from textual.app import ComposeResult
 from textual.widgets import DataTable, Input, ProgressBar, Select
+from textual.widgets.select import InvalidSelectValueError
 from textual.worker import get_current_worker
 from textual_plotext import PlotextPlot
 
@@ -189,8 +190,9 @@ class StudyPane(WorkPane):
         self.out = out
         try:
             self.fill_form(stored.settings)
-        except (KeyError, TypeError, ValueError, IndexError):  # settings of another version
-            log.info("%s: its settings do not fit the form; the form is left as it was", out)
+        except (KeyError, TypeError, ValueError, IndexError, InvalidSelectValueError):
+            # settings of another version, or edited by hand
+            log.info("%s: its settings do not all fit the form; check it before ctrl+r", out)
         self.show_records(stored.arms, {r["key"]: r for r in stored.records})
         bar = self.query_one(f"#{self.widget_id('progress')}", ProgressBar)
         bar.update(total=1, progress=1 if stored.finished else 0)
