@@ -11,13 +11,15 @@ ends; what the output folder holds is shown when the app starts.
 
 from __future__ import annotations
 
+import logging
 from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from textual import on, work
 from textual.app import ComposeResult
-from textual.widgets import DataTable, Input, ProgressBar
+from textual.widgets import DataTable, Input, ProgressBar, Select
+from textual.widgets.select import InvalidSelectValueError
 from textual.worker import get_current_worker
 from textual_plotext import PlotextPlot
 
@@ -44,6 +46,8 @@ from workbench.tui.study_work import (
     stored_study,
 )
 
+log = logging.getLogger(__name__)
+
 if TYPE_CHECKING:
     from analysis.stats import Cell
 
@@ -68,6 +72,15 @@ def result_rows(found: Sequence[Cell]) -> list[tuple[str, tuple[str, ...]]]:
         )
         for c in found
     ]
+
+
+def _cells(records: list[dict[str, Any]]) -> list[Cell]:
+    """The records' cells; no records, no import of the statistics (SciPy) at start-up."""
+    if not records:
+        return []
+    from analysis.stats import cells
+
+    return cells(records)
 
 
 def parse_workers(field: str, text: str, preset_name: str) -> int:
@@ -140,7 +153,7 @@ class StudyPane(WorkPane):
 
     def on_mount(self) -> None:
         self.show_records((), {})
-        self.load_stored()
+        self.call_after_refresh(self.load_stored)  # after the first frame: the study loads torch
 
     # ----- the output folder's study -------------------------------------------------------------
     def out_path(self) -> Path:
@@ -165,6 +178,8 @@ class StudyPane(WorkPane):
 
     @work(thread=True, exclusive=True, group="study-results", exit_on_error=False)
     def _load(self, out: Path) -> None:
+        import analysis.stats  # noqa: F401  (SciPy: here, so that the table's import is free)
+
         stored = stored_study(out)
         if stored is not None and not get_current_worker().is_cancelled:
             self.app.call_from_thread(self._show_stored, out, stored)
@@ -173,6 +188,11 @@ class StudyPane(WorkPane):
         if self.job is not None or stored.study != self.study:
             return
         self.out = out
+        try:
+            self.fill_form(stored.settings)
+        except (KeyError, TypeError, ValueError, IndexError, InvalidSelectValueError):
+            # settings of another version, or edited by hand
+            log.info("%s: its settings do not all fit the form; check it before ctrl+r", out)
         self.show_records(stored.arms, {r["key"]: r for r in stored.records})
         bar = self.query_one(f"#{self.widget_id('progress')}", ProgressBar)
         bar.update(total=1, progress=1 if stored.finished else 0)
@@ -194,6 +214,16 @@ class StudyPane(WorkPane):
     def read_request(self) -> StudyRequest:
         """The study the form asks for, checked; or a :class:`FieldError`."""
         raise NotImplementedError
+
+    def fill_form(self, settings: dict[str, Any]) -> None:
+        """Show a stored study's settings in the form, so that ctrl+r continues that study."""
+
+    def set_fields(self, values: dict[str, str]) -> None:
+        """Put values into this tab's inputs and choices by field name (the id less the tab's)."""
+        for name, value in values.items():
+            widget = self.query_one(f"#{self.widget_id(name)}", Input | Select)
+            with widget.prevent(Select.Changed):  # a stored study's choice sets nothing else
+                widget.value = value
 
     def check_out(self, settings: StudySettings, out: Path) -> None:
         """Refuse an output folder that cannot be made or written, or that holds another
@@ -270,12 +300,10 @@ class StudyPane(WorkPane):
     # ----- table and chart -----------------------------------------------------------------------
     def show_records(self, arms: tuple[str, ...], records: dict[str, dict[str, Any]]) -> None:
         """Show run records in the table and the chart, per arm (in ``arms`` order) and size."""
-        from analysis.stats import cells
-
         self.arms, self.records = arms, dict(records)
         order = {arm: i for i, arm in enumerate(arms)}
         found = sorted(
-            cells(list(self.records.values())),
+            _cells(list(self.records.values())),
             key=lambda c: (order.get(c.arm, len(order)), c.demos),
         )
         table = self.query_one(f"#{self.widget_id('results')}", DataTable)
