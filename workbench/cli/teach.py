@@ -109,7 +109,7 @@ def _run_simulated(args: argparse.Namespace, cfg: CollectionConfig) -> int:
     from teleop.start import teaching_meta
 
     check_episodes(args.episodes)
-    held, _ = _written_so_far(args.out, args.resume)
+    held, _ = written_so_far(args.out, args.resume)
     if held >= args.episodes:
         print(f"{args.out} already holds {counted(held, 'demo')}")
         return 0
