@@ -9,21 +9,15 @@ the simulated teacher. Both start every episode from the shared pick-up procedur
 
 from __future__ import annotations
 
-import hashlib
-import json
 import time
-from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
-
-import numpy as np
 
 from pvp.collection.config import CollectionConfig
 from pvp.collection.run import collect
 from pvp.dataset import DatasetReader, open_dataset
 from pvp.errors import DatasetError
-from pvp.policy.data import select_demos
 
 from .settings import DataSpec
 from .teacher import teach_simulated
@@ -130,30 +124,6 @@ def run_collection(task: CollectTask) -> CollectResult:
     else:
         episodes = teach_simulated(path, task.episodes, task.seed, task.task)
     return CollectResult(task.label, episodes, time.perf_counter() - t0)
-
-
-def demos_digest(reader: DatasetReader, indices: Sequence[int]) -> str:
-    """sha256 of the given demos' indices, actions and wrist frames, in order."""
-    digest = hashlib.sha256()
-    for i in indices:
-        ep = reader.episode(i)
-        rgb = np.ascontiguousarray(ep.obs["wrist_rgb"])
-        actions = np.ascontiguousarray(ep.actions, dtype=np.float64)
-        digest.update(json.dumps([i, list(rgb.shape), list(actions.shape)]).encode())
-        digest.update(actions.tobytes())
-        digest.update(rgb.tobytes())
-    return digest.hexdigest()
-
-
-def run_digests(
-    reader: DatasetReader, label: str, sizes: Sequence[int], val_demos: int
-) -> dict[tuple[str, int], str]:
-    """Digest of what a run of each size reads: its training and validation demos."""
-    out = {}
-    for size in sizes:
-        selection = select_demos(reader, size, val_demos)
-        out[(label, size)] = demos_digest(reader, selection.train + selection.val)
-    return out
 
 
 def dataset_record(

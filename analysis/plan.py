@@ -1,10 +1,11 @@
 """The runs of a study: one per arm, size and training seed, each named by its config's hash.
 
 A run trains one policy and evaluates it on the study's starts. Its :class:`RunConfig` holds
-everything its result depends on: the network and training settings (from the preset), the
-seed, the content digest of the demos it trains and validates on, the content digest of the
-starts, the rollout settings. Paths are not part of it, so a run's key does not change when
-the output folder moves, and a finished run whose key matches is not run again.
+everything its result depends on: the training run's :class:`~pvp.policy.checkpoint.RunSpec`
+(network and training settings from the preset, the seed, the digest of the demos it trains
+and validates on), the content digest of the starts, the rollout settings. Its key hashes no
+path, so it does not change when the output folder moves, and a finished run whose key
+matches is not run again.
 """
 
 from __future__ import annotations
@@ -12,56 +13,86 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import json
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any
 
 from pvp.evaluation.rollout import RolloutConfig
-from pvp.policy.config import ChunkExecution, NetworkConfig, TrainConfig, preset, to_json_dict
+from pvp.policy.checkpoint import RunSpec
+from pvp.policy.config import ChunkExecution, NetworkConfig, TrainConfig, to_json_dict
+from pvp.policy.sources import DataPart
 
 from .settings import StudySettings
 
-RUN_FORMAT = "pvp-workbench-run/1"
+RUN_FORMAT = "pvp-workbench-run/2"
 
 
 @dataclass(frozen=True)
 class RunConfig:
-    """One policy of a study: what it trains on, how, and how it is evaluated.
+    """One policy of a study: what it trains on, how, and how it is evaluated. The study
+    plans it, the worker runs it, and its :class:`RunSpec` is the checkpoint's own.
 
     Attributes:
         arm: The arm's label.
         dataset: The dataset's label.
-        demos: Training demos N (the first N placed demos of the dataset).
-        seed: Training seed.
-        preset: The preset's name.
-        network: The preset's network with the arm's head.
-        train: The preset's training settings with this seed.
-        data_sha256: Digest of the demos the run reads (training and validation).
+        spec: The training run: the dataset file and its first N placed demos, the preset's
+            network (with the arm's head) and training settings (with this seed), and the
+            planned ``demos_sha256`` of the demos it reads (training and validation).
         task: The scene of the evaluation.
         starts_sha256: Digest of the evaluation starts.
         rollout: Horizon, period and release length of each rollout.
         mode: How a mixture picks its mode at low noise.
         chunking: How a chunked policy's predictions become actions.
+        starts: The starts file (where, not what: not part of the key).
+        folder: The run folder (not part of the key).
     """
 
     arm: str
     dataset: str
-    demos: int
-    seed: int
-    preset: str
-    network: NetworkConfig
-    train: TrainConfig
-    data_sha256: str
+    spec: RunSpec
     task: str
     starts_sha256: str
     rollout: RolloutConfig
     mode: str
     chunking: ChunkExecution = ChunkExecution()
+    starts: str = ""
+    folder: str = ""
+
+    @property
+    def demos(self) -> int:
+        """Training demos N."""
+        return self.spec.demos
+
+    @property
+    def seed(self) -> int:
+        """Training seed."""
+        return self.spec.train.seed
+
+    @property
+    def network(self) -> NetworkConfig:
+        """The policy's network."""
+        return self.spec.network
+
+    @property
+    def train(self) -> TrainConfig:
+        """The training settings."""
+        return self.spec.train
 
     def to_json(self) -> dict[str, Any]:
-        """Plain JSON data."""
-        out = to_json_dict(self)
-        out["network"], out["train"] = to_json_dict(self.network), to_json_dict(self.train)
-        return out
+        """Plain JSON data without paths (``demos`` and ``seed`` repeated from the spec for
+        the report's readers)."""
+        return {
+            "arm": self.arm,
+            "dataset": self.dataset,
+            "demos": self.demos,
+            "seed": self.seed,
+            "spec": self.spec.to_json(paths=False),
+            "task": self.task,
+            "starts_sha256": self.starts_sha256,
+            "rollout": to_json_dict(self.rollout),
+            "mode": self.mode,
+            "chunking": to_json_dict(self.chunking),
+        }
 
     @property
     def key(self) -> str:
@@ -77,34 +108,44 @@ class RunConfig:
 
 
 def plan_runs(
-    settings: StudySettings, data_digests: dict[tuple[str, int], str], starts_sha256: str
+    settings: StudySettings,
+    starts_sha256: str,
+    files: Mapping[str, str],
+    digest: Callable[[RunSpec], str],
 ) -> tuple[RunConfig, ...]:
     """Every run of the study, in report order: arm, then size, then seed.
 
     Args:
         settings: The study.
-        data_digests: Digest of the demos a run reads, by (dataset label, size).
         starts_sha256: Digest of the study's starts.
+        files: Each dataset's file, by label (what the runs read; not part of their keys).
+        digest: The ``demos_sha256`` of a spec's demos
+            (:func:`pvp.policy.train.demos_digest`), asked once per dataset and size.
     """
     rollout = RolloutConfig(horizon=settings.horizon)
+    digests: dict[tuple[str, int], str] = {}
     runs = []
     for arm in settings.arms:
-        chosen = preset(settings.preset, arm.head)
+        chosen = settings.presets[arm.head]
         network = chosen.network
         if settings.chunk:
             network = dataclasses.replace(network, chunk=settings.chunk)
         for size in settings.sizes:
             for seed in range(settings.seeds):
+                spec = RunSpec(
+                    data=(DataPart(files[arm.dataset], size),),
+                    preset=chosen.name,
+                    network=network,
+                    train=dataclasses.replace(chosen.train, seed=seed),
+                )
+                if (arm.dataset, size) not in digests:  # the same demos for every seed
+                    digests[(arm.dataset, size)] = digest(spec)
+                known = digests[(arm.dataset, size)]
                 runs.append(
                     RunConfig(
                         arm=arm.label,
                         dataset=arm.dataset,
-                        demos=size,
-                        seed=seed,
-                        preset=chosen.name,
-                        network=network,
-                        train=dataclasses.replace(chosen.train, seed=seed),
-                        data_sha256=data_digests[(arm.dataset, size)],
+                        spec=dataclasses.replace(spec, demos_sha256=known),
                         task=settings.task,
                         starts_sha256=starts_sha256,
                         rollout=rollout,
@@ -116,7 +157,7 @@ def plan_runs(
 
 def val_demos(settings: StudySettings) -> int:
     """Validation demos each run holds out after its training demos (the preset's)."""
-    return preset(settings.preset).train.val_demos
+    return settings.training.val_demos
 
 
 def demos_needed(settings: StudySettings) -> int:

@@ -57,11 +57,12 @@ def _table(header: list[str], rows: list[list[str]]) -> list[str]:
 def _settings_lines(results: dict[str, Any]) -> list[str]:
     s = results["settings"]
     run = results["runs"][0]["config"] if results["runs"] else None
-    steps = f", {run['train']['steps']} training steps" if run else ""
-    if run and run["network"].get("chunk", 1) > 1:
+    spec = run["spec"] if run else None
+    steps = f", {spec['train']['steps']} training steps" if spec else ""
+    if spec and spec["network"].get("chunk", 1) > 1:
         how = run.get("chunking", {}).get("kind", "ensemble")
         execution = "temporal ensembling" if how == "ensemble" else "a receding horizon"
-        steps += f", chunks of {run['network']['chunk']} actions executed by {execution}"
+        steps += f", chunks of {spec['network']['chunk']} actions executed by {execution}"
     heads = sorted({a["head"] for a in s["arms"]})
     return [
         f"Task {s['task']}; {', '.join(heads)} policies, preset {s['preset']}{steps}; "

@@ -10,25 +10,21 @@ study goes on.
 
 from __future__ import annotations
 
-import contextlib
 import dataclasses
 import json
 import logging
 import time
-from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
-
-import torch
 
 from pvp.errors import CheckpointError, DatasetError, OutputError
 from pvp.evaluation.evaluate import evaluate, summarize_rollouts
 from pvp.evaluation.report import policy_description, summary_json
 from pvp.evaluation.starts import load_starts
-from pvp.policy.checkpoint import RunSpec
+from pvp.policy.checkpoint import CheckpointMeta, RunSpec, load_network
 from pvp.policy.runner import LearnedPolicy
-from pvp.policy.train import TrainResult, train_policy
+from pvp.policy.train import TrainResult, pinned_torch, train_policy
 
 from .plan import RunConfig
 from .starts import starts_digest
@@ -37,23 +33,6 @@ RESULT_FILE = "result.json"
 POLICY_FOLDER = "policy"
 
 log = logging.getLogger(__name__)
-
-
-@dataclass(frozen=True)
-class RunTask:
-    """A run and where its inputs and outputs are.
-
-    Attributes:
-        config: What the run is.
-        data: The dataset file.
-        starts: The starts file.
-        folder: The run folder.
-    """
-
-    config: RunConfig
-    data: str
-    starts: str
-    folder: str
 
 
 @dataclass(frozen=True)
@@ -73,20 +52,6 @@ class RunResult:
     eval_seconds: float
 
 
-@contextlib.contextmanager
-def fixed_threads(threads: int) -> Iterator[None]:
-    """Torch threads and deterministic kernels for the whole run (evaluation included), so a
-    result does not depend on how many cores the worker's machine has."""
-    old = torch.get_num_threads(), torch.are_deterministic_algorithms_enabled()
-    torch.set_num_threads(threads)
-    torch.use_deterministic_algorithms(True)
-    try:
-        yield
-    finally:
-        torch.set_num_threads(old[0])
-        torch.use_deterministic_algorithms(old[1])
-
-
 def read_result(folder: Path) -> RunResult | None:
     """The finished run in ``folder``, whatever its key; None if it has no readable result."""
     path = Path(folder) / RESULT_FILE
@@ -103,14 +68,18 @@ def cached_result(folder: Path, key: str) -> RunResult | None:
     return result if result is not None and result.key == key else None
 
 
-def _record(cfg: RunConfig, meta, records) -> dict[str, Any]:
-    policy = {k: v for k, v in policy_description(meta).items() if k != "dataset"}
+_IN_CONFIG = ("dataset", "data", "demos_sha256")  # paths, and what the config already says
+
+
+def _record(cfg: RunConfig, meta: CheckpointMeta, records) -> dict[str, Any]:
+    policy = {k: v for k, v in policy_description(meta).items() if k not in _IN_CONFIG}
+    (part,) = meta.data  # a study's run trains on one dataset
     return {
         "key": cfg.key,
         "config": cfg.to_json(),
         "policy": policy,
-        "train_demos": list(meta.dataset.selection.train),
-        "val_demos": list(meta.dataset.selection.val),
+        "train_demos": list(part.selection.train),
+        "val_demos": list(part.selection.val),
         "train_loss": [list(p) for p in meta.train_loss],
         "val_loss": [list(p) for p in meta.val_loss],
         "versions": meta.versions,
@@ -153,23 +122,27 @@ def _write_result(folder: Path, result: RunResult) -> None:
         raise OutputError(f"cannot write {folder / RESULT_FILE}: {exc.strerror or exc}") from None
 
 
-def run_policy(task: RunTask) -> RunResult:
+def run_policy(cfg: RunConfig) -> RunResult:
     """Train and evaluate one policy; write and return its result.
 
+    Torch is pinned once, for training and evaluation together; the policy is evaluated
+    with the metadata training returned (its weights checked against it).
+
     Raises:
-        DatasetError: The starts file is not the one the run was planned with.
+        DatasetError: The demos or the starts file are not the ones the run was planned on.
         OutputError: The run folder cannot be written.
     """
-    cfg, folder = task.config, Path(task.folder)
-    spec = RunSpec(task.data, cfg.demos, cfg.preset, cfg.network, cfg.train)
-    with fixed_threads(cfg.train.threads):
+    folder = Path(cfg.folder)
+    with pinned_torch(cfg.train.threads):
         t0 = time.perf_counter()
-        trained = train_afresh_if_broken(spec, folder / POLICY_FOLDER)
+        trained = train_afresh_if_broken(cfg.spec, folder / POLICY_FOLDER)
         t1 = time.perf_counter()
-        starts = load_starts(Path(task.starts))
+        starts = load_starts(Path(cfg.starts))
         if starts_digest(starts) != cfg.starts_sha256:
-            raise DatasetError(f"{task.starts} is not the list of starts this run was planned on")
-        policy, meta = LearnedPolicy.load(trained.folder, cfg.mode, cfg.chunking)
+            raise DatasetError(f"{cfg.starts} is not the list of starts this run was planned on")
+        meta = trained.meta
+        net = load_network(trained.folder, meta)
+        policy = LearnedPolicy(net, meta.stats, cfg.mode, cfg.chunking)  # type: ignore[arg-type]
         records = evaluate(policy, cfg.task, starts, cfg.rollout)
         t2 = time.perf_counter()
     result = RunResult(cfg.key, _record(cfg, meta, records), t1 - t0, t2 - t1)

@@ -11,12 +11,14 @@ that holds a report made with other settings is refused.
 from __future__ import annotations
 
 import dataclasses
+import functools
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Literal
 
 from pvp.errors import ConfigError
-from pvp.policy.config import HEADS, MODE_CHOICES, PRESETS
+from pvp.policy.config import HEADS, MODE_CHOICES, PRESETS, Preset, TrainConfig, preset
 from pvp.seeding import MAX_SEED
 
 Study = Literal["compare", "noise", "sizes"]
@@ -142,6 +144,16 @@ class StudySettings:
             if arm.dataset not in labels:
                 raise ConfigError(f"arm {arm.label!r} names no dataset of the study")
 
+    @functools.cached_property
+    def presets(self) -> Mapping[str, Preset]:
+        """The preset with each arm's head, resolved once for the whole study."""
+        return {head: preset(self.preset, head) for head in sorted({a.head for a in self.arms})}
+
+    @property
+    def training(self) -> TrainConfig:
+        """The preset's training settings (every head shares them)."""
+        return next(iter(self.presets.values())).train
+
     def dataset(self, label: str) -> DataSpec:
         """The dataset called ``label``."""
         return next(d for d in self.datasets if d.label == label)
@@ -161,10 +173,10 @@ def _check_count(name: str, value: Any, most: int) -> None:
 
 
 def check_sizes(sizes: tuple[int, ...]) -> None:
-    """Sizes must be distinct positive integers.
+    """Sizes must be distinct positive integers, smallest first.
 
     Raises:
-        ConfigError: Empty, non-positive, too large or repeated.
+        ConfigError: Empty, non-positive, too large, repeated or out of order.
     """
     if not sizes:
         raise ConfigError("--sizes needs at least one size, e.g. --sizes 8,16,32")
@@ -174,6 +186,10 @@ def check_sizes(sizes: tuple[int, ...]) -> None:
     repeated = sorted({n for n in sizes if sizes.count(n) > 1})
     if repeated:
         raise ConfigError(f"--sizes lists {repeated[0]} twice; give each size once")
+    if list(sizes) != sorted(sizes):
+        # The report's rows and charts follow this order; a sorted copy would hide a typo.
+        ordered = ",".join(str(n) for n in sorted(sizes))
+        raise ConfigError(f"--sizes must go from small to large: give --sizes {ordered}")
 
 
 def parse_sizes(text: str) -> tuple[int, ...]:

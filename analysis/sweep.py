@@ -13,6 +13,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import logging
 import time
@@ -25,6 +26,7 @@ from pvp.dataset import open_dataset
 from pvp.errors import ConfigError, OutputError
 from pvp.executor import Executor
 from pvp.policy.checkpoint import package_versions
+from pvp.policy.train import demos_digest
 
 from . import plots, stats
 from .data import (
@@ -34,17 +36,16 @@ from .data import (
     dataset_path,
     dataset_record,
     run_collection,
-    run_digests,
 )
-from .plan import demos_needed, plan_runs, val_demos
+from .plan import RunConfig, demos_needed, plan_runs
 from .report import report_markdown
-from .runs import RESULT_FILE, RunResult, RunTask, cached_result, read_result, run_policy
+from .runs import RESULT_FILE, RunResult, cached_result, read_result, run_policy
 from .settings import StudySettings
 from .starts import STARTS_FILE, starts_digest, study_starts
 
 log = logging.getLogger(__name__)
 
-FORMAT = "pvp-workbench-study/1"
+FORMAT = "pvp-workbench-study/2"
 SETTINGS_FILE = "study.json"
 RESULTS_FILE = "results.json"
 TIMING_FILE = "timing.json"
@@ -158,38 +159,39 @@ def _collect(settings: StudySettings, out: Path, executor: Executor, track: _Tra
     return seconds
 
 
-def _datasets(settings: StudySettings, out: Path) -> tuple[list[dict], dict]:
-    records, digests = [], {}
+def _datasets(settings: StudySettings, out: Path) -> tuple[list[dict], dict[str, str]]:
+    """Each dataset's record for results.json, and its file by label."""
+    records, files = [], {}
     for spec in settings.datasets:
         path = dataset_path(out, spec)
         reader = open_dataset(path)
         file = spec.given if spec.given is not None else str(path.relative_to(out))
         records.append(dataset_record(reader, spec, file, max(settings.sizes)))
-        digests |= run_digests(reader, spec.label, settings.sizes, val_demos(settings))
-    return records, digests
+        files[spec.label] = str(path)
+    return records, files
 
 
 def _run_all(
-    tasks: list[RunTask], executor: Executor, track: _Tracker, on_run: RunHook | None
+    configs: list[RunConfig], executor: Executor, track: _Tracker, on_run: RunHook | None
 ) -> tuple[dict[str, RunResult], int]:
     done: dict[str, RunResult] = {}
     todo = []
-    for task in tasks:
-        cached = cached_result(Path(task.folder), task.config.key)
+    for cfg in configs:
+        cached = cached_result(Path(cfg.folder), cfg.key)
         if cached is not None:
             done[cached.key] = cached
             if on_run is not None:
                 on_run(cached.record)
         else:
-            todo.append(task)
+            todo.append(cfg)
     track.tell(f"runs ({len(done)} reused)", track.done + len(done))
     for index, result in executor.run(run_policy, todo):
         done[result.key] = result
         if on_run is not None:
             on_run(result.record)
-        cfg = todo[index].config
+        cfg = todo[index]
         track.tell(f"trained {cfg.arm} on {cfg.demos} (seed {cfg.seed})", track.done + 1)
-    return done, len(tasks) - len(todo)
+    return done, len(configs) - len(todo)
 
 
 def run_study(
@@ -225,18 +227,13 @@ def run_study(
         lambda n: track.tell("drawing starts", base + n),
     )
     t2 = time.perf_counter()
-    records, digests = _datasets(settings, out)
-    configs = plan_runs(settings, digests, starts_digest(starts))
-    tasks = [
-        RunTask(
-            cfg,
-            str(dataset_path(out, settings.dataset(cfg.dataset))),
-            str(starts_path),
-            str(out / RUNS_FOLDER / cfg.name),
-        )
-        for cfg in configs
+    records, files = _datasets(settings, out)
+    planned = plan_runs(settings, starts_digest(starts), files, demos_digest)
+    configs = [
+        dataclasses.replace(cfg, starts=str(starts_path), folder=str(out / RUNS_FOLDER / cfg.name))
+        for cfg in planned
     ]
-    finished, cached = _run_all(tasks, executor, track, on_run)
+    finished, cached = _run_all(configs, executor, track, on_run)
     t3 = time.perf_counter()
     results = {
         "format": FORMAT,

@@ -53,6 +53,7 @@ from pvp.policy.config import NetworkConfig, TrainConfig, preset  # noqa: E402
 from pvp.policy.data import ActionStats, load_demo_set, select_demos  # noqa: E402
 from pvp.policy.network import PolicyNetwork, decay_groups, frames_to_tensor  # noqa: E402
 from pvp.policy.runner import LearnedPolicy  # noqa: E402
+from pvp.policy.sources import DataPart  # noqa: E402
 from pvp.policy.train import train_policy  # noqa: E402
 from pvp.sim import sensors  # noqa: E402
 from pvp.words import counted  # noqa: E402
@@ -67,7 +68,7 @@ TARGET_SPEEDUP = 3.0
 
 def _timed_run(data: Path, demos: int, network, train, folder: Path) -> tuple[float, float]:
     """Wall time and final validation loss of one training run."""
-    spec = RunSpec(str(data), demos, "cpu", network, train)
+    spec = RunSpec((DataPart(str(data), demos),), "cpu", network, train)
     t0 = time.perf_counter()
     result = train_policy(spec, folder, device="cpu")
     return time.perf_counter() - t0, result.meta.val_loss[-1][1]

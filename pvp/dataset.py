@@ -10,6 +10,7 @@ Layout::
         obs/wrist_rgb (T, 128, 128, 3) uint8   single frames; see :func:`stack_frames`
         obs/ee_pose (T, 7)    float64  position + quaternion (w, x, y, z)
         obs/gripper (T, 1)    float64
+        obs/expert  (T, 1)    bool     corrections only: True where the corrector acted
         obs/<extra> (T, ...)
     mask/<N>_demos            byte strings: the names of the first N demos
 
@@ -59,9 +60,15 @@ _OBS_WIDTH = {"ee_pose": (7,), "gripper": (1,), "wrist_rgb": IMAGE_SHAPE}
 _RESERVED_ATTRS = ("num_samples", "complete")
 _VERSIONED_PACKAGES = ("numpy", "mujoco", "h5py")
 
-Source = Literal["pvp", "kinesthetic"]
+Source = Literal["pvp", "kinesthetic", "correction"]
 AttrValue = Union[int, float, str, bool]  # noqa: UP007 (a runtime alias; py3.10 target)
-_TEACHERS: dict[str, tuple[str, ...]] = {"pvp": ("none",), "kinesthetic": ("human", "simulated")}
+_TEACHERS: dict[str, tuple[str, ...]] = {
+    "pvp": ("none",),
+    "kinesthetic": ("human", "simulated"),
+    "correction": ("person", "simulated"),  # who took over the policy's rollouts
+}
+EXPERT_OBS = "expert"  # a correction's per-step marks: True where the corrector acted
+TAKEOVER_ATTR = "takeover_step"  # a correction's first corrector step; -1: never taken over
 
 
 def package_versions() -> dict[str, str]:
@@ -80,8 +87,10 @@ class DatasetMeta:
     """What a dataset was collected with; fixed for the life of the file.
 
     Attributes:
-        source: ``"pvp"`` or ``"kinesthetic"``.
-        teacher: ``"none"`` for PvP; ``"human"`` or ``"simulated"`` for kinesthetic demos.
+        source: ``"pvp"``, ``"kinesthetic"`` or ``"correction"`` (a policy's rollouts, some
+            taken over and finished by a corrector; see :data:`EXPERT_OBS`).
+        teacher: ``"none"`` for PvP; ``"human"`` or ``"simulated"`` for kinesthetic demos;
+            ``"person"`` or ``"simulated"`` for corrections.
         task: Task name (non-empty).
         noise_augmented: Whether the place poses were perturbed (see :mod:`pvp.noise`).
         seed: The collection seed.
@@ -467,6 +476,8 @@ def _validated_episode(
             raise DatasetError(f"obs/{name} must have shape ({t}, {', '.join(map(str, want))})")
         if not (np.issubdtype(arr.dtype, np.number) or arr.dtype == np.bool_):
             raise DatasetError(f"obs/{name} must be numeric, got dtype {arr.dtype}")
+        if name == EXPERT_OBS and (arr.shape[1:] != (1,) or arr.dtype != np.bool_):
+            raise DatasetError(f"obs/{EXPERT_OBS} must be bool of shape ({t}, 1)")
         if name == "wrist_rgb":
             if arr.dtype != np.uint8:
                 raise DatasetError(f"obs/wrist_rgb must be uint8, got {arr.dtype}")
@@ -929,6 +940,8 @@ class DatasetReader:
         self._placed = tuple(_was_placed(attrs) for attrs in demos)
         self._objects = tuple(_attr_text(attrs, "object", "plate") for attrs in demos)
         self._slots = tuple(_attr_text(attrs, "slot") for attrs in demos)
+        # A demo without a takeover is the expert's from its first step.
+        self._takeovers = tuple(int(attrs.get(TAKEOVER_ATTR, 0)) for attrs in demos)
         masks = f.get("mask")
         self._masks = {
             key: tuple(s.decode() for s in masks[key][()])
@@ -993,6 +1006,12 @@ class DatasetReader:
         """Where each episode's object was picked up from (``slot_3``; "" where the file
         does not say), in the order of :attr:`indices`."""
         return self._slots
+
+    @property
+    def takeover_steps(self) -> tuple[int, ...]:
+        """The step each episode's expert part starts at, in the order of :attr:`indices`: a
+        correction's ``takeover_step`` (-1: the policy finished alone), 0 for other demos."""
+        return self._takeovers
 
     def placed_indices(self) -> tuple[int, ...]:
         """Indices of the episodes that placed their object, in order.

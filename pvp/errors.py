@@ -38,6 +38,10 @@ class CheckpointError(PvpError):
     """A policy checkpoint is missing, damaged, or does not fit what is asked of it."""
 
 
+class DivergedError(PvpError, ArithmeticError):
+    """Training met a loss or weights that are not finite (the message says what was kept)."""
+
+
 class StalledError(PvpError, RuntimeError):
     """A run stopped because its attempts kept failing (the message says what was kept)."""
 

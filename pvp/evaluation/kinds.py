@@ -16,6 +16,7 @@ from pvp.sim.config import DishRackConfig, SceneConfig
 
 StartKind = Literal["rack", "table"]
 START_KINDS: tuple[str, ...] = ("rack", "table")
+SCENE_CHOICES: tuple[str, ...] = ("data", "default")  # the data's scene, or the task's default
 TABLE_HOME = "table"  # where a table start's plate came from: no target, so any free slot
 
 

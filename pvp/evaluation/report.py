@@ -28,6 +28,8 @@ class EvalSettings:
         mode: How the mixture picks a mode at low noise.
         rollout: Horizon, period and release length.
         chunking: How a chunked policy's predictions become actions.
+        scene: ``"data"``: drawn and rolled out in the scene the policy's data was recorded
+            in; ``"default"``: in the task's default scene.
     """
 
     rollouts: int
@@ -36,24 +38,29 @@ class EvalSettings:
     mode: str
     rollout: RolloutConfig
     chunking: ChunkExecution = dataclasses.field(default_factory=ChunkExecution)
+    scene: str = "data"
 
 
 def policy_description(meta: CheckpointMeta) -> dict[str, Any]:
-    """What the evaluated policy is, from its ``policy.json``."""
-    ds = meta.dataset
+    """What the evaluated policy is, from its ``policy.json``: ``source`` joins the sources of
+    its files (``pvp+correction``); ``data`` lists each file's path, count and digest."""
+    first = meta.data[0]
+    sources = dict.fromkeys(part.source for part in meta.data)
     return {
         "preset": meta.spec.preset,
         "policy": meta.spec.network.head,
         "chunk": meta.spec.network.chunk,
-        "demos": len(ds.selection.train),
+        "demos": meta.train_demos,
         "steps": meta.step,
         "seed": meta.spec.train.seed,
-        "source": ds.source,
-        "teacher": ds.teacher,
-        "task": ds.task,
-        "noise_augmented": ds.noise_augmented,
-        "dataset": ds.path,
-        "dataset_sha256": ds.sha256,
+        "source": "+".join(sources),
+        "teacher": first.teacher,
+        "task": meta.task,
+        "noise_augmented": first.noise_augmented,
+        "segment": meta.spec.segment,
+        "dataset": first.path,
+        "data": [{k: part.to_json()[k] for k in ("path", "demos", "sha256")} for part in meta.data],
+        "demos_sha256": meta.spec.demos_sha256,
     }
 
 

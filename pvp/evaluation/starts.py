@@ -45,6 +45,7 @@ from pvp.evaluation.rollout import EvalStart
 from pvp.grasping.query import select_objects
 from pvp.placement import placement_status
 from pvp.seeding import SeedTree
+from pvp.sim.config import SceneConfig
 
 log = logging.getLogger(__name__)
 
@@ -124,7 +125,9 @@ class _TableCollectors:
         if name not in self._built:
             calibration = SeedTree(self._seed).evaluation_streams(self.cfg.seed).calibration
             streams = dataclasses.replace(self._streams, calibration=calibration)
-            cfg = dataclasses.replace(self.cfg, scene=start_scene(self.cfg.task, "table", name))
+            rack = dataclasses.replace(self.cfg.scene.rack, table_plate=name)
+            scene = dataclasses.replace(self.cfg.scene, rack=rack)
+            cfg = dataclasses.replace(self.cfg, scene=scene)
             self._built[name] = self._stack.enter_context(Collector(cfg, streams))
         return self._built[name]
 
@@ -162,6 +165,7 @@ def make_starts(
     on_start: Callable[[int], None] | None = None,
     query: str = "",
     kind: str = "rack",
+    scene: SceneConfig | None = None,
 ) -> tuple[EvalStart, ...]:
     """``count`` starts, each holding an object up high, picked up as ``kind`` says.
 
@@ -175,6 +179,8 @@ def make_starts(
             ``i`` holds the ``(i mod n)``-th of the ``n`` objects it names, in scene order.
         kind: ``"rack"``: picked up where it belongs, in the task's default scene;
             ``"table"``: picked up from the plate stand (dishrack only; plates only).
+        scene: The scene to draw in instead of the task's default (the one a policy's data
+            was recorded in); a table start puts the plate on that scene's stand.
 
     Raises:
         ConfigError: ``count`` is not a positive integer, ``seed`` is negative, or ``kind``
@@ -185,7 +191,7 @@ def make_starts(
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
         raise ConfigError(f"--seed must be a non-negative integer, got {seed!r}")
     check_kind(task, kind)
-    cfg = CollectionConfig(task=task, query=query)
+    cfg = CollectionConfig(task=task, query=query, scene=scene)
     if kind == "table":
         return tuple(_table_starts(cfg, count, seed, on_start))
     starts = []

@@ -4,10 +4,16 @@ A run folder holds:
 
 - ``policy.safetensors``: the network's weights;
 - ``optimizer.safetensors``: AdamW's moments, for resuming (not needed to act);
-- ``policy.json``: the run's settings, the action statistics, the dataset's path, content
-  hash and metadata, the demos used, the step, the loss history, the batch generator's state,
-  package versions and the weights file's sha256 (a weights file that does not match is
-  refused).
+- ``policy.json`` (format ``pvp-workbench-policy/2``): the run's settings (:class:`RunSpec`,
+  the demos' digest included), the action statistics, each dataset file's path, count, digest
+  and source, the scene the data was recorded in, the step, the loss history, the batch
+  generator's state, package versions and the sha256 of both tensor files (a file that does
+  not match is refused).
+
+The weights file also stores the network and the action statistics it was trained with, so a
+``policy.json`` edited in either (its ``image_size``, say) is refused on load. Weights that are
+not finite are never written, and neither they nor non-finite optimizer moments are loaded.
+A ``policy.json`` of an older format is refused in one line.
 
 A checkpoint is written as one unit: its three files go into ``.checkpoint.tmp/`` and are
 flushed to disk, that folder is renamed ``.checkpoint.new/`` (the switch: from here it is the
@@ -40,7 +46,7 @@ import torch
 from safetensors import SafetensorError
 from safetensors.torch import load_file, save_file
 
-from pvp.errors import CheckpointError, OutputError
+from pvp.errors import CheckpointError, ConfigError, DivergedError, OutputError
 from pvp.locks import OutputLock
 from pvp.policy.config import (
     NetworkConfig,
@@ -49,10 +55,12 @@ from pvp.policy.config import (
     to_json_dict,
     train_from_json,
 )
-from pvp.policy.data import ActionStats, DemoSelection
+from pvp.policy.data import SEGMENTS, ActionStats, Segment
 from pvp.policy.network import PolicyNetwork
+from pvp.policy.sources import DataPart, PartRecord, first_difference
 
-FORMAT = "pvp-workbench-policy/1"
+FORMAT = "pvp-workbench-policy/2"
+_OLDER_FORMATS = ("pvp-workbench-policy/1",)
 WEIGHTS_FILE = "policy.safetensors"
 OPTIMIZER_FILE = "optimizer.safetensors"
 META_FILE = "policy.json"
@@ -78,75 +86,81 @@ def package_versions() -> dict[str, str]:
 
 @dataclass(frozen=True)
 class RunSpec:
-    """Everything that decides a training run's result.
+    """Everything that decides a training run's result: one record from a study's plan to
+    the worker that trains it and the checkpoint that keeps it.
 
     Attributes:
-        data: The dataset file (as given).
-        demos: Training demos N.
+        data: The dataset files and the training demos taken from each.
         preset: The preset's name.
         network: The network (the preset's, with the chosen head).
         train: Training settings.
         include_unplaced: Train on unplaced demos too.
+        segment: Which steps of a correction train: ``"expert"`` (the corrector's, as
+            HG-DAgger) or ``"all"`` (the policy's part too); a demo without expert marks is
+            the expert's throughout.
+        demos_sha256: Digest of the demos the run reads (:mod:`pvp.policy.sources`); "" to
+            train on what the files hold now. A checkpoint's spec always carries it.
     """
 
-    data: str
-    demos: int
+    data: tuple[DataPart, ...]
     preset: str
     network: NetworkConfig
     train: TrainConfig
     include_unplaced: bool = False
+    segment: Segment = "expert"
+    demos_sha256: str = ""
 
-    def to_json(self) -> dict[str, Any]:
-        """Plain JSON data."""
-        out = to_json_dict(self)
-        out["network"], out["train"] = to_json_dict(self.network), to_json_dict(self.train)
-        return out
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "data", tuple(self.data))
+        if not self.data:
+            raise ConfigError("give at least one --data file")
+        if self.segment not in SEGMENTS:
+            valid = ", ".join(SEGMENTS)
+            raise ConfigError(f"unknown --segment {self.segment!r}: valid are {valid}")
+
+    @property
+    def demos(self) -> int:
+        """Training demos over every file."""
+        return sum(part.demos for part in self.data)
+
+    def to_json(self, paths: bool = True) -> dict[str, Any]:
+        """Plain JSON data; without ``paths`` the files are named by position alone (what a
+        study's run key hashes: a run does not change when its folder moves)."""
+        return {
+            "data": [{"path": p.path if paths else "", "demos": p.demos} for p in self.data],
+            "preset": self.preset,
+            "network": to_json_dict(self.network),
+            "train": to_json_dict(self.train),
+            "include_unplaced": self.include_unplaced,
+            "segment": self.segment,
+            "demos_sha256": self.demos_sha256,
+        }
 
     @staticmethod
     def from_json(data: dict[str, Any]) -> RunSpec:
         """Inverse of :meth:`to_json`."""
         return RunSpec(
-            data=str(data["data"]),
-            demos=int(data["demos"]),
+            data=tuple(DataPart(str(p["path"]), int(p["demos"])) for p in data["data"]),
             preset=str(data["preset"]),
             network=network_from_json(data["network"]),
             train=train_from_json(data["train"]),
-            include_unplaced=bool(data.get("include_unplaced", False)),
+            include_unplaced=bool(data["include_unplaced"]),
+            segment=str(data["segment"]),  # type: ignore[arg-type]
+            demos_sha256=str(data["demos_sha256"]),
         )
 
     def same_run(self, other: RunSpec) -> bool:
         """Whether ``other`` trains the same policy (at a constant learning rate the step
         count may differ: a longer run continues a shorter one; a schedule's rates depend on
-        the step count, so there it must match; the file must be the same dataset, checked
-        by its hash)."""
-        if self.train.schedule != "constant":
-            return self.to_json() | {"data": ""} == other.to_json() | {"data": ""}
-        mine = dataclasses.replace(self, train=dataclasses.replace(self.train, steps=1))
-        theirs = dataclasses.replace(other, train=dataclasses.replace(other.train, steps=1))
-        return mine.to_json() | {"data": ""} == theirs.to_json() | {"data": ""}
+        the step count, so there it must match). Files are compared by their demos' digest,
+        which the caller checks, not by path."""
 
+        def comparable(spec: RunSpec) -> dict[str, Any]:
+            if spec.train.schedule == "constant":
+                spec = dataclasses.replace(spec, train=dataclasses.replace(spec.train, steps=1))
+            return spec.to_json(paths=False) | {"demos_sha256": ""}
 
-@dataclass(frozen=True)
-class DatasetInfo:
-    """What the training data was.
-
-    Attributes:
-        path: Absolute path of the file when trained.
-        sha256: Digest of the training demos' indices, actions and frames.
-        source: ``"pvp"`` or ``"kinesthetic"``.
-        teacher: Who made kinesthetic demos (``"none"`` for PvP).
-        task: The task (evaluation builds this task's scene).
-        noise_augmented: Whether the place poses were perturbed.
-        selection: Training and validation demos.
-    """
-
-    path: str
-    sha256: str
-    source: str
-    teacher: str
-    task: str
-    noise_augmented: bool
-    selection: DemoSelection
+        return comparable(self) == comparable(other)
 
 
 @dataclass(frozen=True)
@@ -154,78 +168,78 @@ class CheckpointMeta:
     """The contents of ``policy.json``.
 
     Attributes:
-        spec: The run's settings.
+        spec: The run's settings, its ``demos_sha256`` set.
         step: Gradient steps taken.
         stats: Action normalisation (from the training demos only).
-        dataset: The training data.
+        data: Each training file: path, count, digest, source, demos chosen.
+        task: The files' task.
+        scene: The scene the data was recorded in, as the first file stores it (None if it
+            does not say): what evaluation builds by default.
         train_loss: (step, mean training NLL over the steps since the previous entry).
         val_loss: (step, validation NLL); empty without validation demos.
         rng_state: The batch generator's state (numpy PCG64), to resume exactly.
         seconds: Training wall time so far.
         versions: Package versions.
         weights_sha256: sha256 of ``policy.safetensors``.
+        optimizer_sha256: sha256 of ``optimizer.safetensors``.
     """
 
     spec: RunSpec
     step: int
     stats: ActionStats
-    dataset: DatasetInfo
+    data: tuple[PartRecord, ...]
+    task: str
+    scene: dict[str, Any] | None = None
     train_loss: tuple[tuple[int, float], ...] = ()
     val_loss: tuple[tuple[int, float], ...] = ()
     rng_state: dict[str, Any] = field(default_factory=dict)
     seconds: float = 0.0
     versions: dict[str, str] = field(default_factory=package_versions)
     weights_sha256: str = ""
+    optimizer_sha256: str = ""
+
+    @property
+    def train_demos(self) -> int:
+        """Training demos over every file."""
+        return sum(len(part.selection.train) for part in self.data)
 
     def to_json(self) -> dict[str, Any]:
         """Plain JSON data, the format tag first."""
-        ds = self.dataset
         return {
             "format": FORMAT,
             "spec": self.spec.to_json(),
             "step": self.step,
             "stats": self.stats.to_json(),
-            "dataset": {
-                **{k: getattr(ds, k) for k in ("path", "sha256", "source", "teacher", "task")},
-                "noise_augmented": ds.noise_augmented,
-                "train_demos": list(ds.selection.train),
-                "val_demos": list(ds.selection.val),
-                "selected_by": ds.selection.source,
-            },
+            "task": self.task,
+            "scene": self.scene,
+            "data": [part.to_json() for part in self.data],
             "train_loss": [list(p) for p in self.train_loss],
             "val_loss": [list(p) for p in self.val_loss],
             "rng_state": self.rng_state,
             "seconds": self.seconds,
             "versions": self.versions,
             "weights_sha256": self.weights_sha256,
+            "optimizer_sha256": self.optimizer_sha256,
         }
 
     @staticmethod
     def from_json(data: dict[str, Any]) -> CheckpointMeta:
         """Inverse of :meth:`to_json`."""
-        ds = data["dataset"]
-        selection = DemoSelection(
-            tuple(ds["train_demos"]), tuple(ds["val_demos"]), str(ds["selected_by"])
-        )
+        scene = data["scene"]
         return CheckpointMeta(
             spec=RunSpec.from_json(data["spec"]),
             step=int(data["step"]),
             stats=ActionStats.from_json(data["stats"]),
-            dataset=DatasetInfo(
-                ds["path"],
-                ds["sha256"],
-                ds["source"],
-                ds["teacher"],
-                ds["task"],
-                bool(ds["noise_augmented"]),
-                selection,
-            ),
+            data=tuple(PartRecord.from_json(p) for p in data["data"]),
+            task=str(data["task"]),
+            scene=dict(scene) if scene is not None else None,
             train_loss=tuple((int(s), float(v)) for s, v in data["train_loss"]),
             val_loss=tuple((int(s), float(v)) for s, v in data["val_loss"]),
             rng_state=dict(data["rng_state"]),
             seconds=float(data["seconds"]),
             versions=dict(data["versions"]),
             weights_sha256=str(data["weights_sha256"]),
+            optimizer_sha256=str(data["optimizer_sha256"]),
         )
 
 
@@ -247,6 +261,28 @@ def _optimizer_tensors(optimizer: torch.optim.Optimizer) -> tuple[dict, dict[str
     return tensors, {"param_groups": json.dumps(groups)}
 
 
+_SEAL_KEY = "pvp_workbench_seal"
+
+
+def _seal(meta: CheckpointMeta) -> dict[str, Any]:
+    """What the weights mean, stored in the weights file itself: the network and the action
+    statistics. ``policy.json`` must say the same, so an edit of either is refused on load."""
+    return {"network": to_json_dict(meta.spec.network), "stats": meta.stats.to_json()}
+
+
+def _seal_metadata(meta: CheckpointMeta) -> dict[str, str]:
+    # One key: safetensors writes a metadata map in no fixed order, and the file is hashed.
+    return {_SEAL_KEY: json.dumps(_seal(meta), sort_keys=True)}
+
+
+def _non_finite(tensors: dict[str, torch.Tensor]) -> str | None:
+    """The first tensor holding a NaN or an infinity, by name (None if all are finite)."""
+    for name, value in tensors.items():
+        if value.is_floating_point() and not bool(torch.isfinite(value).all()):
+            return name
+    return None
+
+
 def save_checkpoint(
     folder: Path, net: PolicyNetwork, optimizer: torch.optim.Optimizer, meta: CheckpointMeta
 ) -> CheckpointMeta:
@@ -254,11 +290,18 @@ def save_checkpoint(
     written.
 
     Raises:
+        DivergedError: A weight is not finite (nothing is written; the previous checkpoint
+            stays).
         OutputError: The checkpoint cannot be written (the folder keeps the previous one).
     """
     folder = Path(folder)
     staging, switched = folder / STAGING, folder / SWITCHED
     weights = {k: v.detach().cpu().contiguous() for k, v in net.state_dict().items()}
+    bad = _non_finite(weights)
+    if bad is not None:
+        raise DivergedError(
+            f"training diverged by step {meta.step}: weight {bad} is not finite; {_kept(folder)}"
+        )
     tensors, extra = _optimizer_tensors(optimizer)
     try:
         folder.mkdir(parents=True, exist_ok=True)
@@ -266,9 +309,13 @@ def save_checkpoint(
             _move_into_place(folder)
         shutil.rmtree(staging, ignore_errors=True)
         staging.mkdir()
-        save_file(weights, str(staging / WEIGHTS_FILE))
+        save_file(weights, str(staging / WEIGHTS_FILE), metadata=_seal_metadata(meta))
         save_file(tensors, str(staging / OPTIMIZER_FILE), metadata=extra)
-        meta = dataclasses.replace(meta, weights_sha256=_sha256(staging / WEIGHTS_FILE))
+        meta = dataclasses.replace(
+            meta,
+            weights_sha256=_sha256(staging / WEIGHTS_FILE),
+            optimizer_sha256=_sha256(staging / OPTIMIZER_FILE),
+        )
         (staging / META_FILE).write_text(json.dumps(meta.to_json(), indent=1))
         for name in CHECKPOINT_FILES:
             _fsync(staging / name)
@@ -283,6 +330,15 @@ def save_checkpoint(
     except OSError as exc:  # the new checkpoint is whole in SWITCHED; readers read it there
         raise OutputError(f"cannot write the checkpoint in {folder}: {_why(exc)}") from None
     return meta
+
+
+def _kept(folder: Path) -> str:
+    """What a run stopped by divergence keeps: the last checkpoint, if it wrote one."""
+    try:
+        step = read_meta(folder).step
+    except CheckpointError:
+        return f"no checkpoint was written in {folder}; try a lower learning rate"
+    return f"the checkpoint at step {step} is kept in {folder}; try a lower learning rate"
 
 
 def _why(exc: BaseException) -> str:
@@ -388,8 +444,16 @@ def read_meta(folder: Path) -> CheckpointMeta:
         raise CheckpointError(f"{folder} holds no policy ({META_FILE} is missing)")
     try:
         data = json.loads(path.read_text())
-        if data.get("format") != FORMAT:
-            raise CheckpointError(f"{path} is not a pvp-workbench policy ({data.get('format')})")
+        found = data.get("format")
+        if found in _OLDER_FORMATS:
+            raise CheckpointError(
+                f"{path} is a policy of an older format ({found}; this version reads {FORMAT}); "
+                "train it again"
+            )
+        if found != FORMAT:
+            raise CheckpointError(
+                f"{path} is not a pvp-workbench policy (format {found}; expected {FORMAT})"
+            )
         return CheckpointMeta.from_json(data)
     except CheckpointError:
         raise
@@ -419,6 +483,10 @@ def load_network(folder: Path, meta: CheckpointMeta | None = None) -> PolicyNetw
     tensors = _load_tensors(path, "weights")
     if _sha256(path) != meta.weights_sha256:
         raise CheckpointError(f"{path} does not match {META_FILE} (corrupt or replaced)")
+    _check_seal(path, meta)
+    bad = _non_finite(tensors)
+    if bad is not None:
+        raise CheckpointError(f"{path}: weight {bad} is not finite (training diverged)")
     net = PolicyNetwork(meta.spec.network)
     try:
         net.load_state_dict(tensors, strict=True)
@@ -430,14 +498,40 @@ def load_network(folder: Path, meta: CheckpointMeta | None = None) -> PolicyNetw
     return net.eval()
 
 
-def load_optimizer_state(folder: Path, optimizer: torch.optim.Optimizer) -> None:
+def _check_seal(path: Path, meta: CheckpointMeta) -> None:
+    """Refuse a ``policy.json`` whose network or statistics are not the weights' own."""
+    from safetensors import safe_open
+
+    with safe_open(str(path), framework="pt") as f:
+        text = (f.metadata() or {}).get(_SEAL_KEY)
+    if text is None:
+        raise CheckpointError(f"{path} does not say what network it holds; train it again")
+    stored = json.loads(text)
+    for key, wanted in json.loads(json.dumps(_seal(meta))).items():
+        if stored.get(key) != wanted:
+            diff = first_difference(stored.get(key), wanted) or key
+            raise CheckpointError(
+                f"{path} does not fit the {META_FILE} beside it: {key} {diff} (weights vs "
+                f"{META_FILE}); the weights only fit the settings they were trained with"
+            )
+
+
+def load_optimizer_state(
+    folder: Path, optimizer: torch.optim.Optimizer, meta: CheckpointMeta
+) -> None:
     """Restore AdamW's moments saved by :func:`save_checkpoint`.
 
     Raises:
-        CheckpointError: The file is missing, damaged or from another network.
+        CheckpointError: The file is missing, damaged, not the one ``policy.json`` names,
+            holds non-finite moments, or is from another network.
     """
     path = checkpoint_file(folder, OPTIMIZER_FILE)
     tensors = _load_tensors(path, "optimizer")
+    if _sha256(path) != meta.optimizer_sha256:
+        raise CheckpointError(f"{path} does not match {META_FILE} (corrupt or replaced)")
+    bad = _non_finite(tensors)
+    if bad is not None:
+        raise CheckpointError(f"{path}: {bad} is not finite; the run cannot resume from it")
     from safetensors import safe_open
 
     with safe_open(str(path), framework="pt") as f:

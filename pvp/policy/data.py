@@ -1,10 +1,16 @@
-"""The training data of a policy: chosen demos of one dataset file, held in memory.
+"""The training data of a policy: chosen demos of dataset files, held in memory.
 
 Demos are chosen as nested subsets, so a policy trained on 8 demos saw a subset of what one
 trained on 32 saw: the file's ``mask/<N>_demos`` when it has one, else the first N placed
 demos in file order. Unplaced demos (a teaching session saved with the plate still in the
 air) are left out unless asked for. Validation uses the placed demos that follow the training
 ones.
+
+A correction (``source="correction"``) is a policy's rollout that a corrector may have taken
+over: its ``obs/expert`` (T, 1) marks the steps the corrector acted. Trained on its expert
+segment (HG-DAgger), only those steps are samples and only their actions are chunk targets;
+the policy's frames before them still feed the frame stack. A demo without ``obs/expert`` is
+the expert's at every step.
 
 Frames stay uint8, resized once to the network's input size and padded for the random-shift
 augmentation; a batch stacks the last ``frames`` frames of each sample (the first frame
@@ -20,14 +26,17 @@ import hashlib
 import json
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Literal
 
 import cv2
 import numpy as np
 
-from pvp.dataset import DatasetReader
+from pvp.dataset import EXPERT_OBS, DatasetReader, Episode
 from pvp.errors import ConfigError, DatasetError
 
 STD_FLOOR = 1e-6  # an action dimension that never varies is left unscaled, not divided by 0
+Segment = Literal["expert", "all"]  # which steps of a correction train: the corrector's or all
+SEGMENTS: tuple[str, ...] = ("expert", "all")
 
 
 def prepare_frame(frame: np.ndarray, size: int) -> np.ndarray:
@@ -96,9 +105,16 @@ def _mask_indices(reader: DatasetReader, n: int) -> tuple[int, ...] | None:
 
 
 def select_demos(
-    reader: DatasetReader, n: int, val_demos: int, include_unplaced: bool = False
+    reader: DatasetReader,
+    n: int,
+    val_demos: int,
+    include_unplaced: bool = False,
+    expert_only: bool = False,
 ) -> DemoSelection:
     """Choose N training demos and up to ``val_demos`` validation demos (nested subsets).
+
+    With ``expert_only`` a correction the policy finished alone (no expert step) is not a
+    demo: N counts episodes with a corrector's part.
 
     Raises:
         ConfigError: ``n`` is not a positive integer.
@@ -107,9 +123,17 @@ def select_demos(
     if isinstance(n, bool) or not isinstance(n, int) or n < 1:
         raise ConfigError(f"--demos must be a positive integer, got {n!r}")
     usable = reader.indices if include_unplaced else reader.placed_indices()
+    alone = {i for i, s in zip(reader.indices, reader.takeover_steps, strict=True) if s < 0}
+    if expert_only and alone:
+        usable = tuple(i for i in usable if i not in alone)
     skipped = reader.num_episodes - len(usable)
     if n > len(usable):
-        extra = f" ({skipped} unplaced demos left out)" if skipped else ""
+        why = (
+            "unplaced demos or rollouts nobody took over"
+            if expert_only and alone
+            else "unplaced demos"
+        )
+        extra = f" ({skipped} {why} left out)" if skipped else ""
         raise DatasetError(
             f"--demos {n} is more than {reader.path} holds: {len(usable)} usable demos{extra}"
         )
@@ -133,11 +157,14 @@ class DemoSet:
         stack: (F, n) indices into ``frames`` of each step's stacked frames, oldest first.
         chunk: (F, K) indices into ``actions`` of each step's target chunk, the last index
             of its episode repeated past the end.
-        chunk_mask: (F, K) float32, 1 for the chunk's real actions and 0 for the padding.
+        chunk_mask: (F, K) float32, 1 for the chunk's targets and 0 for the padding (and,
+            training on the expert segment, for the policy's own actions).
         size: S, the network's input size.
         pad: Random-shift padding p.
-        digest: sha256 of the demos' indices, actions and stored frames.
+        digest: sha256 of the demos' indices, actions, stored frames and expert marks.
         lengths: Steps of each demo.
+        rows: (R,) the steps that are samples (all F, or the expert steps); batches draw from
+            these.
     """
 
     def __init__(
@@ -151,10 +178,12 @@ class DemoSet:
         pad: int,
         digest: str,
         lengths: tuple[int, ...],
+        rows: np.ndarray | None = None,
     ) -> None:
         self.frames, self.actions, self.stack = frames, actions, stack
         self.chunk, self.chunk_mask = chunk, chunk_mask
         self.size, self.pad, self.digest, self.lengths = size, pad, digest, lengths
+        self.rows = np.arange(len(actions)) if rows is None else np.asarray(rows, np.int64)
 
     def __len__(self) -> int:
         return int(self.actions.shape[0])
@@ -205,10 +234,36 @@ def chunk_index(lengths: Sequence[int], k: int) -> tuple[np.ndarray, np.ndarray]
     return np.concatenate(rows).astype(np.int64), np.concatenate(mask)
 
 
-def _read_demos(reader: DatasetReader, indices: Sequence[int]) -> tuple[list, list, str]:
-    """Stored frames and actions of each demo, and a digest of exactly that content."""
-    digest = hashlib.sha256()
-    frames, actions = [], []
+@dataclass(frozen=True)
+class RawDemo:
+    """One stored demo as read: frames (T, H, W, 3) uint8, actions (T, D) float64 and
+    expert marks (T,) bool (all True for a demo without ``obs/expert``)."""
+
+    frames: np.ndarray
+    actions: np.ndarray
+    expert: np.ndarray
+
+
+def expert_marks(episode: Episode) -> np.ndarray:
+    """(T,) bool: where the expert acted (every step of a demo without ``obs/expert``).
+
+    Raises:
+        DatasetError: ``obs/expert`` is not one bool per step.
+    """
+    t = episode.num_samples
+    marks = episode.obs.get(EXPERT_OBS)
+    if marks is None:
+        return np.ones(t, dtype=bool)
+    marks = np.asarray(marks)
+    if marks.dtype != np.bool_ or marks.size != t:
+        raise DatasetError(f"demo_{episode.index}: obs/{EXPERT_OBS} must be {t} bools (T, 1)")
+    return marks.reshape(t)
+
+
+def read_demos(reader: DatasetReader, indices: Sequence[int], digest) -> list[RawDemo]:
+    """Stored frames, actions and expert marks of each demo; ``digest`` (a hashlib object)
+    takes in exactly that content (the marks only where the file stores them)."""
+    out = []
     for i in indices:
         ep = reader.episode(i)
         rgb = np.asarray(ep.obs["wrist_rgb"])
@@ -216,9 +271,54 @@ def _read_demos(reader: DatasetReader, indices: Sequence[int]) -> tuple[list, li
         digest.update(json.dumps([i, list(rgb.shape), list(act.shape)]).encode())
         digest.update(np.ascontiguousarray(act).tobytes())
         digest.update(np.ascontiguousarray(rgb).tobytes())
-        frames.append(rgb)
-        actions.append(act)
-    return frames, actions, digest.hexdigest()
+        expert = expert_marks(ep)
+        if EXPERT_OBS in ep.obs:
+            digest.update(expert.tobytes())
+        out.append(RawDemo(rgb, act, expert))
+    return out
+
+
+def build_demo_set(
+    demos: Sequence[RawDemo],
+    size: int,
+    frames_per_sample: int,
+    pad: int,
+    stats: ActionStats | None = None,
+    chunk: int = 1,
+    segment: Segment = "all",
+    digest: str = "",
+) -> tuple[DemoSet, ActionStats]:
+    """Demos in memory; normalised with ``stats`` (default: the statistics of the actions
+    that train, the expert's alone on the expert segment).
+
+    Raises:
+        DatasetError: No demos given, or no step of them is the expert's.
+    """
+    if not demos:
+        raise DatasetError("no demos to load")
+    if segment not in SEGMENTS:
+        raise ConfigError(f"unknown --segment {segment!r}: valid are {', '.join(SEGMENTS)}")
+    all_actions = np.concatenate([d.actions for d in demos], axis=0)
+    trained = np.concatenate([d.expert for d in demos]) if segment == "expert" else None
+    if trained is not None and not trained.any():
+        raise DatasetError("the demos hold no expert step to train on; try --segment all")
+    used = all_actions if trained is None else all_actions[trained]
+    stats = stats or ActionStats.of(used)
+    frames = np.stack([prepare_frame(f, size) for d in demos for f in d.frames])
+    if pad:
+        frames = np.pad(frames, ((0, 0), (pad, pad), (pad, pad), (0, 0)), mode="edge")
+    lengths = tuple(len(d.actions) for d in demos)
+    normalised = stats.normalize(all_actions).astype(np.float32)
+    stack = _stack_index(lengths, frames_per_sample)
+    rows, mask = chunk_index(lengths, chunk)
+    sample_rows = None
+    if trained is not None:
+        mask = mask * trained[rows].astype(np.float32)  # the policy's actions are no target
+        sample_rows = np.flatnonzero(trained)
+    demo_set = DemoSet(
+        frames, normalised, stack, rows, mask, size, pad, digest, lengths, sample_rows
+    )
+    return demo_set, stats
 
 
 def load_demo_set(
@@ -229,23 +329,17 @@ def load_demo_set(
     pad: int,
     stats: ActionStats | None = None,
     chunk: int = 1,
+    segment: Segment = "all",
 ) -> tuple[DemoSet, ActionStats]:
-    """Load demos into memory; normalise with ``stats`` (default: their own statistics).
+    """Load demos of one file into memory (see :func:`build_demo_set`).
 
     Raises:
         DatasetError: No demos given, or a demo is damaged.
     """
     if not indices:
         raise DatasetError(f"{reader.path}: no demos to load")
-    raw_frames, raw_actions, digest = _read_demos(reader, indices)
-    all_actions = np.concatenate(raw_actions, axis=0)
-    stats = stats or ActionStats.of(all_actions)
-    resized = [prepare_frame(f, size) for demo in raw_frames for f in demo]
-    frames = np.stack(resized)
-    if pad:
-        frames = np.pad(frames, ((0, 0), (pad, pad), (pad, pad), (0, 0)), mode="edge")
-    lengths = tuple(len(a) for a in raw_actions)
-    normalised = stats.normalize(all_actions).astype(np.float32)
-    stack = _stack_index(lengths, frames_per_sample)
-    rows, mask = chunk_index(lengths, chunk)
-    return DemoSet(frames, normalised, stack, rows, mask, size, pad, digest, lengths), stats
+    digest = hashlib.sha256()
+    demos = read_demos(reader, indices, digest)
+    return build_demo_set(
+        demos, size, frames_per_sample, pad, stats, chunk, segment, digest.hexdigest()
+    )

@@ -4,6 +4,7 @@ The loss is the paper's negative log-likelihood averaged over samples; AdamW wit
 on convolution and linear weights only. Everything random (initial weights, batches, shifts)
 comes from the run's seed, and a run resumed from its last checkpoint continues exactly where
 an uninterrupted run would have been (the batch generator's state is saved with the weights).
+A loss that is not finite stops the run at once, keeping the last checkpoint written.
 """
 
 from __future__ import annotations
@@ -11,6 +12,7 @@ from __future__ import annotations
 import contextlib
 import dataclasses
 import logging
+import math
 import time
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
@@ -19,12 +21,10 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from pvp.dataset import open_dataset
-from pvp.errors import CheckpointError, OutputError
+from pvp.errors import CheckpointError, ConfigError, DatasetError, DivergedError, OutputError
 from pvp.policy.checkpoint import (
     META_FILE,
     CheckpointMeta,
-    DatasetInfo,
     RunSpec,
     load_network,
     load_optimizer_state,
@@ -34,9 +34,10 @@ from pvp.policy.checkpoint import (
     writing_run,
 )
 from pvp.policy.config import TrainConfig, learning_rate
-from pvp.policy.data import ActionStats, DemoSet, load_demo_set, select_demos
+from pvp.policy.data import ActionStats, DemoSet, build_demo_set
 from pvp.policy.network import PolicyNetwork, decay_groups, frames_to_tensor
 from pvp.policy.plots import write_loss_curve
+from pvp.policy.sources import ReadParts, read_parts
 from pvp.seeding import SeedTree
 
 log = logging.getLogger(__name__)
@@ -81,34 +82,45 @@ class TrainResult:
     resumed_from: int
 
 
+def _read(spec: RunSpec) -> ReadParts:
+    return read_parts(spec.data, spec.train.val_demos, spec.include_unplaced, spec.segment)
+
+
+def demos_digest(spec: RunSpec) -> str:
+    """The ``demos_sha256`` training ``spec`` would record for the files as they are now (a
+    study plans its runs with it).
+
+    Raises:
+        DatasetError: As :func:`train_policy`.
+    """
+    return _read(spec).demos_sha256
+
+
 @dataclass
 class _Data:
     train: DemoSet
     val: DemoSet | None
-    info: DatasetInfo
+    read: ReadParts
     stats: ActionStats
 
 
 def _load_data(spec: RunSpec) -> _Data:
-    reader = open_dataset(spec.data)
-    sel = select_demos(reader, spec.demos, spec.train.val_demos, spec.include_unplaced)
+    """The run's demos, checked against the digest the run was planned with (if any).
+
+    Raises:
+        DatasetError: A file cannot serve the run, or its demos are not the planned ones.
+    """
     net, shift = spec.network, spec.train.shift
+    read = _read(spec)
+    if spec.demos_sha256 and read.demos_sha256 != spec.demos_sha256:
+        files = ", ".join(part.path for part in spec.data)
+        raise DatasetError(f"the demos of {files} are not the ones this run was planned on")
     size, frames, k = net.image_size, net.frames, net.chunk
-    train, stats = load_demo_set(reader, sel.train, size, frames, shift, chunk=k)
+    train, stats = build_demo_set(read.train, size, frames, shift, chunk=k, segment=spec.segment)
     val = None
-    if sel.val:
-        val, _ = load_demo_set(reader, sel.val, size, frames, 0, stats, chunk=k)
-    meta = reader.meta
-    info = DatasetInfo(
-        str(Path(spec.data).resolve()),
-        train.digest,
-        meta.source,
-        meta.teacher,
-        meta.task,
-        meta.noise_augmented,
-        sel,
-    )
-    return _Data(train, val, info, stats)
+    if read.val:
+        val, _ = build_demo_set(read.val, size, frames, 0, stats, k, spec.segment)
+    return _Data(train, val, read, stats)
 
 
 def _existing_run(folder: Path, spec: RunSpec, digest: str) -> CheckpointMeta | None:
@@ -120,7 +132,7 @@ def _existing_run(folder: Path, spec: RunSpec, digest: str) -> CheckpointMeta | 
     if not (folder / META_FILE).exists():
         raise OutputError(f"--out {folder} holds other files; choose an empty or new folder")
     meta = read_meta(folder)
-    if not meta.spec.same_run(spec) or meta.dataset.sha256 != digest:
+    if not meta.spec.same_run(spec) or meta.spec.demos_sha256 != digest:
         raise CheckpointError(
             f"--out {folder} holds another run (different settings or data); choose another "
             "--out, or repeat that run's command to resume it"
@@ -132,16 +144,35 @@ def _existing_run(folder: Path, spec: RunSpec, digest: str) -> CheckpointMeta | 
     return meta
 
 
+_pinned_threads: list[int] = []  # the thread counts pinned now, outermost first
+
+
 @contextlib.contextmanager
-def _torch_settings(threads: int) -> Iterator[None]:
-    """Fixed thread count and deterministic kernels for the run, restored afterwards."""
+def pinned_torch(threads: int) -> Iterator[None]:
+    """Fixed thread count and deterministic kernels, restored afterwards, so a result does
+    not depend on the machine's cores. Inside a pin of the same count it changes nothing: a
+    study pins once for training and evaluation together.
+
+    Raises:
+        ConfigError: Inside a pin of another thread count.
+    """
+    if _pinned_threads:
+        if _pinned_threads[-1] != threads:
+            raise ConfigError(
+                f"torch is pinned to {_pinned_threads[-1]} threads; a run of {threads} cannot "
+                "share it"
+            )
+        yield
+        return
     old_threads = torch.get_num_threads()
     old_det = torch.are_deterministic_algorithms_enabled()
     torch.set_num_threads(threads)
     torch.use_deterministic_algorithms(True)
+    _pinned_threads.append(threads)
     try:
         yield
     finally:
+        _pinned_threads.pop()
         torch.set_num_threads(old_threads)
         torch.use_deterministic_algorithms(old_det)
 
@@ -169,16 +200,16 @@ def validation_loss(net: PolicyNetwork, data: DemoSet, device: torch.device) -> 
     total = 0.0
     noise = np.random.default_rng(0)
     with torch.no_grad():
-        for start in range(0, len(data), _VAL_CHUNK):
-            rows = np.arange(start, min(start + _VAL_CHUNK, len(data)))
+        for start in range(0, len(data.rows), _VAL_CHUNK):
+            rows = data.rows[start : start + _VAL_CHUNK]
             x, y, mask = _tensors(data.batch(rows, None), device)
             total += float(net.loss(x, y, mask, noise).sum())
     net.train()
-    return total / len(data)
+    return total / len(data.rows)
 
 
 def _step(net, optimizer, data: DemoSet, rng, cfg: TrainConfig, step: int, device) -> float:
-    rows = rng.integers(0, len(data), size=cfg.batch_size)
+    rows = data.rows[rng.integers(0, len(data.rows), size=cfg.batch_size)]
     x, y, mask = _tensors(data.batch(rows, rng), device)
     for group in optimizer.param_groups:
         group["lr"] = learning_rate(cfg, step)
@@ -193,16 +224,18 @@ def _step(net, optimizer, data: DemoSet, rng, cfg: TrainConfig, step: int, devic
 
 def _start(spec: RunSpec, folder: Path, data: _Data, device) -> tuple:
     """Network, optimizer, batch generator and meta: fresh, or from the last checkpoint."""
-    existing = _existing_run(folder, spec, data.info.sha256)
+    read = data.read
+    existing = _existing_run(folder, spec, read.demos_sha256)
     net, optimizer = _build(spec, device)
     rng = SeedTree(spec.train.seed).policy_batches()
+    spec = dataclasses.replace(spec, demos_sha256=read.demos_sha256)
     if existing is None:
-        meta = CheckpointMeta(spec=spec, step=0, stats=data.stats, dataset=data.info)
+        meta = CheckpointMeta(spec, 0, data.stats, read.records, read.task, read.scene)
         return net, optimizer, rng, meta
     net.load_state_dict(load_network(folder, existing).state_dict())
-    load_optimizer_state(folder, optimizer)
+    load_optimizer_state(folder, optimizer, existing)
     rng.bit_generator.state = existing.rng_state
-    meta = dataclasses.replace(existing, spec=spec, dataset=data.info)
+    meta = dataclasses.replace(existing, spec=spec, data=read.records)
     log.info("resuming %s at step %d", folder, existing.step)
     return net, optimizer, rng, meta
 
@@ -220,7 +253,9 @@ def train_policy(
     keeps the last checkpoint written (every ``checkpoint_every`` steps) and propagates.
 
     Raises:
-        DatasetError: The file is not a dataset, or holds too few demos.
+        DatasetError: A file is not a dataset or holds too few demos, the files are of
+            different worlds, or their demos are not the ones ``spec.demos_sha256`` names.
+        DivergedError: A loss or weight stopped being finite (the last checkpoint stays).
         CheckpointError / OutputError: ``folder`` holds another run, cannot be written, or
             another run is writing it.
     """
@@ -228,11 +263,17 @@ def train_policy(
     dev = torch.device(device or ("cuda" if torch.cuda.is_available() else "cpu"))
     with writing_run(folder):  # first: a second run of the folder is refused before any work
         data = _load_data(spec)
-        with _torch_settings(spec.train.threads):
+        with pinned_torch(spec.train.threads):
             net, optimizer, rng, meta = _start(spec, folder, data, dev)
             resumed_from = meta.step
             meta = _loop(spec, folder, data, net, optimizer, rng, meta, dev, on_progress)
     return TrainResult(folder, meta, resumed_from)
+
+
+def _last_checkpoint(folder: Path, meta: CheckpointMeta) -> str:
+    if meta.weights_sha256:  # set by the save that wrote it, or by the run resumed
+        return f"the checkpoint at step {meta.step} is kept in {folder}; try a lower learning rate"
+    return f"no checkpoint was written in {folder}; try a lower learning rate"
 
 
 def _loop(spec, folder, data: _Data, net, optimizer, rng, meta, dev, on_progress):
@@ -242,7 +283,13 @@ def _loop(spec, folder, data: _Data, net, optimizer, rng, meta, dev, on_progress
     running, since, tick = 0.0, 0, time.perf_counter()
     net.train()
     for step in range(meta.step, cfg.steps):
-        running += _step(net, optimizer, data.train, rng, cfg, step, dev)
+        loss = _step(net, optimizer, data.train, rng, cfg, step, dev)
+        if not math.isfinite(loss):
+            raise DivergedError(
+                f"training diverged: the loss at step {step + 1} is {loss}; "
+                f"{_last_checkpoint(folder, meta)}"
+            )
+        running += loss
         since += 1
         done = step + 1
         if done % cfg.eval_every == 0 or done == cfg.steps:

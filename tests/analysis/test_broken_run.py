@@ -13,13 +13,16 @@ from analysis.runs import train_afresh_if_broken
 from pvp.errors import OutputError
 from pvp.policy.checkpoint import LOCK_FILE, RunSpec
 from pvp.policy.config import preset
+from pvp.policy.sources import DataPart
 from tests.policy.conftest import write_demos
 from tests.test_locks import hold_lock
 
 
 def _spec(data: Path) -> RunSpec:
     p = preset("ci", "gaussian")
-    return RunSpec(str(data), 3, "ci", p.network, dataclasses.replace(p.train, steps=2))
+    return RunSpec(
+        (DataPart(str(data), 3),), "ci", p.network, dataclasses.replace(p.train, steps=2)
+    )
 
 
 def test_a_damaged_checkpoint_is_moved_aside_and_the_run_trained_afresh(tmp_path, caplog):

@@ -149,7 +149,7 @@ def test_every_number_in_the_report_comes_from_the_records(ci_report):
     timing = json.loads((ci_report / "timing.json").read_text())
     assert f"Wall time {timing['seconds']['total']:.0f} s" in report
     s, run = results["settings"], results["runs"][0]["config"]
-    steps, chunk = run["train"]["steps"], run["network"]["chunk"]
+    steps, chunk = run["spec"]["train"]["steps"], run["spec"]["network"]["chunk"]
     assert (
         f"preset {s['preset']}, {steps} training steps, chunks of {chunk} actions executed by "
         f"temporal ensembling; training seeds 0-{s['seeds'] - 1}; "
@@ -242,11 +242,11 @@ def test_noise_ablation_reports_table_one_from_its_records(ci_report, tmp_path):
     results = _results(out)
     plain, noisy = results["datasets"]
     assert (plain["noise_augmented"], noisy["noise_augmented"]) == (False, True)
-    assert {r["config"]["network"]["modes"] for r in results["runs"]} == {1, 5}
+    assert {r["config"]["spec"]["network"]["modes"] for r in results["runs"]} == {1, 5}
     rows = _table((out / "report.md").read_text(), "action representation")
     assert len(rows) == 4
     for row, run in zip(rows, results["runs"], strict=True):
-        head = run["config"]["network"]["head"]
+        head = run["config"]["spec"]["network"]["head"]
         assert row[0] == ("Deterministic (Gaussian)" if head == "gaussian" else "Mixture")
         dataset = next(d for d in results["datasets"] if d["label"] == run["config"]["dataset"])
         assert row[1] == ("yes" if dataset["noise_augmented"] else "no")

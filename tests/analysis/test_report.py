@@ -90,8 +90,8 @@ def _rollouts(outcomes: list[int]) -> list[dict]:
 
 
 def _run(arm: str, demos: int, seed: int, outcomes: list[int]) -> dict:
-    config = {"arm": arm, "demos": demos, "seed": seed, "train": {"steps": 10}}
-    config["network"] = {"head": "gmm", "modes": 5}
+    spec = {"train": {"steps": 10}, "network": {"head": "gmm", "modes": 5}}
+    config = {"arm": arm, "demos": demos, "seed": seed, "spec": spec}
     return {"config": config, "rollouts": _rollouts(outcomes)}
 
 

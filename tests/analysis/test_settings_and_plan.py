@@ -39,13 +39,17 @@ def test_sizes_parse_in_the_given_order():
     assert parse_sizes("8, 16,32") == (8, 16, 32)
 
 
-def _digests(settings, tag="a"):
-    return {(d.label, n): f"{tag}-{d.label}-{n}" for d in settings.datasets for n in settings.sizes}
+def _plan(settings, starts="starts", tag="a"):
+    """The study's runs, with files named by label and a made-up digest per file and size."""
+    files = {d.label: f"data/{d.label}.hdf5" for d in settings.datasets}
+    return plan_runs(
+        settings, starts, files, lambda spec: f"{tag}-{spec.data[0].path}-{spec.demos}"
+    )
 
 
 def test_compare_plans_one_run_per_source_size_and_seed_with_the_presets_settings():
     settings = compare_settings(sizes=(2, 4), seeds=2, rollouts=1, preset="ci")
-    runs = plan_runs(settings, _digests(settings), "starts")
+    runs = _plan(settings)
     assert [(r.arm, r.demos, r.seed) for r in runs] == [
         (arm, n, s) for arm in ("pvp", "kinesthetic") for n in (2, 4) for s in (0, 1)
     ]
@@ -59,16 +63,16 @@ def test_compare_plans_one_run_per_source_size_and_seed_with_the_presets_setting
 
 def test_a_runs_key_follows_its_data_and_starts_and_nothing_else():
     settings = compare_settings(sizes=(2,), seeds=1, rollouts=1, preset="ci")
-    base = plan_runs(settings, _digests(settings), "starts")
-    again = plan_runs(settings, _digests(settings), "starts")
+    base = _plan(settings)
+    again = _plan(settings)
     assert [r.key for r in base] == [r.key for r in again]
-    other_data = plan_runs(settings, _digests(settings, "b"), "starts")
-    other_starts = plan_runs(settings, _digests(settings), "other")
+    other_data = _plan(settings, tag="b")
+    other_starts = _plan(settings, "other")
     for a, b, c in zip(base, other_data, other_starts, strict=True):
         assert len({a.key, b.key, c.key}) == 3
     # Adding sizes to the sweep leaves the runs already there unchanged.
     wider = compare_settings(sizes=(2, 8), seeds=1, rollouts=1, preset="ci")
-    keys = {r.key for r in plan_runs(wider, _digests(wider), "starts")}
+    keys = {r.key for r in _plan(wider)}
     assert {r.key for r in base} <= keys
 
 
@@ -77,7 +81,7 @@ def test_noise_study_has_both_heads_on_both_datasets():
     arms = {(a.head, settings.dataset(a.dataset).noise) for a in settings.arms}
     assert arms == {("gaussian", False), ("gaussian", True), ("gmm", False), ("gmm", True)}
     assert settings.sizes == (16,)
-    runs = plan_runs(settings, _digests(settings), "s")
+    runs = _plan(settings, "s")
     assert {r.network.modes for r in runs} == {1, 5}
 
 
@@ -116,10 +120,10 @@ def test_the_real_presets_roll_out_enough_for_the_power_statement_and_ci_stays_s
 def test_chunk_overrides_the_presets_chunk_and_changes_every_runs_key():
     own = compare_settings(preset="ci")
     chunked = dataclasses.replace(own, chunk=6)
-    runs = plan_runs(chunked, _digests(chunked), "starts")
+    runs = _plan(chunked)
     assert {r.network.chunk for r in runs} == {6}
     assert preset("ci").network.chunk != 6
-    base_keys = {r.key for r in plan_runs(own, _digests(own), "starts")}
+    base_keys = {r.key for r in _plan(own)}
     assert base_keys.isdisjoint(r.key for r in runs)
     with pytest.raises(ConfigError, match="--chunk"):
         dataclasses.replace(own, chunk=65)
@@ -130,3 +134,42 @@ def test_quick_trains_the_cpu_policy_on_fewer_runs_than_the_cpu_sweep():
     quick, cpu = compare_settings(preset="quick"), compare_settings(preset="cpu")
     assert len(quick.sizes) * quick.seeds < len(cpu.sizes) * cpu.seeds
     assert max(quick.sizes) == max(cpu.sizes) and quick.rollouts == cpu.rollouts
+
+
+def test_sizes_out_of_order_are_refused_with_the_sorted_list():
+    with pytest.raises(ConfigError, match="give --sizes 2,4"):
+        parse_sizes("4,2")
+    with pytest.raises(ConfigError, match="small to large"):
+        compare_settings(sizes=(16, 8), preset="ci")
+
+
+def test_a_runs_key_holds_no_path_and_its_spec_carries_the_planned_digest():
+    settings = compare_settings(sizes=(2, 4), seeds=2, rollouts=1, preset="ci")
+    asked = []
+
+    def digest(spec):
+        asked.append((spec.data[0].path, spec.demos))
+        return f"digest-{spec.demos}"
+
+    here = plan_runs(settings, "starts", {"pvp": "a/p.hdf5", "kinesthetic": "a/k.hdf5"}, digest)
+    moved = plan_runs(settings, "starts", {"pvp": "b/p.hdf5", "kinesthetic": "b/k.hdf5"}, digest)
+    assert [r.key for r in here] == [r.key for r in moved]
+    # Asked once per dataset and size, whatever the number of seeds.
+    assert len(asked) == 8 and len(set(asked[:4])) == 4
+    for run in here:
+        assert run.spec.demos_sha256 == f"digest-{run.demos}"
+        assert run.spec.data[0].path == f"a/{run.dataset[0]}.hdf5"
+        assert run.to_json()["spec"] == run.spec.to_json(paths=False)
+
+
+def test_a_study_resolves_its_preset_once_per_head(monkeypatch):
+    import analysis.settings as module
+
+    calls = []
+    real = module.preset
+    monkeypatch.setattr(module, "preset", lambda *a: calls.append(a) or real(*a))
+    settings = noise_settings(demos=4, seeds=2, rollouts=1, preset="ci")
+    _plan(settings)
+    demos_needed(settings)
+    assert settings.training == real("ci").train
+    assert sorted(calls) == [("ci", "gaussian"), ("ci", "gmm")]

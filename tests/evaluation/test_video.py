@@ -19,6 +19,7 @@ from pvp.errors import OutputError
 from pvp.evaluation.video import RolloutVideo, video_name
 from pvp.policy.checkpoint import RunSpec
 from pvp.policy.config import preset
+from pvp.policy.sources import DataPart
 from pvp.policy.train import train_policy
 from tests.policy.conftest import write_demos
 from tests.processes import can_mount_tmpfs
@@ -125,7 +126,9 @@ def test_frames_lost_to_a_full_disk_are_caught_when_the_file_is_read_back(tmp_pa
 def test_videos_of_an_earlier_evaluation_are_kept_without_force(tmp_path, capsys):
     data = write_demos(tmp_path / "d.hdf5", [6, 5, 7])
     p = preset("ci", "gaussian")
-    spec = RunSpec(str(data), 3, "ci", p.network, dataclasses.replace(p.train, steps=2))
+    spec = RunSpec(
+        (DataPart(str(data), 3),), "ci", p.network, dataclasses.replace(p.train, steps=2)
+    )
     run = train_policy(spec, tmp_path / "run", device="cpu").folder
     videos = tmp_path / "videos"
     videos.mkdir()

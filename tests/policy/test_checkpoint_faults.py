@@ -17,6 +17,7 @@ import pvp.policy.checkpoint as checkpoint
 from pvp.errors import OutputError
 from pvp.policy.checkpoint import RunSpec, load_network, read_meta
 from pvp.policy.config import preset
+from pvp.policy.sources import DataPart
 from pvp.policy.train import train_policy
 from tests.processes import spawn
 from tests.test_locks import hold_lock
@@ -29,7 +30,9 @@ ROOT = Path(__file__).resolve().parents[2]
 
 def ci_spec(data: Path, steps: int) -> RunSpec:
     p = preset("ci", "gaussian")
-    return RunSpec(str(data), 3, "ci", p.network, dataclasses.replace(p.train, steps=steps))
+    return RunSpec(
+        (DataPart(str(data), 3),), "ci", p.network, dataclasses.replace(p.train, steps=steps)
+    )
 
 
 @pytest.fixture(scope="module")
@@ -134,7 +137,8 @@ from pvp.policy.train import train_policy
 
 data, folder, where = sys.argv[1:]
 p = preset("ci", "gaussian")
-spec = checkpoint.RunSpec(data, 3, "ci", p.network, dataclasses.replace(p.train, steps=40))
+train = dataclasses.replace(p.train, steps=40)
+spec = checkpoint.RunSpec((checkpoint.DataPart(data, 3),), "ci", p.network, train)
 real = os.replace
 
 def replace(src, dst):

@@ -13,7 +13,6 @@ from pvp.dataset import open_dataset
 from pvp.errors import CheckpointError, ConfigError, DatasetError, OutputError
 from pvp.policy.checkpoint import (
     CheckpointMeta,
-    DatasetInfo,
     RunSpec,
     load_network,
     read_meta,
@@ -22,6 +21,7 @@ from pvp.policy.checkpoint import (
 from pvp.policy.config import preset
 from pvp.policy.data import ActionStats, DemoSelection, load_demo_set
 from pvp.policy.network import PolicyNetwork, frames_to_tensor
+from pvp.policy.sources import DataPart, PartRecord
 from pvp.policy.train import train_policy
 from pvp.seeding import SeedTree
 
@@ -30,7 +30,9 @@ from .conftest import write_demos
 
 def ci_spec(data: Path, demos: int, head: str = "gaussian", **train) -> RunSpec:
     p = preset("ci", head)
-    return RunSpec(str(data), demos, "ci", p.network, dataclasses.replace(p.train, **train))
+    return RunSpec(
+        (DataPart(str(data), demos),), "ci", p.network, dataclasses.replace(p.train, **train)
+    )
 
 
 def _predictions(net: PolicyNetwork, data) -> tuple[np.ndarray, np.ndarray, float]:
@@ -83,17 +85,11 @@ def test_save_then_load_gives_bit_identical_outputs(tmp_path):
     (-net(x).log_prob(torch.randn(6, 7 * cfg.chunk)).mean()).backward()
     opt.step()
     stats = ActionStats(np.zeros(7), np.ones(7))
-    info = DatasetInfo(
-        "d.hdf5",
-        "0" * 64,
-        "pvp",
-        "none",
-        "dishrack",
-        True,
-        DemoSelection((0,), (), "first 1 placed"),
+    part = PartRecord(
+        "d.hdf5", 1, "0" * 64, "pvp", "none", True, DemoSelection((0,), (), "first 1 placed")
     )
-    spec = RunSpec("d.hdf5", 1, "ci", cfg, preset("ci").train)
-    save_checkpoint(tmp_path, net, opt, CheckpointMeta(spec, 1, stats, info))
+    spec = RunSpec((DataPart("d.hdf5", 1),), "ci", cfg, preset("ci").train)
+    save_checkpoint(tmp_path, net, opt, CheckpointMeta(spec, 1, stats, (part,), "dishrack"))
     loaded = load_network(tmp_path)
     with torch.no_grad():
         a, b = net(x), loaded(x)
@@ -122,13 +118,16 @@ def test_training_is_seeded(tmp_path, small_dataset):
 def test_the_checkpoint_records_data_settings_and_normalisation(tmp_path, small_dataset):
     result = train_policy(ci_spec(small_dataset, 3, steps=10), tmp_path / "run", device="cpu")
     meta = read_meta(result.folder)
-    assert meta.dataset.selection.train == (0, 1, 2)
-    assert meta.dataset.selection.val == (3, 4, 5)[: meta.spec.train.val_demos]
-    assert meta.dataset.path == str(small_dataset.resolve())
+    (part,) = meta.data
+    assert part.selection.train == (0, 1, 2)
+    assert part.selection.val == (3, 4, 5)[: meta.spec.train.val_demos]
+    assert part.path == str(small_dataset.resolve())
     train_set, stats = load_demo_set(open_dataset(small_dataset), (0, 1, 2), 32, 4, 0)
     # Normalisation comes from the training demos alone.
     assert np.array_equal(meta.stats.mean, stats.mean)
-    assert meta.dataset.sha256 == train_set.digest
+    # One digest, of every demo the run reads: its training and validation demos.
+    everything, _ = load_demo_set(open_dataset(small_dataset), (0, 1, 2, 3, 4, 5), 32, 4, 0)
+    assert meta.spec.demos_sha256 == part.sha256 == everything.digest != train_set.digest
     assert {"torch", "numpy", "python"} <= set(meta.versions)
     assert (result.folder / "loss.png").stat().st_size > 1000
 

@@ -81,12 +81,11 @@ def run_study_command(args: argparse.Namespace, settings) -> int:
 
     from analysis.sweep import REPORT_FILE, check_study, finished_runs, run_study
     from pvp.executor import default_workers, make_executor
-    from pvp.policy.config import preset
     from workbench.output import check_writable_dir
 
     check_writable_dir(args.out)
     check_study(settings, args.out)
-    threads = preset(settings.preset).train.threads
+    threads = settings.training.threads
     workers = default_workers(threads) if args.workers is None else args.workers
     use_ray = args.ray is not None
     executor = make_executor(workers, args.ray or None, use_ray, threads)

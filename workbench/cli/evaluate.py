@@ -7,7 +7,7 @@ import dataclasses
 import time
 from pathlib import Path
 
-from pvp.evaluation.kinds import START_KINDS, check_kind
+from pvp.evaluation.kinds import SCENE_CHOICES, START_KINDS, check_kind
 from pvp.policy.config import CHUNKINGS, MODE_CHOICES
 
 DEFAULT_OUT = {"rack": "eval.json", "table": "eval_table.json"}  # in the run folder
@@ -42,6 +42,13 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="where the plate is picked up: its rack slot (default) or a stand on the table",
     )
     p.add_argument("--seed", type=int, default=0, help="seed of the list of starts")
+    p.add_argument(
+        "--scene",
+        choices=SCENE_CHOICES,
+        default="data",
+        help="where the starts are drawn and rolled out: the scene the policy's data was "
+        "recorded in (default; its policy.json says which) or the task's default scene",
+    )
     p.add_argument(
         "--mode",
         choices=MODE_CHOICES,
@@ -96,7 +103,19 @@ def _settings(args: argparse.Namespace):
 
     rollout = RolloutConfig(horizon=args.horizon)
     chunking = ChunkExecution(args.chunking, execute=args.execute)
-    return EvalSettings(args.rollouts, args.start, args.seed, args.mode, rollout, chunking)
+    return EvalSettings(
+        args.rollouts, args.start, args.seed, args.mode, rollout, chunking, args.scene
+    )
+
+
+def _scene(meta, choice: str):
+    """The scene of the evaluation: the data's (when its policy.json names one) or the
+    task's default (None)."""
+    from pvp.sim.config_json import scene_from_json
+
+    if choice == "default" or meta.scene is None:
+        return None
+    return scene_from_json(meta.scene)
 
 
 def _check_out(out: Path, settings) -> None:
@@ -144,7 +163,8 @@ def run(args: argparse.Namespace) -> int:
     settings = _settings(args)
     # a bad checkpoint fails here
     policy, meta = LearnedPolicy.load(args.ckpt, args.mode, settings.chunking)
-    check_kind(meta.dataset.task, args.start)
+    check_kind(meta.task, args.start)
+    scene = _scene(meta, args.scene)
     out = args.out or args.ckpt / DEFAULT_OUT[args.start]
     _check_out(out, settings)
     if args.video is not None:
@@ -154,11 +174,12 @@ def run(args: argparse.Namespace) -> int:
     with Progress(*columns, TextColumn("{task.fields[info]}")) as progress:
         bar = progress.add_task("starts", total=args.rollouts, info="")
         starts = make_starts(
-            meta.dataset.task,
+            meta.task,
             args.rollouts,
             args.seed,
             lambda n: progress.update(bar, completed=n),
             kind=args.start,
+            scene=scene,
         )
         progress.update(bar, description="rollouts", completed=0)
         done = []
@@ -169,9 +190,7 @@ def run(args: argparse.Namespace) -> int:
 
         if args.video is not None:
             args.video.mkdir(parents=True, exist_ok=True)
-        records = evaluate(
-            policy, meta.dataset.task, starts, settings.rollout, args.video, on_rollout
-        )
+        records = evaluate(policy, meta.task, starts, settings.rollout, args.video, on_rollout)
     seconds = time.perf_counter() - t0
     write_eval_json(out, eval_json(args.ckpt, meta, settings, records, seconds))
     _print_table(records, summarize_rollouts(records), out, seconds)

@@ -1,4 +1,4 @@
-"""``pvp-workbench train``: behaviour cloning of a placing policy from one dataset file."""
+"""``pvp-workbench train``: behaviour cloning of a placing policy from dataset files."""
 
 from __future__ import annotations
 
@@ -7,6 +7,7 @@ import dataclasses
 from pathlib import Path
 
 from pvp.policy.config import HEADS, PRESETS
+from pvp.policy.data import SEGMENTS
 from pvp.words import counted
 
 
@@ -14,17 +15,34 @@ def register(sub: argparse._SubParsersAction) -> None:
     """Add the ``train`` sub-command."""
     p = sub.add_parser(
         "train",
-        help="train a placing policy (behaviour cloning) on demos of one dataset",
+        help="train a placing policy (behaviour cloning) on demos of one or more datasets",
         description=(
             "Train a policy that maps four stacked wrist frames to a relative-pose action and a "
-            "gripper command, on the first N placed demos of --data (or its mask/<N>_demos), "
-            "by maximising their likelihood. Writes safetensors weights, policy.json (settings, "
-            "normalisation, dataset hash, versions) and loss.png to --out; rerunning the same "
-            "command resumes from the last checkpoint."
+            "gripper command, on the first N placed demos of each --data file (or its "
+            "mask/<N>_demos), by maximising their likelihood. Several files mix when they share "
+            "the task, the scene and the action rate. Writes safetensors weights, policy.json "
+            "(settings, normalisation, each file's count and digest, versions) and loss.png to "
+            "--out; rerunning the same command resumes from the last checkpoint."
         ),
     )
-    p.add_argument("--data", type=Path, required=True, help="dataset file (.hdf5)")
-    p.add_argument("--demos", type=int, required=True, help="training demos N (nested subsets)")
+    p.add_argument(
+        "--data",
+        action="append",
+        required=True,
+        metavar="FILE[:N]",
+        help="dataset file (.hdf5), with N its training demos (default --demos); repeat to "
+        "mix files, e.g. --data pvp.hdf5:32 --data corrections.hdf5:16",
+    )
+    p.add_argument(
+        "--demos", type=int, default=None, help="training demos of a --data given without :N"
+    )
+    p.add_argument(
+        "--segment",
+        choices=SEGMENTS,
+        default="expert",
+        help="steps of a correction that train: the corrector's (expert, HG-DAgger; default) "
+        "or all of them",
+    )
     p.add_argument("--policy", choices=HEADS, default="gmm", help="action head (default gmm)")
     p.add_argument(
         "--preset",
@@ -51,6 +69,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 def _spec(args: argparse.Namespace):
     from pvp.policy.checkpoint import RunSpec
     from pvp.policy.config import preset
+    from pvp.policy.sources import parse_data_option
 
     chosen = preset(args.preset, args.policy)
     network = chosen.network
@@ -59,7 +78,8 @@ def _spec(args: argparse.Namespace):
     train = dataclasses.replace(chosen.train, seed=args.seed)
     if args.steps is not None:
         train = dataclasses.replace(train, steps=args.steps)
-    return RunSpec(str(args.data), args.demos, chosen.name, network, train, args.include_unplaced)
+    parts = tuple(parse_data_option(text, args.demos) for text in args.data)
+    return RunSpec(parts, chosen.name, network, train, args.include_unplaced, args.segment)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -96,7 +116,7 @@ def run(args: argparse.Namespace) -> int:
     start = f" (resumed at step {result.resumed_from})" if result.resumed_from else ""
     print(
         f"{args.out}: {meta.step} steps{start} on "
-        f"{counted(len(meta.dataset.selection.train), 'demo')}, "
+        f"{counted(meta.train_demos, 'demo')}, "
         f"training NLL {meta.train_loss[-1][1]:.3f}{val}, {meta.seconds:.0f} s"
     )
     return 0
