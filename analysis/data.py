@@ -9,6 +9,8 @@ the simulated teacher. Both start every episode from the shared pick-up procedur
 
 from __future__ import annotations
 
+import dataclasses
+import json
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -16,8 +18,10 @@ from typing import Any
 
 from pvp.collection.config import CollectionConfig
 from pvp.collection.run import collect
-from pvp.dataset import DatasetReader, open_dataset
+from pvp.dataset import DatasetMeta, DatasetReader, open_dataset
 from pvp.errors import DatasetError
+from pvp.policy.sources import data_scene, first_difference, scene_layout
+from pvp.sim.config import SceneConfig
 
 from .settings import DataSpec
 from .teacher import teach_simulated
@@ -51,6 +55,7 @@ def check_given(spec: DataSpec, task: str, largest: int) -> DatasetReader:
         )
     if meta.task != task:
         raise DatasetError(f"{option} {spec.given} is for task {meta.task}, not {task}")
+    _check_study_scene(option, spec.given, meta, task)
     placed = len(reader.placed_indices())
     if placed < largest:
         raise DatasetError(
@@ -58,6 +63,21 @@ def check_given(spec: DataSpec, task: str, largest: int) -> DatasetReader:
             f"{largest}; give smaller --sizes or a larger file"
         )
     return reader
+
+
+def _check_study_scene(option: str, given: str, meta: DatasetMeta, task: str) -> None:
+    """A study collects, draws its starts and rolls out in the task's default scene: a file
+    recorded in another layout (a 6-slot rack, say) is refused, not silently mixed."""
+    stored = data_scene(meta)
+    if stored is None:
+        return
+    default = json.loads(json.dumps(dataclasses.asdict(SceneConfig(task=task))))
+    diff = first_difference(scene_layout(default), scene_layout(stored))
+    if diff is not None:
+        raise DatasetError(
+            f"{option} {given} was recorded in another scene than the study's default "
+            f"{task} scene ({diff}, study vs file); give a file of the default scene"
+        )
 
 
 def check_collected(path: Path, spec: DataSpec, task: str, seed: int) -> None:

@@ -13,6 +13,9 @@ from pathlib import Path
 import pytest
 
 from analysis.settings import compare_settings
+from pvp.collection.config import CollectionConfig
+from pvp.dataset import DatasetMeta
+from pvp.sim.config import DishRackConfig, SceneConfig
 from tests.policy.conftest import write_demos
 from workbench.cli import main
 
@@ -23,7 +26,15 @@ def given(tmp_path_factory) -> dict[str, Path]:
     return {
         "pvp": write_demos(folder / "pvp.hdf5", [5] * 6, source="pvp"),
         "kin": write_demos(folder / "kin.hdf5", [5] * 6, source="kinesthetic"),
+        "six": write_demos(folder / "six.hdf5", [5] * 6, meta=_six_slot_meta()),
     }
+
+
+def _six_slot_meta() -> DatasetMeta:
+    """A PvP file's settings, collected on a 6-slot rack."""
+    scene = SceneConfig(task="dishrack", rack=DishRackConfig(num_slots=6))
+    config = CollectionConfig(task="dishrack", scene=scene).to_json_dict()
+    return DatasetMeta("pvp", "none", "dishrack", True, 0, config)
 
 
 def _closed_port() -> int:
@@ -59,6 +70,11 @@ CASES = {
     "no workers": (["--sizes", "2", "@pvp", "@kin", "--workers", "0"], "--workers"),
     "more than a collection makes": (["--sizes", "100000"], "more than a collection holds"),
     "seed out of range": (["--sizes", "2", "--seed", "4294967296"], "--seed must be an integer"),
+    "sizes out of order": (["--sizes", "4,2", "@pvp", "@kin"], "give --sizes 2,4"),
+    "pvp file of another scene": (
+        ["--sizes", "2", "--pvp", "@six!", "@kin"],
+        "another scene than the study's default dishrack scene (rack.num_slots: 10 vs 6",
+    ),
 }
 
 
@@ -69,7 +85,7 @@ def _argv(args: list[str], given: dict[str, Path], out: Path) -> list[str]:
             argv += ["--pvp", str(given["pvp"])]
         elif arg == "@kin":
             argv += ["--kinesthetic", str(given["kin"])]
-        elif arg in ("@kin!", "@pvp!"):
+        elif arg in ("@kin!", "@pvp!", "@six!"):
             argv += [str(given[arg[1:-1]])]
         elif arg == "@other":
             _other_report(out)
