@@ -54,6 +54,28 @@ def test_train_refuses_demo_counts_the_file_cannot_give(data, tmp_path, capsys, 
     assert not (tmp_path / "run").exists()
 
 
+def test_train_mixes_files_given_with_a_count_each(data, tmp_path, capsys):
+    other = write_demos(tmp_path / "e.hdf5", [5, 6, 5, 4], seed=3)
+    base = ["train", "--preset", "ci", "--steps", "10"]
+    argv = [*base, "--data", f"{data}:2", "--data", str(other), "--demos", "3"]
+    assert main([*argv, "--out", str(tmp_path / "run")]) == 0
+    assert "5 demos" in capsys.readouterr().out
+    meta = json.loads((tmp_path / "run" / "policy.json").read_text())
+    assert [(d["path"], d["demos"]) for d in meta["data"]] == [
+        (str(data.resolve()), 2),
+        (str(other.resolve()), 3),
+    ]
+    assert meta["spec"]["segment"] == "expert"
+    for bad, words in (
+        (["--data", str(data)], "needs a count"),
+        (["--data", f"{data}:2", "--data", f"{data}:3"], "given twice"),
+    ):
+        out = tmp_path / "refused"
+        assert main([*base, *bad, "--out", str(out)]) == 2
+        _one_line_error(capsys, words)
+        assert not out.exists()
+
+
 def test_train_refuses_a_file_that_is_not_a_dataset(tmp_path, capsys):
     bogus = tmp_path / "notes.hdf5"
     bogus.write_text("not hdf5")
