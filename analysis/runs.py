@@ -10,7 +10,6 @@ study goes on.
 
 from __future__ import annotations
 
-import dataclasses
 import json
 import logging
 import time
@@ -20,7 +19,13 @@ from typing import Any
 
 from pvp.errors import CheckpointError, DatasetError, OutputError
 from pvp.evaluation.evaluate import evaluate, summarize_rollouts
-from pvp.evaluation.report import policy_description, summary_json
+from pvp.evaluation.report import (
+    policy_description,
+    rollout_from_json,
+    rollout_json,
+    summary_json,
+)
+from pvp.evaluation.rollout import RolloutRecord
 from pvp.evaluation.starts import load_starts
 from pvp.policy.checkpoint import CheckpointMeta, RunSpec, load_network
 from pvp.policy.runner import LearnedPolicy
@@ -35,29 +40,108 @@ POLICY_FOLDER = "policy"
 log = logging.getLogger(__name__)
 
 
+RECORD_FORMAT = "pvp-workbench-run-record/1"
+
+
+@dataclass(frozen=True)
+class RunRecord:
+    """A finished run's entry in results.json (depends only on its config).
+
+    Attributes:
+        key: The run's key.
+        config: The run's config (:meth:`RunConfig.to_json`).
+        policy: What the policy is (:func:`~pvp.evaluation.report.policy_description`, less
+            the paths and what the config says).
+        train_demos: Its training demos, by index in the file.
+        val_demos: Its validation demos.
+        train_loss: (step, mean training loss) pairs.
+        val_loss: (step, validation loss) pairs.
+        versions: Package versions of the training.
+        rollouts: Every rollout, in start order.
+    """
+
+    key: str
+    config: dict[str, Any]
+    policy: dict[str, Any]
+    train_demos: tuple[int, ...]
+    val_demos: tuple[int, ...]
+    train_loss: tuple[tuple[int, float], ...]
+    val_loss: tuple[tuple[int, float], ...]
+    versions: dict[str, str]
+    rollouts: tuple[RolloutRecord, ...]
+
+    def to_json(self) -> dict[str, Any]:
+        """Plain JSON data, as results.json lists it (with the rollouts' summary)."""
+        return {
+            "format": RECORD_FORMAT,
+            "key": self.key,
+            "config": self.config,
+            "policy": self.policy,
+            "train_demos": list(self.train_demos),
+            "val_demos": list(self.val_demos),
+            "train_loss": [list(p) for p in self.train_loss],
+            "val_loss": [list(p) for p in self.val_loss],
+            "versions": self.versions,
+            "rollouts": [rollout_json(r) for r in self.rollouts],
+            "summary": summary_json(summarize_rollouts(self.rollouts)),
+        }
+
+    @staticmethod
+    def from_json(data: dict[str, Any]) -> RunRecord:
+        """Inverse of :meth:`to_json`.
+
+        Raises:
+            DatasetError: A record of another format, or a damaged one (one line).
+        """
+        found = data.get("format") if isinstance(data, dict) else None
+        if found != RECORD_FORMAT:
+            raise DatasetError(
+                f"a run record of format {found}; this version reads {RECORD_FORMAT}"
+            )
+        try:
+            return RunRecord(
+                str(data["key"]),
+                dict(data["config"]),
+                dict(data["policy"]),
+                tuple(int(i) for i in data["train_demos"]),
+                tuple(int(i) for i in data["val_demos"]),
+                tuple((int(s), float(v)) for s, v in data["train_loss"]),
+                tuple((int(s), float(v)) for s, v in data["val_loss"]),
+                dict(data["versions"]),
+                tuple(rollout_from_json(r) for r in data["rollouts"]),
+            )
+        except (KeyError, TypeError, ValueError) as exc:
+            raise DatasetError(f"a damaged run record ({type(exc).__name__}: {exc})") from None
+
+
 @dataclass(frozen=True)
 class RunResult:
     """A finished run.
 
     Attributes:
         key: The run's key.
-        record: Its entry in results.json (depends only on the config).
+        record: Its entry in results.json.
         train_seconds: Training wall time.
         eval_seconds: Evaluation wall time.
     """
 
     key: str
-    record: dict[str, Any]
+    record: RunRecord
     train_seconds: float
     eval_seconds: float
 
 
 def read_result(folder: Path) -> RunResult | None:
-    """The finished run in ``folder``, whatever its key; None if it has no readable result."""
+    """The finished run in ``folder``, whatever its key; None if it has no result this
+    version reads (the run is then done again; one of another format says so in a line)."""
     path = Path(folder) / RESULT_FILE
     try:
         data = json.loads(path.read_text())
-        return RunResult(data["key"], data["record"], data["train_seconds"], data["eval_seconds"])
+        record = RunRecord.from_json(data["record"])
+        return RunResult(data["key"], record, data["train_seconds"], data["eval_seconds"])
+    except DatasetError as exc:
+        log.warning("%s: %s; the run is done again", path, exc)
+        return None
     except (OSError, ValueError, KeyError, TypeError):
         return None
 
@@ -71,21 +155,20 @@ def cached_result(folder: Path, key: str) -> RunResult | None:
 _IN_CONFIG = ("dataset", "data", "demos_sha256")  # paths, and what the config already says
 
 
-def _record(cfg: RunConfig, meta: CheckpointMeta, records) -> dict[str, Any]:
+def _record(cfg: RunConfig, meta: CheckpointMeta, records) -> RunRecord:
     policy = {k: v for k, v in policy_description(meta).items() if k not in _IN_CONFIG}
     (part,) = meta.data  # a study's run trains on one dataset
-    return {
-        "key": cfg.key,
-        "config": cfg.to_json(),
-        "policy": policy,
-        "train_demos": list(part.selection.train),
-        "val_demos": list(part.selection.val),
-        "train_loss": [list(p) for p in meta.train_loss],
-        "val_loss": [list(p) for p in meta.val_loss],
-        "versions": meta.versions,
-        "rollouts": [dataclasses.asdict(r) for r in records],
-        "summary": summary_json(summarize_rollouts(records)),
-    }
+    return RunRecord(
+        cfg.key,
+        cfg.to_json(),
+        policy,
+        part.selection.train,
+        part.selection.val,
+        meta.train_loss,
+        meta.val_loss,
+        meta.versions,
+        tuple(records),
+    )
 
 
 def train_afresh_if_broken(spec: RunSpec, folder: Path) -> TrainResult:
@@ -109,7 +192,7 @@ def train_afresh_if_broken(spec: RunSpec, folder: Path) -> TrainResult:
 def _write_result(folder: Path, result: RunResult) -> None:
     content = {
         "key": result.key,
-        "record": result.record,
+        "record": result.record.to_json(),
         "train_seconds": result.train_seconds,
         "eval_seconds": result.eval_seconds,
     }

@@ -181,14 +181,14 @@ def _run_all(
         if cached is not None:
             done[cached.key] = cached
             if on_run is not None:
-                on_run(cached.record)
+                on_run(cached.record.to_json())
         else:
             todo.append(cfg)
     track.tell(f"runs ({len(done)} reused)", track.done + len(done))
     for index, result in executor.run(run_policy, todo):
         done[result.key] = result
         if on_run is not None:
-            on_run(result.record)
+            on_run(result.record.to_json())
         cfg = todo[index]
         track.tell(f"trained {cfg.arm} on {cfg.demos} (seed {cfg.seed})", track.done + 1)
     return done, len(configs) - len(todo)
@@ -248,7 +248,7 @@ def run_study(
             "homes": [s.home for s in starts],
         },
         "datasets": records,
-        "runs": [finished[cfg.key].record for cfg in configs],
+        "runs": [finished[cfg.key].record.to_json() for cfg in configs],
         "versions": package_versions(),
     }
     run_results = [finished[cfg.key] for cfg in configs]
@@ -308,13 +308,18 @@ def finished_records(out: Path) -> list[dict[str, Any]]:
     results = (
         read_result(p.parent) for p in sorted((Path(out) / RUNS_FOLDER).glob(f"*/{RESULT_FILE}"))
     )
-    return [r.record for r in results if r is not None]
+    return [r.record.to_json() for r in results if r is not None]
 
 
 def read_results(out: Path) -> dict[str, Any] | None:
     """The results.json of the study in ``out``; None if there is none, or it is not one."""
+    path = Path(out) / RESULTS_FILE
     try:
-        results = json.loads((Path(out) / RESULTS_FILE).read_text())
+        results = json.loads(path.read_text())
     except (OSError, ValueError):
         return None
-    return results if isinstance(results, dict) and results.get("format") == FORMAT else None
+    found = results.get("format") if isinstance(results, dict) else None
+    if found != FORMAT:
+        log.warning("%s holds results of format %s; this version reads %s", path, found, FORMAT)
+        return None
+    return results

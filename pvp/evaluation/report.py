@@ -7,13 +7,13 @@ import json
 from pathlib import Path
 from typing import Any
 
-from pvp.errors import OutputError
+from pvp.errors import DatasetError, OutputError
 from pvp.evaluation.evaluate import EvalSummary, summarize_rollouts
 from pvp.evaluation.rollout import RolloutConfig, RolloutRecord
 from pvp.policy.checkpoint import CheckpointMeta, package_versions
 from pvp.policy.config import ChunkExecution
 
-FORMAT = "pvp-workbench-eval/1"
+FORMAT = "pvp-workbench-eval/2"
 
 
 @dataclasses.dataclass(frozen=True)
@@ -69,6 +69,98 @@ def summary_json(summary: EvalSummary) -> dict[str, Any]:
     return {**dataclasses.asdict(summary), "success_rate": summary.success_rate}
 
 
+def rollout_json(record: RolloutRecord) -> dict[str, Any]:
+    """A rollout record as plain JSON data (eval.json's and results.json's layout)."""
+    return dataclasses.asdict(record)
+
+
+def rollout_from_json(data: dict[str, Any]) -> RolloutRecord:
+    """Inverse of :func:`rollout_json`.
+
+    Raises:
+        DatasetError: A field is missing or unknown (a record of another schema).
+    """
+    names = [f.name for f in dataclasses.fields(RolloutRecord)]
+    if not isinstance(data, dict) or sorted(data) != sorted(names):
+        found = sorted(data) if isinstance(data, dict) else type(data).__name__
+        raise DatasetError(f"a rollout record must hold {names}, not {found}")
+    return RolloutRecord(**data)
+
+
+@dataclasses.dataclass(frozen=True)
+class EvalReport:
+    """The contents of ``eval.json`` (format :data:`FORMAT`).
+
+    Attributes:
+        checkpoint: The run folder evaluated (absolute).
+        policy: What the policy is (:func:`policy_description`).
+        settings: What the evaluation was asked to do.
+        rollouts: Every rollout, in start order.
+        seconds: Wall time of the evaluation.
+        versions: Package versions.
+    """
+
+    checkpoint: str
+    policy: dict[str, Any]
+    settings: EvalSettings
+    rollouts: tuple[RolloutRecord, ...]
+    seconds: float
+    versions: dict[str, str] = dataclasses.field(default_factory=package_versions)
+
+    @property
+    def summary(self) -> EvalSummary:
+        """What the rollouts add up to."""
+        return summarize_rollouts(self.rollouts)
+
+    def to_json(self) -> dict[str, Any]:
+        """Plain JSON data, the format tag first and the summary with it."""
+        return {
+            "format": FORMAT,
+            "checkpoint": self.checkpoint,
+            "policy": self.policy,
+            "settings": dataclasses.asdict(self.settings),
+            "rollouts": [rollout_json(r) for r in self.rollouts],
+            "summary": summary_json(self.summary),
+            "seconds": self.seconds,
+            "versions": self.versions,
+        }
+
+    @staticmethod
+    def from_json(data: dict[str, Any], where: str = "eval.json") -> EvalReport:
+        """Inverse of :meth:`to_json`.
+
+        Raises:
+            DatasetError: Another format, or a damaged record (one line).
+        """
+        found = data.get("format") if isinstance(data, dict) else None
+        if found != FORMAT:
+            raise DatasetError(
+                f"{where} is an evaluation of format {found}; this version reads {FORMAT}"
+            )
+        try:
+            s = data["settings"]
+            settings = EvalSettings(
+                int(s["rollouts"]),
+                str(s["start"]),
+                int(s["seed"]),
+                str(s["mode"]),
+                RolloutConfig(**s["rollout"]),
+                ChunkExecution(**s["chunking"]),
+                str(s["scene"]),
+            )
+            rollouts = tuple(rollout_from_json(r) for r in data["rollouts"])
+            return EvalReport(
+                str(data["checkpoint"]),
+                dict(data["policy"]),
+                settings,
+                rollouts,
+                float(data["seconds"]),
+                dict(data["versions"]),
+            )
+        except (KeyError, TypeError, ValueError) as exc:
+            raise DatasetError(f"{where} is damaged ({type(exc).__name__}: {exc})") from None
+
+
 def eval_json(
     checkpoint: Path,
     meta: CheckpointMeta,
@@ -77,25 +169,33 @@ def eval_json(
     seconds: float,
 ) -> dict[str, Any]:
     """The contents of ``eval.json``."""
-    return {
-        "format": FORMAT,
-        "checkpoint": str(Path(checkpoint).resolve()),
-        "policy": policy_description(meta),
-        "settings": dataclasses.asdict(settings),
-        "rollouts": [dataclasses.asdict(r) for r in records],
-        "summary": summary_json(summarize_rollouts(records)),
-        "seconds": seconds,
-        "versions": package_versions(),
-    }
+    report = EvalReport(
+        str(Path(checkpoint).resolve()), policy_description(meta), settings, records, seconds
+    )
+    return report.to_json()
+
+
+def read_eval(path: Path) -> EvalReport:
+    """The evaluation in ``path``.
+
+    Raises:
+        DatasetError: Unreadable, not JSON, of another format or damaged (one line).
+    """
+    try:
+        data = json.loads(Path(path).read_text())
+    except (OSError, ValueError) as exc:
+        raise DatasetError(f"{path} is not an evaluation ({type(exc).__name__})") from None
+    return EvalReport.from_json(data, str(path))
 
 
 def existing_settings(path: Path) -> dict[str, Any] | None:
-    """The settings of an ``eval.json`` already at ``path`` (None if there is none)."""
+    """The settings of an ``eval.json`` already at ``path`` (None if there is none; {} if
+    it holds no evaluation this version reads)."""
     if not path.exists():
         return None
     try:
-        return json.loads(path.read_text())["settings"]
-    except (OSError, ValueError, KeyError, TypeError):
+        return dataclasses.asdict(read_eval(path).settings)
+    except DatasetError:
         return {}
 
 
