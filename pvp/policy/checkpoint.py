@@ -114,6 +114,8 @@ class RunSpec:
         object.__setattr__(self, "data", tuple(self.data))
         if not self.data:
             raise ConfigError("give at least one --data file")
+        if not all(isinstance(part, DataPart) for part in self.data):
+            raise ConfigError("RunSpec.data takes DataPart(path, demos) for each file")
         if self.segment not in SEGMENTS:
             valid = ", ".join(SEGMENTS)
             raise ConfigError(f"unknown --segment {self.segment!r}: valid are {valid}")
