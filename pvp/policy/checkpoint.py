@@ -49,13 +49,15 @@ from safetensors.torch import load_file, save_file
 from pvp.errors import CheckpointError, ConfigError, DivergedError, OutputError
 from pvp.locks import OutputLock
 from pvp.policy.config import (
+    SEGMENTS,
     NetworkConfig,
+    Segment,
     TrainConfig,
     network_from_json,
     to_json_dict,
     train_from_json,
 )
-from pvp.policy.data import SEGMENTS, ActionStats, Segment
+from pvp.policy.data import ActionStats
 from pvp.policy.network import PolicyNetwork
 from pvp.policy.sources import DataPart, PartRecord, first_difference
 

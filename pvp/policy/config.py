@@ -33,6 +33,8 @@ Schedule = Literal["constant", "cosine"]
 SCHEDULES: tuple[str, ...] = ("constant", "cosine")
 ChunkingKind = Literal["ensemble", "receding"]
 CHUNKINGS: tuple[str, ...] = ("ensemble", "receding")
+Segment = Literal["expert", "all"]  # which steps of a correction train: the corrector's or all
+SEGMENTS: tuple[str, ...] = ("expert", "all")
 
 
 def _check_int(name: str, value: Any, lo: int, hi: int) -> None:

@@ -26,17 +26,15 @@ import hashlib
 import json
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Literal
 
 import cv2
 import numpy as np
 
 from pvp.dataset import EXPERT_OBS, DatasetReader, Episode
 from pvp.errors import ConfigError, DatasetError
+from pvp.policy.config import SEGMENTS, Segment
 
 STD_FLOOR = 1e-6  # an action dimension that never varies is left unscaled, not divided by 0
-Segment = Literal["expert", "all"]  # which steps of a correction train: the corrector's or all
-SEGMENTS: tuple[str, ...] = ("expert", "all")
 
 
 def prepare_frame(frame: np.ndarray, size: int) -> np.ndarray:

@@ -6,8 +6,7 @@ import argparse
 import dataclasses
 from pathlib import Path
 
-from pvp.policy.config import HEADS, PRESETS
-from pvp.policy.data import SEGMENTS
+from pvp.policy.config import HEADS, PRESETS, SEGMENTS
 from pvp.words import counted
 
 
