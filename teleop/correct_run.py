@@ -13,6 +13,7 @@ import dataclasses
 from collections.abc import Callable
 from dataclasses import dataclass
 
+from pvp.collection.config import CollectionConfig
 from pvp.dataset import DatasetMeta, DatasetWriter
 from pvp.errors import ConfigError
 from pvp.evaluation.rollout import RolloutConfig
@@ -71,7 +72,7 @@ class CorrectionSettings:
             "task": self.task,
             "seed": self.seed,
             "rate_hz": POLICY_RATE_HZ,
-            "scene": dataclasses.asdict(SceneConfig(task=self.task)),
+            "scene": CollectionConfig(task=self.task).to_json_dict()["scene"],
             "starts": "correction",
             "rules": dataclasses.asdict(self.rules),
             "rollout": dataclasses.asdict(self.rollout),

@@ -46,6 +46,7 @@ from pvp.evaluation.rollout import EvalStart
 from pvp.grasping.query import select_objects
 from pvp.placement import placement_status
 from pvp.seeding import SeedTree
+from pvp.sim.config import SceneConfig
 
 log = logging.getLogger(__name__)
 
@@ -130,7 +131,9 @@ class _TableCollectors:
             calibration = SeedTree(self._seed).starts(self._branch).collector(self.cfg.seed)
             calibration = calibration.calibration
             streams = dataclasses.replace(self._streams, calibration=calibration)
-            cfg = dataclasses.replace(self.cfg, scene=start_scene(self.cfg.task, "table", name))
+            rack = dataclasses.replace(self.cfg.scene.rack, table_plate=name)
+            scene = dataclasses.replace(self.cfg.scene, rack=rack)
+            cfg = dataclasses.replace(self.cfg, scene=scene)
             self._built[name] = self._stack.enter_context(Collector(cfg, streams))
         return self._built[name]
 
@@ -166,13 +169,14 @@ class StartSource:
         query: str = "",
         kind: str = "rack",
         branch: str = "evaluation",
+        scene: SceneConfig | None = None,
     ) -> None:
         if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
             raise ConfigError(f"--seed must be a non-negative integer, got {seed!r}")
         check_kind(task, kind)
         self.streams = SeedTree(seed).starts(branch)
         self.task, self.seed, self.kind, self.branch = task, seed, kind, branch
-        self.cfg = CollectionConfig(task=task, query=query)
+        self.cfg = CollectionConfig(task=task, query=query, scene=scene)
         self._stack = ExitStack()
         self._rack: Collector | None = None
         self._table: _TableCollectors | None = None
@@ -213,6 +217,7 @@ def make_starts(
     on_start: Callable[[int], None] | None = None,
     query: str = "",
     kind: str = "rack",
+    scene: SceneConfig | None = None,
 ) -> tuple[EvalStart, ...]:
     """``count`` starts, each holding an object up high, picked up as ``kind`` says.
 
@@ -226,6 +231,8 @@ def make_starts(
             ``i`` holds the ``(i mod n)``-th of the ``n`` objects it names, in scene order.
         kind: ``"rack"``: picked up where it belongs, in the task's default scene;
             ``"table"``: picked up from the plate stand (dishrack only; plates only).
+        scene: The scene to draw in instead of the task's default (the one a policy's data
+            was recorded in); a table start puts the plate on that scene's stand.
 
     Raises:
         ConfigError: ``count`` is not a positive integer, ``seed`` is negative, or ``kind``
@@ -234,7 +241,7 @@ def make_starts(
     if isinstance(count, bool) or not isinstance(count, int) or count < 1:
         raise ConfigError(f"--rollouts must be a positive integer, got {count!r}")
     starts = []
-    with StartSource(task, seed, query, kind) as source:
+    with StartSource(task, seed, query, kind, scene=scene) as source:
         for i in range(count):
             starts.append(source.draw(i))
             if on_start is not None:

@@ -58,7 +58,7 @@ def _settings(args: argparse.Namespace, meta):
         raise ConfigError(f"--horizon must be in [1, 10000], got {args.horizon}")
     policy = (("run", str(args.ckpt)), ("weights_sha256", meta.weights_sha256))
     return CorrectionSettings(
-        task=meta.dataset.task,
+        task=meta.task,
         rollouts=args.rollouts,
         seed=args.seed,
         rollout=RolloutConfig(horizon=args.horizon),

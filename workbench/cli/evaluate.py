@@ -9,7 +9,7 @@ import logging
 import time
 from pathlib import Path
 
-from pvp.evaluation.kinds import START_KINDS, check_kind
+from pvp.evaluation.kinds import SCENE_CHOICES, START_KINDS, check_kind
 from pvp.policy.config import CHUNKINGS, MODE_CHOICES
 from pvp.timing import HORIZON
 
@@ -47,6 +47,13 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="where the plate is picked up: its rack slot (default) or a stand on the table",
     )
     p.add_argument("--seed", type=int, default=0, help="seed of the list of starts")
+    p.add_argument(
+        "--scene",
+        choices=SCENE_CHOICES,
+        default="data",
+        help="where the starts are drawn and rolled out: the scene the policy's data was "
+        "recorded in (default; its policy.json says which) or the task's default scene",
+    )
     p.add_argument(
         "--mode",
         choices=MODE_CHOICES,
@@ -103,7 +110,19 @@ def _settings(args: argparse.Namespace):
 
     rollout = RolloutConfig(horizon=args.horizon)
     chunking = ChunkExecution(args.chunking, execute=args.execute)
-    return EvalSettings(args.rollouts, args.start, args.seed, args.mode, rollout, chunking)
+    return EvalSettings(
+        args.rollouts, args.start, args.seed, args.mode, rollout, chunking, args.scene
+    )
+
+
+def _scene(meta, choice: str):
+    """The scene of the evaluation: the data's (when its policy.json names one) or the
+    task's default (None)."""
+    from pvp.sim.config_json import scene_from_json
+
+    if choice == "default" or meta.scene is None:
+        return None
+    return scene_from_json(meta.scene)
 
 
 def _check_out(out: Path, settings) -> None:
@@ -153,7 +172,8 @@ def run(args: argparse.Namespace) -> int:
     settings = _settings(args)
     # a bad checkpoint fails here
     policy, meta = LearnedPolicy.load(args.ckpt, args.mode, settings.chunking)
-    check_kind(meta.dataset.task, args.start)
+    check_kind(meta.task, args.start)
+    scene = _scene(meta, args.scene)
     out = args.out or args.ckpt / DEFAULT_OUT[args.start]
     _check_out(out, settings)
     t0 = time.perf_counter()
@@ -164,14 +184,14 @@ def run(args: argparse.Namespace) -> int:
             folder = held.enter_context(VideoFolder(args.video))
             if folder.removed:
                 log.info("removed %d videos a killed evaluation left", len(folder.removed))
-        records = _roll_out(args, policy, meta.dataset.task, settings)
+        records = _roll_out(args, policy, meta.task, settings, scene)
     seconds = time.perf_counter() - t0
     write_eval_json(out, eval_json(args.ckpt, meta, settings, records, seconds))
     _print_table(records, summarize_rollouts(records), out, seconds)
     return 0
 
 
-def _roll_out(args: argparse.Namespace, policy, task: str, settings):
+def _roll_out(args: argparse.Namespace, policy, task: str, settings, scene):
     """Draw the starts and roll the policy out from each, under a progress bar."""
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn
 
@@ -187,6 +207,7 @@ def _roll_out(args: argparse.Namespace, policy, task: str, settings):
             args.seed,
             lambda n: progress.update(bar, completed=n),
             kind=args.start,
+            scene=scene,
         )
         progress.update(bar, description="rollouts", completed=0)
         done = []
