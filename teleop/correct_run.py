@@ -12,6 +12,7 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Literal
 
 from pvp.dataset import DatasetMeta, DatasetWriter
 from pvp.errors import ConfigError
@@ -32,6 +33,7 @@ from teleop.correction import (
 from teleop.simulated_teacher import SimulatedTeacher
 
 CORRECTION_RATE_HZ = 5.0  # the policy's rate, and the recorder's
+CORRECTORS = ("simulated", "human")
 
 
 @dataclass(frozen=True)
@@ -45,6 +47,8 @@ class CorrectionSettings:
         rules: When the simulated corrector takes over.
         rollout: Horizon, period and release length of the policy's part.
         policy: What the policy is (its run folder and weights digest), stored with the data.
+        corrector: Who takes over: ``simulated`` (by :attr:`rules`) or ``human`` (a person at
+            the browser view; the rules play no part then). The file's teacher.
     """
 
     task: str = "dishrack"
@@ -53,8 +57,11 @@ class CorrectionSettings:
     rules: TakeoverRules = TakeoverRules()
     rollout: RolloutConfig = RolloutConfig()
     policy: tuple[tuple[str, str], ...] = ()
+    corrector: Literal["simulated", "human"] = "simulated"
 
     def __post_init__(self) -> None:
+        if self.corrector not in CORRECTORS:
+            raise ConfigError(f"corrector must be one of {CORRECTORS}, got {self.corrector!r}")
         if self.task != "dishrack":
             raise ConfigError(
                 f"corrections place plates in the dish rack; the {self.task} task has no "
@@ -78,7 +85,9 @@ class CorrectionSettings:
             "rollout": dataclasses.asdict(self.rollout),
             "policy": dict(self.policy),
         }
-        return DatasetMeta("correction", "simulated", self.task, False, self.seed, config)
+        if self.corrector == "human":  # a person takes over when they judge it goes wrong
+            del config["rules"]
+        return DatasetMeta("correction", self.corrector, self.task, False, self.seed, config)
 
 
 def collect_corrections(
@@ -95,6 +104,11 @@ def collect_corrections(
         settings: The run.
         on_outcome: Called after each rollout is written (progress).
     """
+    if settings.corrector != "simulated":
+        raise ConfigError(
+            "collect_corrections runs the simulated corrector; a person corrects "
+            "through the browser view (pvp-workbench correct)"
+        )
     outcomes = []
     streams = SeedTree(settings.seed).starts("correction")
     robot = SimRobot(build_scene(SceneConfig(task=settings.task)))

@@ -24,7 +24,7 @@ import numpy as np
 from pvp.actions import gripper_closed
 from pvp.dataset import AttrValue, EpisodeData
 from pvp.errors import ConfigError
-from pvp.evaluation.rollout import EvalStart, Rollout, RolloutConfig, drive
+from pvp.evaluation.rollout import EvalStart, Rollout, RolloutConfig, StepHook, drive
 from pvp.placement import (
     PLATE_MAX_TILT_DEG,
     PlacementResult,
@@ -36,7 +36,7 @@ from pvp.policy.runner import PlacePolicy
 from pvp.reversal import GRIPPER_CLOSED, GRIPPER_OPEN
 from pvp.se3 import pose_vector
 from pvp.world import SimWorld
-from teleop.session import TeachingSession, recording_to_episode
+from teleop.session import Recording, TeachingSession, recording_to_episode
 from teleop.simulated_teacher import SimulatedTeacher
 
 TRIGGERS = ("release out of place", "tilted", "no progress")
@@ -111,7 +111,7 @@ class SimulatedCorrector:
             slot = slot_between_tines(scene, name)
             if slot is None or slot in start.taken:
                 return self._take("release out of place")
-        away = scene.object_pose(name)[:3, 3] - _goal(start)[:3, 3]
+        away = scene.object_pose(name)[:3, 3] - goal_of(start)[:3, 3]
         return self._stalled(float(np.linalg.norm(away)))
 
     def _stalled(self, distance: float) -> bool:
@@ -127,7 +127,7 @@ class SimulatedCorrector:
         return True
 
 
-def _goal(start: EvalStart) -> np.ndarray:
+def goal_of(start: EvalStart) -> np.ndarray:
     if start.goal is None:
         raise ConfigError(
             f"start {start.index} does not say where {start.object_name} stood; draw "
@@ -137,7 +137,7 @@ def _goal(start: EvalStart) -> np.ndarray:
 
 
 @dataclass
-class _PolicySteps:
+class PolicySteps:
     """The policy's part of an episode, one row per executed step."""
 
     frames: list[np.ndarray] = field(default_factory=list)
@@ -204,22 +204,45 @@ def correct_rollout(
 ) -> CorrectionOutcome:
     """Roll ``policy`` out from ``start`` under ``corrector``'s watch, ``teacher`` finishing
     the place when it takes over."""
-    _goal(start)
-    rollout, steps = Rollout(world, start, cfg), _PolicySteps()
     corrector.reset()
+    rollout, steps, taken = watch_policy(world, policy, start, corrector.watch, cfg)
+    if not taken:
+        return outcome_alone(start, rollout, steps)
+    return _finished_by(world, start, rollout.steps, corrector.trigger, steps, teacher)
+
+
+def watch_policy(
+    world: SimWorld,
+    policy: PlacePolicy,
+    start: EvalStart,
+    takes_over: StepHook,
+    cfg: RolloutConfig | None = None,
+) -> tuple[Rollout, PolicySteps, bool]:
+    """Drive ``policy`` from ``start`` until it ends or ``takes_over`` says so, logging every
+    step it executes; the rollout, its steps, and whether it was taken over.
+
+    Args:
+        world: The world of the start's scene.
+        policy: The policy to watch.
+        start: Where the rollout starts (it must say where its object stood).
+        takes_over: Asked before every step with the rollout and the proposed action; True
+            takes over there (the action is not executed, nor logged).
+        cfg: Horizon, period and release length.
+    """
+    goal_of(start)
+    rollout, steps = Rollout(world, start, cfg), PolicySteps()
 
     def hook(r: Rollout, action: np.ndarray) -> bool:
-        if corrector.watch(r, action):
+        if takes_over(r, action):
             return True
         steps.log(world, r.frame, action)
         return False
 
-    if not drive(rollout, policy, hook=hook):
-        return _alone(start, rollout, steps)
-    return _finished_by(world, start, rollout.steps, corrector.trigger, steps, teacher)
+    return rollout, steps, drive(rollout, policy, hook=hook)
 
 
-def _alone(start: EvalStart, rollout: Rollout, steps: _PolicySteps) -> CorrectionOutcome:
+def outcome_alone(start: EvalStart, rollout: Rollout, steps: PolicySteps) -> CorrectionOutcome:
+    """A rollout the policy finished without a takeover, judged as ``eval`` judges it."""
     record = rollout.record()
     attrs = _attrs(start, -1, "", record.success, record.target)
     return CorrectionOutcome(
@@ -240,11 +263,11 @@ def _finished_by(
     start: EvalStart,
     at: int,
     trigger: str,
-    steps: _PolicySteps,
+    steps: PolicySteps,
     teacher: SimulatedTeacher,
 ) -> CorrectionOutcome:
-    """The corrector's part from step ``at``, judged, joined to the policy's part."""
-    held = _Held(start.object_name, _goal(start))
+    """The simulated teacher's part from step ``at``, judged, joined to the policy's part."""
+    held = _Held(start.object_name, goal_of(start))
     session = TeachingSession(world.robot, wrist=world.wrist)
     try:
         recording = teacher.finish(session, held)
@@ -252,6 +275,28 @@ def _finished_by(
     finally:
         session.release_arm()  # the arm's posture back to the one rollouts start with
         session.close()
+    return outcome_corrected(start, at, trigger, steps, recording, result)
+
+
+def outcome_corrected(
+    start: EvalStart,
+    at: int,
+    trigger: str,
+    steps: PolicySteps,
+    recording: Recording,
+    result: PlacementResult,
+) -> CorrectionOutcome:
+    """A rollout taken over at step ``at``: the policy's steps, then the corrector's recording,
+    in one episode marked step by step, placed if ``result`` found the object in a free target.
+
+    Args:
+        start: Where the rollout started.
+        at: The policy steps executed before the takeover.
+        trigger: Why the corrector took over.
+        steps: The policy's part.
+        recording: The corrector's part, from the takeover on.
+        result: The placement judgement where the correction ended.
+    """
     free = result.success and result.target not in start.taken
     target = (result.target or "") if free else ""
     placed = bool(target)
