@@ -26,6 +26,11 @@ class DiscardCmd:
 
 
 @dataclass(frozen=True)
+class TakeOverCmd:
+    """End the policy's control of a rollout: the arm follows the handle from the next step."""
+
+
+@dataclass(frozen=True)
 class GripperCmd:
     """Command the gripper.
 
@@ -62,7 +67,9 @@ class HandleCmd:
     wxyz: tuple[float, float, float, float]
 
 
-TeachCommand = RecordCmd | StopSaveCmd | DiscardCmd | GripperCmd | ResetCmd | HandleCmd
+TeachCommand = (
+    RecordCmd | StopSaveCmd | DiscardCmd | TakeOverCmd | GripperCmd | ResetCmd | HandleCmd
+)
 """Any command the teaching view can emit."""
 
 

@@ -116,6 +116,20 @@ class TeachView:
             raise ConfigError("TeachView needs at least one plate name; got an empty list")
         if not slots:
             raise ConfigError("TeachView needs at least one slot name; got an empty list")
+        self._choices = (tuple(plates), tuple(slots))
+        self._build(server, model, tcp_position, tcp_wxyz, groups, handle_scale, camera_position)
+
+    def _build(
+        self,
+        server: viser.ViserServer,
+        model: mujoco.MjModel,
+        tcp_position: Sequence[float],
+        tcp_wxyz: Sequence[float],
+        groups: Collection[int],
+        handle_scale: float,
+        camera_position: Sequence[float],
+    ) -> None:
+        """The mirror, the handle, who steers, the controls, the status and the wrist image."""
         self._server = server
         self.commands: queue.Queue[TeachCommand] = queue.Queue()
         self._lock = threading.Lock()
@@ -136,16 +150,7 @@ class TeachView:
         server.on_client_disconnect(self._on_disconnect)
 
         gui = server.gui
-        self._recording = gui.add_markdown(_recording_text(False, 0))
-        self.buttons: dict[str, viser.GuiButtonHandle] = {
-            "record": gui.add_button("Record", color="red"),
-            "stop_save": gui.add_button("Stop and save", color="green"),
-            "discard": gui.add_button("Discard"),
-            "gripper": gui.add_button(gripper_label(False)),
-        }
-        self.plate_dropdown = gui.add_dropdown("Plate", tuple(plates), initial_value=plates[0])
-        self.slot_dropdown = gui.add_dropdown("Slot", tuple(slots), initial_value=slots[0])
-        self.buttons["reset"] = gui.add_button("Reset scene")
+        self._add_controls(gui)
         self.view_dropdown = gui.add_dropdown("View", tuple(VIEWS), initial_value="oblique")
         self.view_dropdown.on_update(self._on_view)
         # The status grows and shrinks with its message, and each browser's role line and Take
@@ -155,6 +160,19 @@ class TeachView:
             np.zeros(WRIST_SHAPE, dtype=np.uint8), label="Wrist camera", order=STATUS_ORDER + 1
         )
 
+    def _add_controls(self, gui: viser.GuiApi) -> None:
+        """The banner, the teaching buttons and the reset's dropdowns, at the panel's top."""
+        plates, slots = self._choices
+        self._recording = gui.add_markdown(_recording_text(False, 0))
+        self.buttons: dict[str, viser.GuiButtonHandle] = {
+            "record": gui.add_button("Record", color="red"),
+            "stop_save": gui.add_button("Stop and save", color="green"),
+            "discard": gui.add_button("Discard"),
+            "gripper": gui.add_button(gripper_label(False)),
+        }
+        self.plate_dropdown = gui.add_dropdown("Plate", plates, initial_value=plates[0])
+        self.slot_dropdown = gui.add_dropdown("Slot", slots, initial_value=slots[0])
+        self.buttons["reset"] = gui.add_button("Reset scene")
         # async callbacks run on viser's event loop in arrival order; plain `def` callbacks run
         # in a thread pool and could enqueue two quick clicks out of order.
         self.buttons["record"].on_click(self._make_simple(RecordCmd()))

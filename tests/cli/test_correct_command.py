@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import socket
 from pathlib import Path
 
 import pytest
@@ -33,15 +34,13 @@ def _one_line(capsys, *words: str) -> None:
         (["--rollouts", "0"], "--rollouts"),
         (["--seed", "-1"], "seed"),
         (["--horizon", "0"], "--horizon"),
-        ([], "--simulated"),
     ],
 )
 def test_bad_settings_are_refused_in_one_line_and_nothing_is_written(
     ckpt, tmp_path, capsys, args, word
 ):
     out = tmp_path / "fixes.hdf5"
-    simulated = [] if not args else ["--simulated"]
-    code = main(["correct", "--ckpt", str(ckpt), "--out", str(out), *simulated, *args])
+    code = main(["correct", "--ckpt", str(ckpt), "--out", str(out), "--simulated", *args])
     assert code == 2
     _one_line(capsys, word)
     assert not out.exists()
@@ -60,3 +59,17 @@ def test_an_existing_file_needs_resume_and_a_text_name_is_refused(ckpt, tmp_path
     _one_line(capsys, "HDF5")
     data = open_dataset(out)
     assert data.meta.source == "correction" and data.num_episodes == 1
+
+
+def test_the_browser_view_on_a_taken_port_is_refused_before_anything_is_written(
+    ckpt, tmp_path, capsys
+):
+    out = tmp_path / "fixes.hdf5"
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as taken:
+        taken.bind(("127.0.0.1", 0))
+        taken.listen()
+        port = taken.getsockname()[1]
+        code = main(["correct", "--ckpt", str(ckpt), "--out", str(out), "--port", str(port)])
+    assert code == 2
+    _one_line(capsys, f"port {port}", "--port")
+    assert not out.exists()

@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import argparse
+import threading
+import time
 from collections import Counter
 from pathlib import Path
 
@@ -17,6 +19,9 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="roll a policy out and correct it where it goes wrong (HG-DAgger's data)",
         description=(
             "Play the policy's rollouts from starts of their own (never the evaluation's). "
+            "Interactive: serve the correction view on --host:--port, play the rollouts one "
+            "after another at the pace of wall time; press Take over (or T) when one goes "
+            "wrong, drag the handle to finish the place, then Stop and save. "
             "--simulated: a simulated corrector watches each one and takes over when a rule "
             "a person would follow fires (the gripper about to open away from a free slot, "
             "the plate tilted past the placement limit, no progress for 3 s), then finishes "
@@ -35,6 +40,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--rollouts", type=int, default=16, help="rollouts to run (default 16)")
     p.add_argument("--seed", type=int, default=0, help="seed of the starts and the corrector")
     p.add_argument("--simulated", action="store_true", help="headless simulated corrector")
+    p.add_argument("--host", default="127.0.0.1", help="address to serve on (default loopback)")
+    p.add_argument("--port", type=int, default=8080, help="port of the browser view")
     p.add_argument("--horizon", type=int, default=100, help="most policy steps per rollout")
     p.add_argument("--resume", action="store_true", help="continue an existing --out")
     p.set_defaults(func=run, kept=kept)
@@ -47,7 +54,7 @@ def kept(args: argparse.Namespace) -> str:
     return dataset_kept(args.out, "rollout")
 
 
-def _settings(args: argparse.Namespace, meta):
+def _settings(args: argparse.Namespace, meta, corrector: str = "simulated"):
     from pvp.evaluation.rollout import RolloutConfig
     from teleop.correct_run import CorrectionSettings
 
@@ -60,6 +67,7 @@ def _settings(args: argparse.Namespace, meta):
         seed=args.seed,
         rollout=RolloutConfig(horizon=args.horizon),
         policy=policy,
+        corrector=corrector,
     )
 
 
@@ -76,23 +84,26 @@ def _check_out(args: argparse.Namespace) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    """Correct the rollouts with a progress bar; print how often the policy needed help."""
+    """Correct the rollouts (in the browser, or with a progress bar); print how often the
+    policy needed help."""
     from pvp.dataset import DatasetWriter
     from pvp.policy.runner import LearnedPolicy
 
-    if not args.simulated:
-        raise ConfigError(
-            "correct runs the simulated corrector: pass --simulated (taking over in the "
-            "browser is not part of this command yet)"
-        )
     policy, meta = LearnedPolicy.load(args.ckpt)  # a bad checkpoint fails here
-    settings = _settings(args, meta)
+    settings = _settings(args, meta, "simulated" if args.simulated else "human")
     _check_out(args)
+    if not args.simulated:
+        from workbench.server import check_address
+
+        check_address(args.host, args.port)
     with DatasetWriter(args.out, settings.meta(), args.resume) as writer:
         if writer.episodes >= settings.rollouts:
             print(f"{args.out} already holds {counted(writer.episodes, 'rollout')}")
             return 0
-        outcomes = _correct_with_progress(policy, writer, settings)
+        if args.simulated:
+            outcomes = _correct_with_progress(policy, writer, settings)
+        else:
+            outcomes = _correct_in_browser(args, policy, writer, settings)
     _print_summary(outcomes, args.out)
     return 0
 
@@ -119,6 +130,41 @@ def _correct_with_progress(policy, writer, settings):
             progress.update(bar, advance=1, taken=sum(taken))
 
         return collect_corrections(policy, writer, settings, on_outcome)
+
+
+def _correct_in_browser(args: argparse.Namespace, policy, writer, settings):
+    """Serve the correction view until every rollout is written (Ctrl-C: what was saved
+    stays, the CLI says so)."""
+    from pvp.sim.config import SceneConfig
+    from pvp.sim.scene import build_scene
+    from workbench.correct_app import CorrectApp
+    from workbench.correct_view import CorrectView
+    from workbench.server import server_on_loopback, stop_server
+
+    scene = build_scene(SceneConfig(task=settings.task))
+    server = server_on_loopback(args.host, args.port)  # PortInUseError: one line, exit 2
+    stop = threading.Event()
+    try:
+        view = CorrectView(server, scene.model, tcp_position=scene.tcp_pose()[:3, 3])
+        app = CorrectApp(scene, view, policy, writer, settings)
+        thread = threading.Thread(target=app.run, args=(stop,), name="sim", daemon=True)
+        thread.start()
+        print(f"correction view: http://{args.host}:{server.get_port()}  (Ctrl-C to quit)")
+        print(f"rollouts are saved to {args.out}")
+        try:
+            while thread.is_alive():
+                time.sleep(0.2)
+        except KeyboardInterrupt:
+            # The app ends and lets go of the file; the interrupt line says what it keeps.
+            stop.set()
+            thread.join(timeout=10)
+            raise
+        if app.error is not None:
+            raise app.error
+        return app.outcomes
+    finally:
+        stop.set()
+        stop_server(server)
 
 
 def _print_summary(outcomes, out: Path) -> None:
