@@ -160,7 +160,7 @@ class CorrectApp:
                     return
         self.phase = "done"
         self.message = f"all {counted(s.rollouts, 'rollout')} done"
-        self._show_between(self.message)
+        self._show_between(f"all {s.rollouts} done")
 
     def _paced(self, sim_time: float) -> None:
         """A periodic hook in sim time: keep to wall time, mirror the scene."""
@@ -184,7 +184,7 @@ class CorrectApp:
         if self._stop.is_set():
             return None
         if not taken:
-            self._show_between(f"rollout {self.index + 1}: the policy let go; judging")
+            self._show_between(f"judging rollout {self.index + 1}")
             return outcome_alone(start, rollout, steps)
         return self._correct(world, start, rollout.steps, steps)
 
@@ -202,7 +202,7 @@ class CorrectApp:
         self.view.set_gripper_closed(rollout.world.gripper_closed())
         self.view.set_wrist_image(rollout.frame)
         line = f"Rollout {self.index + 1} of {self.settings.rollouts}, step {rollout.steps}"
-        self.view.set_phase("watching", f"{line}: press Take over ({TAKE_OVER_KEY}) if it errs")
+        self.view.set_phase("watching", f"{line}; {TAKE_OVER_KEY} takes over")
         self.view.set_status(self.status_line())
         return self._taken or self._stop.is_set()
 
@@ -295,7 +295,7 @@ class CorrectApp:
         """Hold the world until Stop and save is pressed (False: the app stops first)."""
         world = self._world
         assert world is not None
-        self.view.set_phase("correcting", "the last rollout is not saved yet")
+        self.view.set_phase("correcting", "not saved yet: Stop and save")
         self.view.set_status(self.status_line())
         while not self._stop.is_set():
             if any(isinstance(c, StopSaveCmd) for c in drain(self.view.commands)):
@@ -322,7 +322,7 @@ class CorrectApp:
     def _show_correcting(self, session: TeachingSession) -> None:
         self.view.set_wrist_image(session.wrist_image())
         steps = counted(session.steps_recorded, "step")
-        self.view.set_phase("correcting", f"{steps} recorded; Stop and save once placed")
+        self.view.set_phase("correcting", f"{steps}; Stop and save once placed")
         self.view.set_status(self.status_line())
 
 

@@ -81,7 +81,8 @@ class CorrectView(TeachView):
             phase: ``watching`` (the policy acts: Take over), ``correcting`` (the person
                 guides: Stop and save, the gripper) or ``between`` (a start is being drawn,
                 or a rollout judged: nothing to press).
-            line: The banner's second line (the rollout and its step, or the steps recorded).
+            line: The banner's second line, short enough for one line of the panel (the
+                rollout and its step, or the steps recorded).
         """
         self.buttons["take_over"].disabled = phase != "watching"
         self.take_over_key.disabled = phase != "watching"
@@ -101,10 +102,10 @@ class CorrectView(TeachView):
 
 
 def _banner(phase: Phase, line: str) -> str:
-    # Two lines in every phase, so the buttons below never move when it changes.
+    # Two short lines in every phase, so the buttons below never move when it changes.
     title = {
         "between": "## Between rollouts",
         "watching": "## Watching the policy",
         "correcting": "## 🔴 Correcting",
     }[phase]
-    return f"{title}\n{line or ' '}"
+    return f"{title}\n{line or 'the next rollout starts by itself'}"
