@@ -12,8 +12,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+import workbench.correct_app
 from pvp.dataset import DatasetWriter, open_dataset
 from pvp.evaluation.rollout import RolloutConfig
+from pvp.placement import PlacementResult
 from pvp.se3 import matrix_to_quat
 from pvp.sim.config import SceneConfig
 from pvp.sim.scene import build_scene
@@ -121,3 +123,25 @@ def test_the_rollouts_keep_to_wall_time(app: CorrectApp) -> None:
     ratio = (sim1 - sim0) / (wall1 - wall0)
     assert 0.9 <= ratio <= 1.1, f"simulated / wall time while watching: {ratio:.2f}"
     assert 4 <= step1 - step0 <= 8  # 5 Hz policy steps
+
+
+def test_a_placed_correction_is_saved_at_once_with_its_target(app: CorrectApp, monkeypatch):
+    # The judgement itself is pvp.placement's (tested there); here it says "placed".
+    judged = []
+
+    def placed_in_slot_5(scene, name: str) -> PlacementResult:
+        judged.append(name)
+        return PlacementResult(True, "slot_5")
+
+    monkeypatch.setattr(workbench.correct_app, "placement_now", placed_in_slot_5)
+    _wait(lambda: app.phase == "watching" and app.step >= 2, "two policy steps")
+    app.view.commands.put(TakeOverCmd())
+    _wait(lambda: app.session is not None, "the takeover")
+    _wait(lambda: app.session is None or app.session.steps_recorded >= 2, "two recorded steps")
+    app.view.commands.put(StopSaveCmd())
+    _wait(lambda: len(app.outcomes) == 1, "the save")
+    assert len(judged) == 1 and not app.confirming  # one press was enough
+    assert "placed in slot_5" in app.message
+    episode = open_dataset(app.writer.path).episode(0)
+    assert episode.attrs["placed"] is True and episode.attrs["placed_in"] == "slot_5"
+    assert episode.attrs["object"] == judged[0]
