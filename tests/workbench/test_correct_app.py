@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+import pvp.dataset
 import workbench.correct_app
 from pvp.dataset import DatasetWriter, open_dataset
 from pvp.evaluation.rollout import RolloutConfig
@@ -145,3 +146,15 @@ def test_a_placed_correction_is_saved_at_once_with_its_target(app: CorrectApp, m
     episode = open_dataset(app.writer.path).episode(0)
     assert episode.attrs["placed"] is True and episode.attrs["placed_in"] == "slot_5"
     assert episode.attrs["object"] == judged[0]
+
+
+def test_a_rollout_whose_write_fails_waits_for_stop_and_save(app: CorrectApp, monkeypatch):
+    monkeypatch.setattr(pvp.dataset, "_free_bytes", lambda _path: 10_000)  # a full disk
+    _wait(lambda: "not saved" in app.message, "the failed write of the first rollout")
+    assert "no space" in app.message and "Stop and save to try again" in app.message
+    assert app.writer.episodes == 0 and app.index == 0  # the next rollout waits
+    assert not app.view.buttons["stop_save"].disabled
+    monkeypatch.setattr(pvp.dataset, "_free_bytes", lambda _path: 10**12)  # room made
+    app.view.commands.put(StopSaveCmd())
+    _wait(lambda: len(app.outcomes) == 1, "the second try")
+    assert app.writer.episodes == 1 and app.outcomes[0].takeover_step == -1
