@@ -26,15 +26,13 @@ from workbench.server import server_on_loopback, stop_server
 
 
 def _close_toasts(browser: HeadlessBrowser) -> None:
-    """Close viser's notices (the software-WebGL one comes late on a busy machine)."""
+    """Close viser's notices (the software-WebGL one comes late on a busy machine): press each
+    notice's close button, however slowly the page answers pointer events."""
     _dismiss_notifications(browser)
-    close = browser.page.locator(".mantine-Notification-closeButton")
-    for _ in range(close.count()):
-        try:
-            close.first.click(timeout=2000)
-        except Exception:  # noqa: BLE001 - a notice that went away on its own is fine
-            break
-    time.sleep(0.5)
+    browser.page.evaluate(
+        "document.querySelectorAll('[class*=Notification] button').forEach(b => b.click())"
+    )
+    time.sleep(1.0)
 
 
 def take(ckpt: Path, out: Path, settle_s: float = 6.0) -> Path:
