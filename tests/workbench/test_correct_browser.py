@@ -145,7 +145,9 @@ def test_take_over_drag_and_save_a_correction_in_the_browser(
     assert np.linalg.norm(ee[-1, :3] - ee[at, :3]) > 0.01  # the person's part holds the drag
 
 
-def test_the_key_takes_over_only_while_watching_and_the_buttons_stay_put(server, toy_model) -> None:
+def test_the_key_and_the_steering_browser_take_over_only_while_watching_buttons_stay_put(
+    server, toy_model
+) -> None:
     view = CorrectView(server, toy_model)
     names = ("Take over", "Stop and save", "Open gripper")
     with HeadlessBrowser() as browser:
@@ -161,6 +163,14 @@ def test_the_key_takes_over_only_while_watching_and_the_buttons_stay_put(server,
         page.keyboard.press("t")
         _wait(lambda: not view.commands.empty(), "the key's command", timeout_s=10)
         assert view.commands.get_nowait() == TakeOverCmd() and view.commands.empty()
+        # A second browser watches: its Take over does nothing but say so.
+        second = browser.new_page()
+        second.goto(f"http://127.0.0.1:{server.get_port()}")
+        second.get_by_text("watching; another browser steers the arm").wait_for(timeout=30000)
+        second.get_by_role("button", name="Take over", exact=True).click(timeout=30000)
+        second.get_by_text("press Take control first").wait_for(timeout=10000)
+        time.sleep(1.0)
+        assert view.commands.empty()
         view.set_phase("correcting", "100 steps; Stop and save once placed")
         view.set_status(
             "rollout 1 of 3; recording, 12 steps; 0 rollouts saved (0 taken over); plate_1 "
