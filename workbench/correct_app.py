@@ -176,7 +176,12 @@ class CorrectApp:
     # ----- one rollout ---------------------------------------------------------------------------
     def _play(self, world: SimWorld, start: EvalStart) -> CorrectionOutcome | None:
         """The policy's rollout, and the person's part if they take over (None: stopped)."""
-        self._taken, self.message, self.phase = False, "", "watching"
+        # A press made while the last rollout ended or this start was drawn is not for this one.
+        late = any(isinstance(c, TakeOverCmd) for c in drain(self.view.commands))
+        self.message = (
+            f"Take over came between rollouts; watch rollout {self.index + 1}" if late else ""
+        )
+        self._taken, self.phase = False, "watching"
         self.clock.restart()
         rollout, steps, taken = watch_policy(
             world, self.policy, start, self._between_steps, self.settings.rollout

@@ -158,3 +158,10 @@ def test_a_rollout_whose_write_fails_waits_for_stop_and_save(app: CorrectApp, mo
     app.view.commands.put(StopSaveCmd())
     _wait(lambda: len(app.outcomes) == 1, "the second try")
     assert app.writer.episodes == 1 and app.outcomes[0].takeover_step == -1
+
+
+def test_a_take_over_pressed_between_rollouts_is_not_applied_to_the_next(app: CorrectApp):
+    _wait(lambda: app.phase == "drawing", "the first start being drawn")
+    app.view.commands.put(TakeOverCmd())
+    _wait(lambda: app.phase == "watching" and app.step >= 3, "three policy steps")
+    assert app.session is None and "Take over came between rollouts" in app.message
