@@ -33,6 +33,8 @@ Schedule = Literal["constant", "cosine"]
 SCHEDULES: tuple[str, ...] = ("constant", "cosine")
 ChunkingKind = Literal["ensemble", "receding"]
 CHUNKINGS: tuple[str, ...] = ("ensemble", "receding")
+ComponentChoice = Literal["drawn", "nearest", "first"]  # a mixture's component per prediction
+COMPONENT_CHOICES: tuple[str, ...] = ("drawn", "nearest", "first")
 
 
 def _check_int(name: str, value: Any, lo: int, hi: int) -> None:
@@ -129,17 +131,30 @@ class ChunkExecution:
         decay: Ensembling's weight rate (ACT's m).
         execute: Actions of a chunk executed before predicting again (receding only; 0 or
             more than K: the whole chunk).
+        component: Which component a mixture's new prediction takes (the Gaussian and the
+            flow head have nothing to choose). ``"drawn"``: each prediction's own, by
+            ``--mode``; ``"nearest"``: the first prediction's by ``--mode``, then the
+            component whose chunk is nearest (squared distance in normalised units) the plan
+            already committed for the coming steps (the ensemble of the earlier chunks, or
+            the unexecuted rest of a receding chunk), so that chunks of different modes are
+            not averaged into an action neither mode takes; ``"first"``: the first
+            prediction's component index for the whole rollout.
     """
 
     kind: ChunkingKind = "ensemble"
     decay: float = 0.01
     execute: int = 0
+    component: ComponentChoice = "drawn"
 
     def __post_init__(self) -> None:
         if self.kind not in CHUNKINGS:
             raise ConfigError(f"unknown --chunking {self.kind!r}: valid are {', '.join(CHUNKINGS)}")
         _check_float("decay", self.decay, 0.0, 10.0)
         _check_int("--execute", self.execute, 0, 64)
+        if self.component not in COMPONENT_CHOICES:
+            raise ConfigError(
+                f"unknown --component {self.component!r}: valid are {', '.join(COMPONENT_CHOICES)}"
+            )
 
 
 @dataclass(frozen=True)

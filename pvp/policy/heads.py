@@ -66,11 +66,17 @@ class Mixture:
                 takes the heaviest one.
             generator: Source of the draws (a seeded generator makes rollouts repeatable).
         """
+        return self.component_action(self.choose(mode, generator), generator)
+
+    def choose(self, mode: ModeChoice, generator: torch.Generator) -> torch.Tensor:
+        """Each sample's component (B,): drawn by weight (``"sample"``) or the heaviest."""
         if mode == "likeliest":
-            k = self.logits.argmax(dim=-1)
-        else:
-            probs = torch.softmax(self.logits, dim=-1)
-            k = torch.multinomial(probs, 1, generator=generator)[:, 0]
+            return self.logits.argmax(dim=-1)
+        probs = torch.softmax(self.logits, dim=-1)
+        return torch.multinomial(probs, 1, generator=generator)[:, 0]
+
+    def component_action(self, k: torch.Tensor, generator: torch.Generator) -> torch.Tensor:
+        """The low-noise action (B, D) of each sample's component ``k`` (B,)."""
         chosen = self.means[torch.arange(self.means.shape[0]), k]
         noise = torch.randn(chosen.shape, generator=generator, dtype=chosen.dtype)
         return chosen + LOW_NOISE_STD * noise

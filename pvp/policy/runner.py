@@ -6,9 +6,11 @@ low-noise actions back into workbench units. A policy that predicts chunks of K 
 executed as its :class:`~pvp.policy.config.ChunkExecution` says: by temporal ensembling (a
 prediction at every step, the step's action the weighted mean of the K predictions that
 cover it, the gripper command included, so no single prediction can open the hand), or by a
-receding horizon (the first k actions of a chunk, then a new prediction). Its draws come from
-a generator re-seeded at each :meth:`LearnedPolicy.reset`, so a rollout's actions depend
-only on its seed.
+receding horizon (the first k actions of a chunk, then a new prediction). A mixture's new
+prediction takes its component as ``ChunkExecution.component`` says: drawn anew, the one
+nearest the plan already committed, or the first prediction's. Its draws come from a
+generator re-seeded at each :meth:`LearnedPolicy.reset`, so a rollout's actions depend only
+on its seed.
 """
 
 from __future__ import annotations
@@ -24,7 +26,7 @@ from pvp.errors import ConfigError
 from pvp.policy.checkpoint import CheckpointMeta, load_network, read_meta
 from pvp.policy.config import ChunkExecution
 from pvp.policy.data import ActionStats, prepare_frame
-from pvp.policy.heads import MODE_CHOICES, ModeChoice
+from pvp.policy.heads import MODE_CHOICES, Mixture, ModeChoice
 from pvp.policy.network import PolicyNetwork, frames_to_tensor
 
 
@@ -65,6 +67,7 @@ class LearnedPolicy:
         self._history: deque[np.ndarray] = deque(maxlen=cfg.frames)
         self._chunks = _ChunkQueue(cfg.chunk, self.chunking)
         self._generator = torch.Generator().manual_seed(0)
+        self.components: list[int] = []  # the component of each prediction this rollout
 
     @staticmethod
     def load(
@@ -78,6 +81,7 @@ class LearnedPolicy:
     def reset(self, seed: int) -> None:
         self._history.clear()
         self._chunks.clear()
+        self.components.clear()
         self._generator.manual_seed(int(seed))
 
     def act(self, frame: np.ndarray) -> np.ndarray:
@@ -89,9 +93,33 @@ class LearnedPolicy:
         if self._chunks.wants_prediction():
             x = frames_to_tensor(np.stack(self._history)[None])
             with torch.no_grad():
-                chunk = self.net.act(x, self.mode, self._generator)[0]
+                chunk = self._predict(x)
             self._chunks.add(self.stats.denormalize(chunk.double().numpy()))
         return self._chunks.next_action()
+
+    def _predict(self, x: torch.Tensor) -> torch.Tensor:
+        """The normalised chunk (K, D) for stacked frames ``x`` (1, C, H, W)."""
+        cfg = self.net.config
+        if cfg.head == "flow" or cfg.modes == 1:
+            return self.net.act(x, self.mode, self._generator)[0]
+        mixture = self.net(x)
+        k = self._component(mixture)
+        self.components.append(k)
+        flat = mixture.component_action(torch.tensor([k]), self._generator)
+        return flat.reshape(cfg.chunk, cfg.action_dim)
+
+    def _component(self, mixture: Mixture) -> int:
+        """The component this prediction takes (``ChunkExecution.component``)."""
+        how = self.chunking.component  # "drawn" draws as net.act does, with the same draws
+        if how == "first" and self.components:
+            return self.components[0]
+        committed = self._chunks.committed_plan() if how == "nearest" else None
+        if committed is None:
+            return int(mixture.choose(self.mode, self._generator)[0])
+        cfg = self.net.config
+        plans = mixture.means[0].double().numpy().reshape(cfg.modes, cfg.chunk, cfg.action_dim)
+        gap = plans[:, : len(committed)] - self.stats.normalize(committed)[None]
+        return int(np.argmin((gap * gap).sum(axis=(1, 2))))
 
 
 class _ChunkQueue:
@@ -121,6 +149,28 @@ class _ChunkQueue:
     def add(self, chunk: np.ndarray) -> None:
         self._chunks.append(chunk)
         self._used = 0
+
+    def committed_plan(self) -> np.ndarray | None:
+        """The actions (n, D) the chunks so far already give the coming steps, before this
+        step's prediction is added: their ensemble (temporal ensembling) or the unexecuted
+        rest of the newest chunk (receding horizon); None when nothing is committed."""
+        if not self._chunks:
+            return None
+        if self.how.kind == "receding":
+            rest = self._chunks[-1][self._used :]
+            return rest if len(rest) else None
+        # After this step's chunk is added, the one predicted `age` steps ago holds the
+        # coming step r at row age + r; a chunk made K - 1 steps ago covers only this step.
+        ages = np.arange(len(self._chunks), 0, -1)  # oldest first, as the deque is
+        rows = []
+        for r in range(self.k - 1):
+            covering = [(c, a) for c, a in zip(self._chunks, ages, strict=True) if a + r < self.k]
+            if not covering:
+                break
+            weights = np.exp(self.how.decay * np.array([a for _, a in covering], dtype=float))
+            stacked = np.stack([c[a + r] for c, a in covering])
+            rows.append((weights[:, None] * stacked).sum(axis=0) / weights.sum())
+        return np.stack(rows) if rows else None
 
     def next_action(self) -> np.ndarray:
         """The action of this step (D,), in workbench units."""

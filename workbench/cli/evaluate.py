@@ -8,7 +8,7 @@ import time
 from pathlib import Path
 
 from pvp.evaluation.kinds import START_KINDS, check_kind
-from pvp.policy.config import CHUNKINGS, MODE_CHOICES
+from pvp.policy.config import CHUNKINGS, COMPONENT_CHOICES, MODE_CHOICES, ChunkExecution
 
 DEFAULT_OUT = {"rack": "eval.json", "table": "eval_table.json"}  # in the run folder
 
@@ -62,6 +62,14 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="receding horizon: actions of each chunk executed before predicting again "
         "(default: the whole chunk)",
     )
+    p.add_argument(
+        "--component",
+        choices=COMPONENT_CHOICES,
+        default=ChunkExecution().component,
+        help="a chunked mixture: each prediction's component drawn by --mode (drawn), the one "
+        "nearest the plan the earlier chunks committed (nearest), or the first prediction's "
+        "for the whole rollout (first); default %(default)s",
+    )
     p.add_argument("--horizon", type=int, default=100, help="most policy steps per rollout")
     p.add_argument("--video", type=Path, default=None, help="write an MP4 per rollout here")
     p.add_argument(
@@ -92,10 +100,8 @@ def _settings(args: argparse.Namespace):
 
     if not 1 <= args.horizon <= 10_000:
         raise ConfigError(f"--horizon must be in [1, 10000], got {args.horizon}")
-    from pvp.policy.config import ChunkExecution
-
     rollout = RolloutConfig(horizon=args.horizon)
-    chunking = ChunkExecution(args.chunking, execute=args.execute)
+    chunking = ChunkExecution(args.chunking, execute=args.execute, component=args.component)
     return EvalSettings(args.rollouts, args.start, args.seed, args.mode, rollout, chunking)
 
 
