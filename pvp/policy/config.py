@@ -33,8 +33,8 @@ Schedule = Literal["constant", "cosine"]
 SCHEDULES: tuple[str, ...] = ("constant", "cosine")
 ChunkingKind = Literal["ensemble", "receding"]
 CHUNKINGS: tuple[str, ...] = ("ensemble", "receding")
-ComponentChoice = Literal["drawn", "nearest", "first"]  # a mixture's component per prediction
-COMPONENT_CHOICES: tuple[str, ...] = ("drawn", "nearest", "first")
+ComponentChoice = Literal["drawn", "nearest", "first", "mean"]  # a mixture's chunk per prediction
+COMPONENT_CHOICES: tuple[str, ...] = ("drawn", "nearest", "first", "mean")
 
 
 def _check_int(name: str, value: Any, lo: int, hi: int) -> None:
@@ -138,7 +138,8 @@ class ChunkExecution:
             already committed for the coming steps (the ensemble of the earlier chunks, or
             the unexecuted rest of a receding chunk), so that chunks of different modes are
             not averaged into an action neither mode takes; ``"first"``: the first
-            prediction's component index for the whole rollout.
+            prediction's component index for the whole rollout; ``"mean"``: no component,
+            the mixture's mean (its components' means weighted by their weights).
     """
 
     kind: ChunkingKind = "ensemble"

@@ -68,6 +68,11 @@ class Mixture:
         """
         return self.component_action(self.choose(mode, generator), generator)
 
+    def mean(self) -> torch.Tensor:
+        """The mixture's mean (B, D): its components' means weighted by their weights."""
+        weights = torch.softmax(self.logits, dim=-1)
+        return (weights[:, :, None] * self.means).sum(dim=1)
+
     def choose(self, mode: ModeChoice, generator: torch.Generator) -> torch.Tensor:
         """Each sample's component (B,): drawn by weight (``"sample"``) or the heaviest."""
         if mode == "likeliest":

@@ -103,6 +103,8 @@ class LearnedPolicy:
         if cfg.head == "flow" or cfg.modes == 1:
             return self.net.act(x, self.mode, self._generator)[0]
         mixture = self.net(x)
+        if self.chunking.component == "mean":
+            return mixture.mean()[0].reshape(cfg.chunk, cfg.action_dim)
         k = self._component(mixture)
         self.components.append(k)
         flat = mixture.component_action(torch.tensor([k]), self._generator)

@@ -114,5 +114,16 @@ def test_a_receding_horizons_committed_plan_is_the_unexecuted_rest_of_its_chunk(
 
 
 def test_an_unknown_component_rule_is_refused_naming_the_valid_ones():
-    with pytest.raises(ConfigError, match="drawn, nearest, first"):
+    with pytest.raises(ConfigError, match="drawn, nearest, first, mean"):
         ChunkExecution(component="stickiest")
+
+
+def test_the_mean_rule_acts_on_the_mixtures_weighted_mean():
+    means = torch.tensor([[[1.0, 2.0], [3.0, -2.0]]])
+    logits = torch.log(torch.tensor([[0.25, 0.75]]))
+    mixture = Mixture(means, torch.ones_like(means), logits)
+    assert torch.allclose(mixture.mean(), torch.tensor([[2.5, -1.0]]))
+    policy = _two_mode_policy("mean")
+    actions = _roll(policy, 0)
+    assert np.allclose(actions, 0.0, atol=1e-5)  # +1 and -1, weighed equally
+    assert policy.components == []
