@@ -99,7 +99,8 @@ def test_a_chunked_policy_acts_one_action_per_step_and_is_seeded(head):
     from pvp.policy.data import ActionStats
 
     stats = ActionStats(np.zeros(7), np.ones(7))
-    policy = LearnedPolicy(net, stats, "sample")
+    drawn = ChunkExecution(component="drawn")  # the mixture's mean would not depend on a seed
+    policy = LearnedPolicy(net, stats, "sample", drawn)
     frames = np.random.default_rng(0).integers(0, 255, (6, 32, 32, 3), dtype=np.uint8)
 
     def roll(seed: int) -> np.ndarray:

@@ -19,9 +19,10 @@ from pvp.policy.runner import LearnedPolicy, _ChunkQueue
 K, D = 4, 7
 
 
-def _two_mode_policy(component: str, mode: str = "sample") -> LearnedPolicy:
+def _two_mode_policy(component: str | None, mode: str = "sample") -> LearnedPolicy:
     """A ci network whose mixture ignores the frames: component 0 moves +1 on every
-    dimension, component 1 moves -1, equally weighted; the other three weigh nothing."""
+    dimension, component 1 moves -1, equally weighted; the other three weigh nothing.
+    ``component`` None: the default chunk execution."""
     torch.manual_seed(0)
     cfg = dataclasses.replace(preset("ci", "gmm").network, chunk=K)
     net = PolicyNetwork(cfg)
@@ -34,7 +35,8 @@ def _two_mode_policy(component: str, mode: str = "sample") -> LearnedPolicy:
         head.logits.weight.zero_()
         head.logits.bias.copy_(torch.tensor([0.0, 0.0, -50.0, -50.0, -50.0]))
     stats = ActionStats(np.zeros(D), np.ones(D))
-    return LearnedPolicy(net, stats, mode, ChunkExecution("ensemble", component=component))
+    how = None if component is None else ChunkExecution("ensemble", component=component)
+    return LearnedPolicy(net, stats, mode, how)
 
 
 def _roll(policy: LearnedPolicy, seed: int, steps: int = 12) -> np.ndarray:
@@ -127,3 +129,9 @@ def test_the_mean_rule_acts_on_the_mixtures_weighted_mean():
     actions = _roll(policy, 0)
     assert np.allclose(actions, 0.0, atol=1e-5)  # +1 and -1, weighed equally
     assert policy.components == []
+
+
+def test_by_default_a_mixture_acts_on_its_mean_whatever_the_rollouts_seed():
+    assert ChunkExecution().component == "mean"
+    policy = _two_mode_policy(None)
+    assert np.array_equal(_roll(policy, 1), _roll(policy, 2))
