@@ -16,6 +16,11 @@ samples/s (target >= 0.9: the data pipeline costs at most a tenth of a step).
 Heads: milliseconds per rollout step (frame stack, forward, chunk handling) of the cpu
 network with each head and chunk length, untrained (the cost does not depend on the weights).
 
+torch.compile (``--compile``): the cpu preset's training step with the encoder and MLP
+compiled by TorchInductor against the same step in eager mode, from the same weights on the
+same loader batches, in turn in this process: samples a second after warm-up, the time the
+compilation took, and whether the two end at bit-identical weights (and losses).
+
 Evaluation: rollouts per minute of a policy from held-out starts, split into physics
 (``mj_step``), rendering (wrist frames), the network, and the rest; drawing the starts is
 timed apart (a comparison draws them once for every policy).
@@ -180,6 +185,68 @@ def bench_training(data: Path, name: str, steps: int) -> None:
     )
 
 
+def _compile_run(net, opt, batches, steps: int) -> tuple[list[float], float]:
+    """Losses of ``steps`` bfloat16 training steps on ``batches`` and their samples/s."""
+    losses, t0, n = [], time.perf_counter(), 0
+    for x, y, m in batches[:steps]:
+        opt.zero_grad(set_to_none=True)
+        with torch.autocast("cpu", dtype=torch.bfloat16):
+            loss = net.loss(x, y, m, np.random.default_rng(0)).mean()
+        loss.backward()
+        opt.step()
+        losses.append(float(loss.detach()))
+        n += x.shape[0]
+    return losses, n / (time.perf_counter() - t0)
+
+
+def _fixed_batches(data: Path, cfg, tc, count: int) -> list[tuple[torch.Tensor, ...]]:
+    """``count`` training batches from the loader (8 demos of ``data``), drawn up front."""
+    reader = open_dataset(data)
+    sel = select_demos(reader, min(8, len(reader.placed_indices())), 0)
+    demos, _ = load_demo_set(
+        reader, sel.train, cfg.image_size, cfg.frames, tc.shift, chunk=cfg.chunk
+    )
+    rng = np.random.default_rng(0)
+    out = []
+    for _ in range(count):
+        frames, actions, mask = demos.batch(rng.integers(0, len(demos), tc.batch_size), rng)
+        out.append((frames_to_tensor(frames), torch.from_numpy(actions), torch.from_numpy(mask)))
+    return out
+
+
+def bench_compile(data: Path, steps: int) -> None:
+    """The cpu preset's training step compiled by torch.compile against eager mode."""
+    p = preset("cpu", "gmm")
+    cfg, tc = p.network, p.train
+    torch.set_num_threads(tc.threads)
+    torch.use_deterministic_algorithms(True)
+    warm = 3
+    batches = _fixed_batches(data, cfg, tc, warm + steps)  # the same batches for both
+    results = {}
+    for label in ("eager", "compiled"):
+        torch.manual_seed(0)
+        net = PolicyNetwork(cfg)
+        opt = torch.optim.AdamW(decay_groups(net, tc.weight_decay), lr=tc.lr)
+        if label == "compiled":
+            net.features = torch.compile(net.features)  # encoder + MLP: nearly all the work
+        t0 = time.perf_counter()
+        first, _ = _compile_run(net, opt, batches, warm)  # compiles (forward and backward)
+        warm_s = time.perf_counter() - t0
+        losses, rate = _compile_run(net, opt, batches[warm:], steps)
+        weights = torch.cat([q.detach().flatten() for q in net.parameters()])
+        results[label] = (first + losses, rate, warm_s, weights)
+    (el, er, ew, eweights), (cl, cr, cw, cweights) = results["eager"], results["compiled"]
+    same = el == cl and torch.equal(eweights, cweights)
+    gap = float((eweights - cweights).abs().max())
+    print(
+        f"torch.compile, cpu preset ({tc.precision}, batch {tc.batch_size}, "
+        f"{counted(tc.threads, 'thread')}, {steps} timed steps): eager {er:.0f} samples/s, "
+        f"compiled {cr:.0f} samples/s, ratio {cr / er:.2f}; the first {warm} steps took "
+        f"{ew:.1f} s eager and {cw:.1f} s compiled (compilation); weights after "
+        f"{warm + steps} steps {'bit-identical' if same else f'differ (largest {gap:.2e})'}"
+    )
+
+
 def _policy(ckpt: Path | None):
     if ckpt is not None:
         return LearnedPolicy.load(ckpt, "sample")[0], str(ckpt)
@@ -228,12 +295,22 @@ def main() -> None:
     p.add_argument("--rollouts", type=int, default=8)
     p.add_argument("--demos", type=int, default=32, help="training demos of the timed runs")
     p.add_argument("--no-run", action="store_true", help="skip the two timed training runs")
+    p.add_argument(
+        "--compile",
+        type=int,
+        default=0,
+        metavar="STEPS",
+        help="only time torch.compile's training step against eager mode over STEPS steps",
+    )
     args = p.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
         data = args.data
         if data is None:
             data = Path(tmp) / "pvp.hdf5"
             collect(CollectionConfig(noise=True), args.demos + 4, data)
+        if args.compile:
+            bench_compile(data, args.compile)
+            return
         if not args.no_run:
             bench_run(data, args.demos)
         bench_training(data, "cpu", args.steps)
