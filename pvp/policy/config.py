@@ -35,6 +35,8 @@ ChunkingKind = Literal["ensemble", "receding"]
 CHUNKINGS: tuple[str, ...] = ("ensemble", "receding")
 Segment = Literal["expert", "all"]  # which steps of a correction train: the corrector's or all
 SEGMENTS: tuple[str, ...] = ("expert", "all")
+ComponentChoice = Literal["drawn", "nearest", "first", "mean"]  # a mixture's chunk per prediction
+COMPONENT_CHOICES: tuple[str, ...] = ("drawn", "nearest", "first", "mean")
 
 
 def _check_int(name: str, value: Any, lo: int, hi: int) -> None:
@@ -131,17 +133,31 @@ class ChunkExecution:
         decay: Ensembling's weight rate (ACT's m).
         execute: Actions of a chunk executed before predicting again (receding only; 0 or
             more than K: the whole chunk).
+        component: Which component a mixture's new prediction takes (the Gaussian and the
+            flow head have nothing to choose). ``"drawn"``: each prediction's own, by
+            ``--mode``; ``"nearest"``: the first prediction's by ``--mode``, then the
+            component whose chunk is nearest (squared distance in normalised units) the plan
+            already committed for the coming steps (the ensemble of the earlier chunks, or
+            the unexecuted rest of a receding chunk), so that chunks of different modes are
+            not averaged into an action neither mode takes; ``"first"``: the first
+            prediction's component index for the whole rollout; ``"mean"``: no component,
+            the mixture's mean (its components' means weighted by their weights).
     """
 
     kind: ChunkingKind = "ensemble"
     decay: float = 0.01
     execute: int = 0
+    component: ComponentChoice = "mean"  # chosen on seed 0's starts: docs/policy.md
 
     def __post_init__(self) -> None:
         if self.kind not in CHUNKINGS:
             raise ConfigError(f"unknown --chunking {self.kind!r}: valid are {', '.join(CHUNKINGS)}")
         _check_float("decay", self.decay, 0.0, 10.0)
         _check_int("--execute", self.execute, 0, 64)
+        if self.component not in COMPONENT_CHOICES:
+            raise ConfigError(
+                f"unknown --component {self.component!r}: valid are {', '.join(COMPONENT_CHOICES)}"
+            )
 
 
 @dataclass(frozen=True)

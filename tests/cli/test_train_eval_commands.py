@@ -8,6 +8,7 @@ from pathlib import Path
 
 import pytest
 import torch
+from safetensors import safe_open
 from safetensors.torch import load_file, save_file
 
 import pvp.evaluation.starts
@@ -140,9 +141,11 @@ def test_eval_refuses_weights_that_are_not_finite(data, tmp_path, capsys):
     assert _train(data, out) == 0
     weights = out / "policy.safetensors"
     tensors = load_file(str(weights))
+    with safe_open(str(weights), framework="pt") as f:
+        seal = f.metadata()  # what network the weights are: kept, as a diverged run keeps it
     name = next(n for n, t in sorted(tensors.items()) if t.is_floating_point())
     tensors[name] = torch.full_like(tensors[name], float("nan"))
-    save_file(tensors, str(weights))  # as a diverged run would have written it, hash and all
+    save_file(tensors, str(weights), metadata=seal)  # as a diverged run would write it
     meta = json.loads((out / "policy.json").read_text())
     meta["weights_sha256"] = hashlib.sha256(weights.read_bytes()).hexdigest()
     (out / "policy.json").write_text(json.dumps(meta))

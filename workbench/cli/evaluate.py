@@ -10,7 +10,7 @@ import time
 from pathlib import Path
 
 from pvp.evaluation.kinds import SCENE_CHOICES, START_KINDS, check_kind
-from pvp.policy.config import CHUNKINGS, MODE_CHOICES
+from pvp.policy.config import CHUNKINGS, COMPONENT_CHOICES, MODE_CHOICES, ChunkExecution
 from pvp.timing import HORIZON
 
 log = logging.getLogger(__name__)
@@ -75,6 +75,14 @@ def register(sub: argparse._SubParsersAction) -> None:
         "(default: the whole chunk)",
     )
     p.add_argument(
+        "--component",
+        choices=COMPONENT_CHOICES,
+        default=ChunkExecution().component,
+        help="a chunked mixture: each prediction's component drawn by --mode (drawn), the one "
+        "nearest the plan the earlier chunks committed (nearest), or the first prediction's "
+        "for the whole rollout (first); default %(default)s",
+    )
+    p.add_argument(
         "--horizon", type=int, default=HORIZON, help=f"most policy steps per rollout ({HORIZON})"
     )
     p.add_argument("--video", type=Path, default=None, help="write an MP4 per rollout here")
@@ -106,10 +114,8 @@ def _settings(args: argparse.Namespace):
 
     if not 1 <= args.horizon <= 10_000:
         raise ConfigError(f"--horizon must be in [1, 10000], got {args.horizon}")
-    from pvp.policy.config import ChunkExecution
-
     rollout = RolloutConfig(horizon=args.horizon)
-    chunking = ChunkExecution(args.chunking, execute=args.execute)
+    chunking = ChunkExecution(args.chunking, execute=args.execute, component=args.component)
     return EvalSettings(
         args.rollouts, args.start, args.seed, args.mode, rollout, chunking, args.scene
     )
