@@ -150,6 +150,7 @@ def plan_runs(
                         starts_sha256=starts_sha256,
                         rollout=rollout,
                         mode=settings.mode,
+                        chunking=ChunkExecution(component=settings.component),
                     )
                 )
     return tuple(runs)

@@ -18,7 +18,15 @@ from pathlib import Path
 from typing import Any, Literal
 
 from pvp.errors import ConfigError
-from pvp.policy.config import HEADS, MODE_CHOICES, PRESETS, Preset, TrainConfig, preset
+from pvp.policy.config import (
+    HEADS,
+    MODE_CHOICES,
+    PRESETS,
+    ChunkExecution,
+    Preset,
+    TrainConfig,
+    preset,
+)
 from pvp.seeding import MAX_SEED
 
 Study = Literal["compare", "noise", "sizes"]
@@ -107,6 +115,8 @@ class StudySettings:
         mode: How a mixture picks its mode at low noise.
         seed: Seeds the collection of every dataset and the list of starts.
         chunk: Actions per prediction of every policy (0: the preset's).
+        component: Which of a chunked mixture's components each prediction acts on
+            (:class:`pvp.policy.config.ChunkExecution`).
     """
 
     study: Study
@@ -121,6 +131,7 @@ class StudySettings:
     mode: str = "sample"
     seed: int = 0
     chunk: int = 0
+    component: str = ChunkExecution().component
 
     def __post_init__(self) -> None:
         check_sizes(self.sizes)
@@ -133,6 +144,7 @@ class StudySettings:
             raise ConfigError(f"unknown --mode {self.mode!r}: valid are {', '.join(MODE_CHOICES)}")
         if self.chunk:
             _check_count("--chunk", self.chunk, 64)
+        ChunkExecution(component=self.component)  # refuses an unknown --component
         seed = self.seed
         # The collections and starts take it as their seed: refused here, before a study starts.
         if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed <= MAX_SEED:

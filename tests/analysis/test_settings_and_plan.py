@@ -129,6 +129,17 @@ def test_chunk_overrides_the_presets_chunk_and_changes_every_runs_key():
         dataclasses.replace(own, chunk=65)
 
 
+def test_the_studys_component_rule_reaches_every_run_and_its_key():
+    own = compare_settings(preset="ci")
+    assert {r.chunking.component for r in _plan(own)} == {"mean"}
+    drawn = dataclasses.replace(own, component="drawn")
+    runs = _plan(drawn)
+    assert {r.chunking.component for r in runs} == {"drawn"}
+    assert {r.key for r in _plan(own)}.isdisjoint(r.key for r in runs)
+    with pytest.raises(ConfigError, match="drawn"):
+        dataclasses.replace(own, component="sometimes")
+
+
 def test_quick_trains_the_cpu_policy_on_fewer_runs_than_the_cpu_sweep():
     assert preset("quick", "gmm") == dataclasses.replace(preset("cpu", "gmm"), name="quick")
     quick, cpu = compare_settings(preset="quick"), compare_settings(preset="cpu")

@@ -78,6 +78,7 @@ def run_noise(args: argparse.Namespace) -> int:
         mode=args.mode,
         seed=args.seed,
         chunk=args.chunk,
+        component=args.component,
     )
     return run_study_command(args, settings)
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from pvp.policy.config import HEADS, MODE_CHOICES, PRESETS
+from pvp.policy.config import COMPONENT_CHOICES, HEADS, MODE_CHOICES, PRESETS, ChunkExecution
 from workbench.cli.workers import add_worker_arguments, executor_name
 
 
@@ -21,6 +21,13 @@ def add_sweep_arguments(p: argparse.ArgumentParser, default_out: str) -> None:
     p.add_argument("--horizon", type=int, default=100, help="most policy steps per rollout")
     p.add_argument(
         "--mode", choices=MODE_CHOICES, default="sample", help="mixture mode at low noise"
+    )
+    p.add_argument(
+        "--component",
+        choices=COMPONENT_CHOICES,
+        default=ChunkExecution().component,
+        help="which of a chunked mixture's components each prediction acts on (as eval's "
+        "--component; default %(default)s)",
     )
     p.add_argument(
         "--chunk",
@@ -72,6 +79,7 @@ def _settings(args: argparse.Namespace):
         mode=args.mode,
         seed=args.seed,
         chunk=args.chunk,
+        component=args.component,
     )
 
 
