@@ -1,8 +1,9 @@
 """robomimic's own ``SequenceDataset`` reads a dataset through its filter keys.
 
-robomimic (0.3.0, the newest on PyPI) lives in an environment of its own; where it is not
-installed this file is skipped. Run it there with
-``PYTHONPATH=. /path/to/robomimic-env/bin/python -m pytest tests/test_filter_keys_robomimic.py``.
+robomimic 0.3.0 (the newest on PyPI) runs beside the CPU torch when installed without its
+declared dependencies, which pull a CUDA torch and torchvision it does not need here:
+``pip install --no-deps robomimic==0.3.0 termcolor`` (as ``.ci/run`` does). Where it is not
+installed this file is skipped.
 """
 
 from __future__ import annotations
