@@ -147,7 +147,7 @@ class ChunkExecution:
     kind: ChunkingKind = "ensemble"
     decay: float = 0.01
     execute: int = 0
-    component: ComponentChoice = "mean"  # chosen on seed 0's starts: docs/policy.md
+    component: ComponentChoice = "drawn"  # chosen on seed 0's starts: docs/policy.md
 
     def __post_init__(self) -> None:
         if self.kind not in CHUNKINGS:

@@ -131,10 +131,10 @@ def test_chunk_overrides_the_presets_chunk_and_changes_every_runs_key():
 
 def test_the_studys_component_rule_reaches_every_run_and_its_key():
     own = compare_settings(preset="ci")
-    assert {r.chunking.component for r in _plan(own)} == {"mean"}
-    drawn = dataclasses.replace(own, component="drawn")
-    runs = _plan(drawn)
-    assert {r.chunking.component for r in runs} == {"drawn"}
+    assert {r.chunking.component for r in _plan(own)} == {"drawn"}
+    mean = dataclasses.replace(own, component="mean")
+    runs = _plan(mean)
+    assert {r.chunking.component for r in runs} == {"mean"}
     assert {r.key for r in _plan(own)}.isdisjoint(r.key for r in runs)
     with pytest.raises(ConfigError, match="drawn"):
         dataclasses.replace(own, component="sometimes")

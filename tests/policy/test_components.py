@@ -131,7 +131,9 @@ def test_the_mean_rule_acts_on_the_mixtures_weighted_mean():
     assert policy.components == []
 
 
-def test_by_default_a_mixture_acts_on_its_mean_whatever_the_rollouts_seed():
-    assert ChunkExecution().component == "mean"
+def test_by_default_each_prediction_draws_its_component_so_the_rollouts_seed_matters():
+    assert ChunkExecution().component == "drawn"
     policy = _two_mode_policy(None)
-    assert np.array_equal(_roll(policy, 1), _roll(policy, 2))
+    assert not np.array_equal(_roll(policy, 1), _roll(policy, 2))
+    mean = _two_mode_policy("mean")  # the mean rule does not depend on the seed
+    assert np.array_equal(_roll(mean, 1), _roll(mean, 2))
