@@ -8,17 +8,14 @@ from pathlib import Path
 import pytest
 
 from pvp.dataset import open_dataset
-from tests.policy.conftest import write_demos
+from tests.policy.conftest import train_ci_run
 from workbench.cli import main
 
 
 @pytest.fixture(scope="module")
 def ckpt(tmp_path_factory) -> Path:
     folder = tmp_path_factory.mktemp("correct")
-    data = write_demos(folder / "d.hdf5", [6, 5, 7, 6])
-    args = ["train", "--data", str(data), "--demos", "3", "--preset", "ci", "--steps", "10"]
-    assert main([*args, "--out", str(folder / "run")]) == 0
-    return folder / "run"
+    return train_ci_run(folder)
 
 
 def _one_line(capsys, *words: str) -> None:

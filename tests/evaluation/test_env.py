@@ -12,8 +12,7 @@ from pvp.evaluation.evaluate import evaluate
 from pvp.evaluation.rollout import RolloutConfig
 from pvp.evaluation.starts import make_starts
 from pvp.policy.runner import LearnedPolicy
-from tests.policy.conftest import write_demos
-from workbench.cli import main
+from tests.policy.conftest import train_ci_run
 
 SHORT = RolloutConfig(horizon=12)
 
@@ -35,10 +34,7 @@ def test_the_placing_environment_passes_gymnasiums_checker():
 @pytest.fixture(scope="module")
 def ci_policy(tmp_path_factory) -> LearnedPolicy:
     folder = tmp_path_factory.mktemp("env")
-    data = write_demos(folder / "d.hdf5", [6, 5, 7, 6])
-    args = ["train", "--data", str(data), "--demos", "3", "--preset", "ci", "--steps", "10"]
-    assert main([*args, "--out", str(folder / "run")]) == 0
-    policy, _ = LearnedPolicy.load(folder / "run")
+    policy, _ = LearnedPolicy.load(train_ci_run(folder))
     return policy
 
 

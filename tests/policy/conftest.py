@@ -50,3 +50,14 @@ def write_demos(
 @pytest.fixture
 def small_dataset(tmp_path: Path) -> Path:
     return write_demos(tmp_path / "small.hdf5", [6, 5, 7, 6, 5, 6])
+
+
+def train_ci_run(folder: Path) -> Path:
+    """A ci policy trained ten steps on synthetic demos (through the CLI): enough to roll out,
+    too small to place."""
+    from workbench.cli import main
+
+    data = write_demos(folder / "d.hdf5", [6, 5, 7, 6])
+    args = ["train", "--data", str(data), "--demos", "3", "--preset", "ci", "--steps", "10"]
+    assert main([*args, "--out", str(folder / "run")]) == 0
+    return folder / "run"

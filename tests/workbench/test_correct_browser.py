@@ -17,7 +17,7 @@ import workbench.correct_app
 import workbench.server
 from pvp.dataset import open_dataset
 from pvp.se3 import quat_to_matrix
-from tests.policy.conftest import write_demos
+from tests.policy.conftest import train_ci_run
 from tests.workbench.conftest import free_port
 from tests.workbench.test_browser import _button_tops, _drag_red_arrow
 from workbench.browser import HeadlessBrowser, chromium_available
@@ -41,10 +41,7 @@ def _wait(predicate, what: str, timeout_s: float = 60.0) -> None:
 @pytest.fixture(scope="module")
 def ckpt(tmp_path_factory) -> Path:
     folder = tmp_path_factory.mktemp("correct_browser")
-    data = write_demos(folder / "d.hdf5", [6, 5, 7, 6])
-    args = ["train", "--data", str(data), "--demos", "3", "--preset", "ci", "--steps", "10"]
-    assert main([*args, "--out", str(folder / "run")]) == 0
-    return folder / "run"
+    return train_ci_run(folder)
 
 
 class _Person:
