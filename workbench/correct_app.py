@@ -117,7 +117,7 @@ class CorrectApp:
         self.step = 0  # the policy steps executed in it so far
         self.message = ""
         self.session: TeachingSession | None = None  # while correcting
-        self.confirming = False  # an unplaced correction: the next Stop and save keeps it
+        self.confirming = False  # True while an unplaced correction waits for a second save
         self.clock = WallClock()
         self.ready = threading.Event()
         self.error: BaseException | None = None

@@ -279,12 +279,19 @@ def _seal_metadata(meta: CheckpointMeta) -> dict[str, str]:
     return {_SEAL_KEY: json.dumps(_seal(meta), sort_keys=True)}
 
 
+def _non_finite_names(tensors: dict[str, torch.Tensor]) -> list[str]:
+    """The tensors holding a NaN or an infinity, by name, sorted."""
+    return [
+        name
+        for name, value in sorted(tensors.items())
+        if value.is_floating_point() and not bool(torch.isfinite(value).all())
+    ]
+
+
 def _non_finite(tensors: dict[str, torch.Tensor]) -> str | None:
     """The first tensor holding a NaN or an infinity, by name (None if all are finite)."""
-    for name, value in tensors.items():
-        if value.is_floating_point() and not bool(torch.isfinite(value).all()):
-            return name
-    return None
+    bad = _non_finite_names(tensors)
+    return bad[0] if bad else None
 
 
 def save_checkpoint(
@@ -477,11 +484,7 @@ def _load_tensors(path: Path, what: str) -> dict[str, torch.Tensor]:
 def _check_finite(path: Path, tensors: dict[str, torch.Tensor]) -> None:
     """Refuse weights holding NaN or infinity: a rollout would sample from NaN (torch raises
     deep in the head), a resumed run would train on from them."""
-    bad = [
-        name
-        for name, tensor in sorted(tensors.items())
-        if tensor.is_floating_point() and not bool(torch.isfinite(tensor).all())
-    ]
+    bad = _non_finite_names(tensors)
     if bad:
         more = f" and {len(bad) - 1} more" if len(bad) > 1 else ""
         raise CheckpointError(
