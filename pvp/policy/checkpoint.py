@@ -54,6 +54,7 @@ from pvp.policy.config import (
     Segment,
     TrainConfig,
     network_from_json,
+    steps_for_demos,
     to_json_dict,
     train_from_json,
 )
@@ -121,6 +122,9 @@ class RunSpec:
         if self.segment not in SEGMENTS:
             valid = ", ".join(SEGMENTS)
             raise ConfigError(f"unknown --segment {self.segment!r}: valid are {valid}")
+        # The step count a preset sizes by the demos is fixed here, so every record of the
+        # run (its key, policy.json, resume checks) holds the steps it actually takes.
+        object.__setattr__(self, "train", steps_for_demos(self.train, self.demos))
 
     @property
     def demos(self) -> int:

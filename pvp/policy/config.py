@@ -185,6 +185,10 @@ class TrainConfig:
             ``warmup`` steps, then a cosine decay to ``lr * min_lr_ratio`` at ``steps``.
         warmup: Warm-up steps of the cosine schedule.
         min_lr_ratio: Where the cosine schedule ends, as a fraction of ``lr``.
+        steps_sized_for: The training demos ``steps`` is sized for (0: any number). A run on
+            more demos takes proportionally more steps, ``ceil(steps * demos /
+            steps_sized_for)`` (the schedule stretched to them), so that each demo is seen
+            about as often; :func:`steps_for_demos` resolves it.
     """
 
     steps: int = 3000
@@ -201,6 +205,7 @@ class TrainConfig:
     schedule: Schedule = "constant"
     warmup: int = 0
     min_lr_ratio: float = 0.0
+    steps_sized_for: int = 0
 
     def __post_init__(self) -> None:
         if self.precision not in PRECISIONS:
@@ -214,6 +219,7 @@ class TrainConfig:
         _check_int("warmup", self.warmup, 0, 10_000_000)
         _check_float("min_lr_ratio", self.min_lr_ratio, 0.0, 1.0)
         _check_int("steps", self.steps, 1, 10_000_000)
+        _check_int("steps_sized_for", self.steps_sized_for, 0, 10_000_000)
         _check_int("batch_size", self.batch_size, 1, 4096)
         _check_float("lr", self.lr, 1e-7, 1.0)
         _check_float("weight_decay", self.weight_decay, 0.0, 10.0)
@@ -243,6 +249,15 @@ class Preset:
     name: str
     network: NetworkConfig
     train: TrainConfig = field(default_factory=TrainConfig)
+
+
+def steps_for_demos(cfg: TrainConfig, demos: int) -> TrainConfig:
+    """``cfg`` with the step count of a run on ``demos`` training demos, the rule resolved
+    (``steps_sized_for`` 0), so resolving again changes nothing."""
+    if not cfg.steps_sized_for:
+        return cfg
+    steps = max(cfg.steps, math.ceil(cfg.steps * demos / cfg.steps_sized_for))
+    return dataclasses.replace(cfg, steps=steps, steps_sized_for=0)
 
 
 def learning_rate(cfg: TrainConfig, step: int) -> float:
@@ -289,8 +304,16 @@ def preset(name: str, head: str = "gmm") -> Preset:
 
 
 # Measured on noise-augmented PvP demos (benchmarks/train_speed.py): bfloat16 autocast and a
-# cosine schedule reach in 1500 steps what a constant 1e-3 in float32 reaches in 3000.
-CPU_TRAINING = TrainConfig(steps=1500, lr=2e-3, precision="bfloat16", schedule="cosine", warmup=50)
+# cosine schedule reach in 1500 steps what a constant 1e-3 in float32 reaches in 3000. 1500
+# steps leave 128 demos under-trained (docs/policy.md): past 64 demos the steps grow with them.
+CPU_TRAINING = TrainConfig(
+    steps=1500,
+    lr=2e-3,
+    precision="bfloat16",
+    schedule="cosine",
+    warmup=50,
+    steps_sized_for=64,
+)
 
 
 def to_json_dict(value: Any) -> dict[str, Any]:

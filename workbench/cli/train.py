@@ -57,7 +57,13 @@ def register(sub: argparse._SubParsersAction) -> None:
         "rollouts execute chunks by temporal ensembling",
     )
     p.add_argument("--seed", type=int, default=0, help="seed of weights, batches, augmentation")
-    p.add_argument("--steps", type=int, default=None, help="gradient steps (preset default)")
+    p.add_argument(
+        "--steps",
+        type=int,
+        default=None,
+        help="gradient steps, whatever the demos (preset default; cpu and quick: 1500, "
+        "growing in proportion past 64 demos)",
+    )
     p.add_argument(
         "--include-unplaced", action="store_true", help="also train on demos that did not place"
     )
@@ -76,7 +82,7 @@ def _spec(args: argparse.Namespace):
         network = dataclasses.replace(network, chunk=args.chunk)
     train = dataclasses.replace(chosen.train, seed=args.seed)
     if args.steps is not None:
-        train = dataclasses.replace(train, steps=args.steps)
+        train = dataclasses.replace(train, steps=args.steps, steps_sized_for=0)
     parts = tuple(parse_data_option(text, args.demos) for text in args.data)
     return RunSpec(parts, chosen.name, network, train, args.include_unplaced, args.segment)
 
