@@ -36,14 +36,14 @@ async def test_a_sweep_trains_evaluates_and_tabulates_every_run(workdir: Path) -
 
         table = app.query_one("#train-results", DataTable)
         rows = [table.get_row_at(i) for i in range(table.row_count)]
-        assert [r[:3] for r in rows] == [["demos", "1", "1"], ["demos", "2", "1"]]
+        assert [r[:2] for r in rows] == [["demos", "1"], ["demos", "2"]]
         results = json.loads((workdir / "train/results.json").read_text())
         assert results["study"] == "sizes"
         assert results["datasets"][0]["file"] == str(workdir / "demos.hdf5")
         for row, run in zip(rows, results["runs"], strict=True):
             assert run["config"]["demos"] == int(row[1]) and len(run["rollouts"]) == 1
             assert run["config"]["rollout"]["horizon"] == 2
-            assert row[4] == f"{run['summary']['successes']}/1"  # the table shows the records
+            assert row[3] == f"{run['summary']['successes']}/1"  # the table shows the records
         bar = app.query_one("#train-progress")
         assert bar.progress == bar.total  # the bar covered the whole sweep
 

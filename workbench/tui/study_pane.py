@@ -51,20 +51,21 @@ log = logging.getLogger(__name__)
 if TYPE_CHECKING:
     from analysis.stats import Cell
 
-RESULT_COLUMNS = ("data", "N", "seeds", "success %", "placed", "95 % CI")
+# Short labels, and the seeds' count left to placed's denominator: at 80x24 the table has 42
+# columns beside the form, with its scrollbar.
+RESULT_COLUMNS = ("data", "N", "%±sd", "placed", "95% CI")
 MAX_WORKERS = 256
 
 
 def result_rows(found: Sequence[Cell]) -> list[tuple[str, tuple[str, ...]]]:
     """The results table's rows, keyed ``arm/N``: the seeds' mean success and its standard
-    deviation, placed of rolled out, and the Wilson 95 % interval, in percent."""
+    deviation, placed of rolled out over every seed, and the Wilson 95 % interval, in percent."""
     return [
         (
             f"{c.arm}/{c.demos}",
             (
                 c.arm,
                 str(c.demos),
-                str(len(c.rates)),
                 f"{100 * c.mean:.0f}±{100 * c.std:.0f}",
                 f"{c.successes}/{c.rollouts}",
                 f"{100 * c.interval.low:.0f}-{100 * c.interval.high:.0f}",
@@ -307,7 +308,7 @@ class StudyPane(WorkPane):
             key=lambda c: (order.get(c.arm, len(order)), c.demos),
         )
         table = self.query_one(f"#{self.widget_id('results')}", DataTable)
-        fill_table(table, RESULT_COLUMNS, result_rows(found))
+        fill_table(table, RESULT_COLUMNS, result_rows(found), squeeze=0)
         self.drawn = {}
         for c in found:
             sizes, means = self.drawn.setdefault(c.arm, ([], []))
