@@ -6,6 +6,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import pytest
 from textual.widgets import Input, Select
 
 from analysis.settings import DEFAULT_SCALES, compare_settings, sizes_settings
@@ -113,3 +114,51 @@ async def test_settings_the_form_cannot_show_leave_the_app_running(workdir: Path
         status = app.query_one("#compare .status")
         await wait_until(pilot, lambda: "unfinished study" in str(status.render()), "the study")
         assert _value(app, "compare-preset") == "cpu"  # the choice it could not take
+
+
+@drive
+async def test_ctrl_r_reruns_a_command_line_study_with_what_the_form_has_no_field_for(
+    workdir: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.chdir(workdir)  # where the command ran: it stores --pvp as typed, relative
+    write_demos(workdir / "pvp.hdf5", DEMOS)
+    write_demos(workdir / "kin.hdf5", DEMOS, seed=1, source="kinesthetic")
+    # pvp-workbench compare --sizes 1,3 --seeds 1 --rollouts 2 --preset ci --pvp pvp.hdf5
+    #   --kinesthetic kin.hdf5 --mode likeliest --seed 3 --chunk 2 --component mean
+    stored = compare_settings(
+        sizes=(1, 3),
+        seeds=1,
+        rollouts=2,
+        preset="ci",
+        pvp="pvp.hdf5",
+        kinesthetic="kin.hdf5",
+        mode="likeliest",
+        seed=3,
+        chunk=2,
+        component="mean",
+    )
+    _store(workdir / "report", stored)
+    app = WorkbenchApp(workdir)
+    async with app.run_test() as pilot:
+        await pilot.pause()
+        await pilot.press("f6")
+        pane = app.query_one("#compare")
+        status = app.query_one("#compare .status")
+        await wait_until(pilot, lambda: "unfinished study" in str(status.render()), "the study")
+        flags = "--mode likeliest --seed 3 --chunk 2 --component mean"
+        assert f"ctrl+r keeps its {flags}" in str(status.render())
+        fill(app, {"compare-workers": "1"})
+        # What ctrl+r runs, past the engine's check that the folder holds this very study.
+        assert pane.read_request().settings == stored
+
+        # Another folder holds no study: a new one, of the defaults.
+        fill(app, {"compare-out": "another"})
+        fresh = pane.read_request().settings
+        defaults = compare_settings(pvp=str(workdir / "pvp.hdf5"))
+        assert (fresh.mode, fresh.seed, fresh.chunk, fresh.component) == (
+            defaults.mode,
+            defaults.seed,
+            defaults.chunk,
+            defaults.component,
+        )
+        assert fresh.datasets[0].given == str(workdir / "pvp.hdf5")

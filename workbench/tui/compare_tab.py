@@ -98,6 +98,8 @@ class ComparePane(StudyPane):
             parse_sizes("compare-sizes", value("sizes"), hi=MAX_SIZE) if value("sizes") else None
         )
         given = {name: self._given(name) for name in ("pvp", "kin")}
+        out = self.out_path()
+        spelled = {name: self._spelled(out, i, given[name]) for i, name in enumerate(given)}
         preset = choice("preset")
         settings = compare_settings(
             sizes=sizes,
@@ -105,15 +107,18 @@ class ComparePane(StudyPane):
             rollouts=optional("rollouts", "rollouts", MAX_ROLLOUTS),
             head=choice("policy"),
             preset=preset,
-            pvp=None if given["pvp"] is None else str(given["pvp"]),
-            kinesthetic=None if given["kin"] is None else str(given["kin"]),
+            pvp=spelled["pvp"],
+            kinesthetic=spelled["kin"],
             horizon=parse_int("compare-horizon", value("horizon"), "horizon", 1, 10_000),
+            **self.kept(out),
         )
         workers = parse_workers("compare-workers", value("workers"), preset)
         self._check_given(settings, given)
-        out = self.out_path()
         self.check_out(settings, out)
         return StudyRequest(settings, out, workers)
+
+    def _spelled(self, out: Path, index: int, path: Path | None) -> str | None:
+        return None if path is None else self.given(out, index, path)
 
     def _given(self, name: str) -> Path | None:
         text = self.query_one(f"#compare-{name}", Input).value.strip()

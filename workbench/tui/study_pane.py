@@ -35,6 +35,7 @@ from workbench.tui.forms import (
     shown_path,
 )
 from workbench.tui.jobs import Job, JobOutcome
+from workbench.tui.kept_settings import as_flags, given_as_stored, unfielded
 from workbench.tui.pane import WorkPane
 from workbench.tui.study_work import (
     RunRecorded,
@@ -141,6 +142,7 @@ class StudyPane(WorkPane):
         self.records: dict[str, dict[str, Any]] = {}
         self.drawn: dict[str, tuple[list[int], list[float]]] = {}  # the chart: arm -> (N, mean)
         self.out: Path | None = None
+        self.stored: dict[str, Any] | None = None  # the settings of the study in self.out
 
     def widget_id(self, name: str) -> str:
         """The id of one of this tab's widgets."""
@@ -188,7 +190,7 @@ class StudyPane(WorkPane):
     def _show_stored(self, out: Path, stored: StoredStudy) -> None:
         if self.job is not None or stored.study != self.study:
             return
-        self.out = out
+        self.out, self.stored = out, stored.settings
         try:
             self.fill_form(stored.settings)
         except (KeyError, TypeError, ValueError, IndexError, InvalidSelectValueError):
@@ -198,12 +200,14 @@ class StudyPane(WorkPane):
         bar = self.query_one(f"#{self.widget_id('progress')}", ProgressBar)
         bar.update(total=1, progress=1 if stored.finished else 0)
         where = shown_path(out, self.app.workdir)
+        flags = as_flags(self.kept(out))
+        keeps = f"; ctrl+r keeps its {flags}" if flags else ""
         if stored.finished:
-            self.set_status(f"report: {where}/report.md (finished earlier)")
+            self.set_status(f"report: {where}/report.md (finished earlier{keeps})")
         else:
             self.set_status(
                 f"{where} holds an unfinished study: {counted(len(stored.records), 'run')} kept; "
-                "ctrl+r with its settings continues it"
+                f"ctrl+r with its settings continues it{keeps}"
             )
 
     @on(Input.Submitted)
@@ -218,6 +222,24 @@ class StudyPane(WorkPane):
 
     def fill_form(self, settings: dict[str, Any]) -> None:
         """Show a stored study's settings in the form, so that ctrl+r continues that study."""
+
+    def kept(self, out: Path) -> dict[str, Any]:
+        """The settings without a field of the study in ``out`` (its --seed, --chunk, --mode,
+        --component) when the form shows that study, so that ctrl+r keeps them; else none."""
+        if self.stored is None or self.out != out:
+            return {}
+        return unfielded(self.stored)
+
+    def given(self, out: Path, index: int, path: Path) -> str:
+        """Dataset ``index``'s file as the study in ``out`` spells it, when the form shows that
+        study and names the same file; else ``path`` as the form gives it."""
+        stored = None
+        if self.stored is not None and self.out == out:
+            try:
+                stored = self.stored["datasets"][index]["given"]
+            except (KeyError, IndexError, TypeError):  # settings edited by hand
+                stored = None
+        return given_as_stored(path, stored if isinstance(stored, str) else None)
 
     def set_fields(self, values: dict[str, str]) -> None:
         """Put values into this tab's inputs and choices by field name (the id less the tab's)."""
@@ -254,7 +276,7 @@ class StudyPane(WorkPane):
             return
         self.clear_form_error()
         s = request.settings
-        self.out = request.out
+        self.out, self.stored = request.out, s.to_json()
         self.show_records(tuple(a.label for a in s.arms), {})
         self.query_one(f"#{self.widget_id('progress')}", ProgressBar).update(total=None, progress=0)
         policies = len(s.arms) * len(s.sizes) * s.seeds

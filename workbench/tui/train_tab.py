@@ -104,8 +104,9 @@ class TrainPane(StudyPane):
         check_placed("train-data", data, sizes[-1], shown_path(data, root))
         meta = open_dataset(data).meta
         preset = choice("preset")
+        out = self.out_path()
         settings = sizes_settings(
-            str(data),
+            self.given(out, 0, data),
             meta.source,
             meta.task,
             meta.noise_augmented,
@@ -115,8 +116,8 @@ class TrainPane(StudyPane):
             head=choice("policy"),
             preset=preset,
             horizon=parse_int("train-horizon", value("horizon"), "horizon", 1, 10_000),
+            **self.kept(out),
         )
         workers = parse_workers("train-workers", value("workers"), preset)
-        out = self.out_path()
         self.check_out(settings, out)
         return StudyRequest(settings, out, workers)
