@@ -71,11 +71,11 @@ async def test_a_cancelled_comparison_keeps_its_runs_and_a_rerun_finishes_the_re
         await pilot.press("ctrl+r")  # the same settings continue the study
         await wait_for_job(pilot, "compare")
         assert text_of(app, "#compare .status").startswith("report: report/report.md (4 policies")
-        assert [r[:3] for r in _rows(app)] == [
-            ["pvp", "1", "1"],
-            ["pvp", "2", "1"],
-            ["kinesthetic", "1", "1"],
-            ["kinesthetic", "2", "1"],
+        assert [r[:2] for r in _rows(app)] == [
+            ["pvp", "1"],
+            ["pvp", "2"],
+            ["kinesthetic", "1"],
+            ["kinesthetic", "2"],
         ]
         timing = json.loads((workdir / "report/timing.json").read_text())
         assert timing["cached_runs"] >= kept  # what the cancel kept was not trained again
@@ -85,7 +85,7 @@ async def test_a_cancelled_comparison_keeps_its_runs_and_a_rerun_finishes_the_re
             for r in results["runs"]
         }
         for row in _rows(app):
-            assert row[4] == f"{placed[(row[0], int(row[1]))]}/1"  # the table shows the records
+            assert row[3] == f"{placed[(row[0], int(row[1]))]}/1"  # the table shows the records
         assert set(pane.drawn) == {"pvp", "kinesthetic"}  # one line per arm in the chart
         bar = app.query_one("#compare-progress")
         assert bar.progress == bar.total
