@@ -10,9 +10,9 @@ from textual.app import ComposeResult
 from textual.binding import Binding
 from textual.containers import Vertical
 from textual.widgets import DataTable, Static
-from textual.worker import get_current_worker
 from textual_plotext import PlotextPlot
 
+from workbench.tui.background import off_thread
 from workbench.tui.datasets_work import DatasetRow, scan
 from workbench.tui.forms import fill_table, shown_path
 from workbench.tui.pane import WorkPane
@@ -42,15 +42,13 @@ class DatasetsPane(WorkPane):
         self.call_after_refresh(self.action_refresh)  # after the first frame: h5py loads
 
     def action_refresh(self) -> None:
-        """Scan the working folder again (on a worker thread)."""
+        """Scan the working folder again (on a thread of its own)."""
         self.set_status(f"scanning {self.app.workdir}")
         self._scan(self.app.workdir)
 
-    @work(thread=True, exclusive=True, group="datasets-scan", exit_on_error=False)
-    def _scan(self, root: Path) -> None:
-        rows = scan(root)
-        if not get_current_worker().is_cancelled:
-            self.app.call_from_thread(self._show, rows)
+    @work(exclusive=True, group="datasets-scan", exit_on_error=False)
+    async def _scan(self, root: Path) -> None:
+        self._show(await off_thread(scan, root))  # a newer scan cancels this one's wait
 
     def _show(self, rows: list[DatasetRow]) -> None:
         table = self.query_one("#datasets-table", DataTable)

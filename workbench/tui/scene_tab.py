@@ -14,6 +14,7 @@ from textual.widgets import Checkbox, DataTable, Input, Select, Static
 from pvp.errors import ConfigError, PvpError
 from pvp.sim.config import TASKS
 from workbench.scene_outputs import FILES
+from workbench.tui.background import off_thread
 from workbench.tui.confirm import ConfirmReplace
 from workbench.tui.forms import (
     FieldError,
@@ -115,7 +116,7 @@ class ScenePane(WorkPane):
         self.refresh_objects()
 
     def refresh_objects(self) -> None:
-        """List the objects of the chosen variant (built on a worker thread)."""
+        """List the objects of the chosen variant (built on a thread of its own)."""
         task = str(self.query_one("#scene-task", Select).value)
         try:
             slots = self._slots()
@@ -124,19 +125,19 @@ class ScenePane(WorkPane):
             return
         self._list(task, slots)
 
-    @work(thread=True, exclusive=True, group="scene-objects", exit_on_error=False)
-    def _list(self, task: str, slots: int | None) -> None:
+    @work(exclusive=True, group="scene-objects", exit_on_error=False)
+    async def _list(self, task: str, slots: int | None) -> None:
         try:
-            objects = list_objects(task, slots)
+            objects = await off_thread(list_objects, task, slots)
         except PvpError as exc:
-            self.app.call_from_thread(self.form_error, FieldError("scene-slots", str(exc)))
+            self.form_error(FieldError("scene-slots", str(exc)))
             return
         except Exception as exc:  # noqa: BLE001 - a fault is shown, not lost with the thread
             log.exception("listing the %s scene's objects failed", task)
             why = f"could not build the scene ({type(exc).__name__}: {exc}); see the log"
-            self.app.call_from_thread(self.form_error, FieldError("scene-task", why))
+            self.form_error(FieldError("scene-task", why))
             return
-        self.app.call_from_thread(self._show_objects, objects)
+        self._show_objects(objects)
 
     def _show_objects(self, objects: tuple[SceneObjectRow, ...]) -> None:
         self.objects = objects

@@ -20,12 +20,12 @@ from textual import on, work
 from textual.app import ComposeResult
 from textual.widgets import DataTable, Input, ProgressBar, Select
 from textual.widgets.select import InvalidSelectValueError
-from textual.worker import get_current_worker
 from textual_plotext import PlotextPlot
 
 from analysis.settings import StudySettings
 from pvp.errors import PvpError
 from pvp.words import counted
+from workbench.tui.background import off_thread
 from workbench.tui.forms import (
     FieldError,
     check_folder_out,
@@ -83,6 +83,12 @@ def _cells(records: list[dict[str, Any]]) -> list[Cell]:
     from analysis.stats import cells
 
     return cells(records)
+
+
+def _read_stored(out: Path) -> StoredStudy | None:
+    import analysis.stats  # noqa: F401  (SciPy: here, so that the table's import is free)
+
+    return stored_study(out)
 
 
 def parse_workers(field: str, text: str, preset_name: str) -> int:
@@ -179,13 +185,11 @@ class StudyPane(WorkPane):
             return
         self._load(out)
 
-    @work(thread=True, exclusive=True, group="study-results", exit_on_error=False)
-    def _load(self, out: Path) -> None:
-        import analysis.stats  # noqa: F401  (SciPy: here, so that the table's import is free)
-
-        stored = stored_study(out)
-        if stored is not None and not get_current_worker().is_cancelled:
-            self.app.call_from_thread(self._show_stored, out, stored)
+    @work(exclusive=True, group="study-results", exit_on_error=False)
+    async def _load(self, out: Path) -> None:
+        stored = await off_thread(_read_stored, out)  # another folder's load cancels this wait
+        if stored is not None:
+            self._show_stored(out, stored)
 
     def _show_stored(self, out: Path, stored: StoredStudy) -> None:
         if self.job is not None or stored.study != self.study:
