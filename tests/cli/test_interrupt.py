@@ -16,6 +16,7 @@ from pathlib import Path
 import pytest
 
 from pvp.dataset import DatasetWriter, open_dataset
+from pvp.policy.checkpoint import META_FILE, read_meta
 from pvp.words import counted
 from tests.policy.conftest import write_demos
 from tests.processes import default_sigint, spawn
@@ -127,8 +128,11 @@ def test_train_says_which_checkpoint_it_kept(small_run, tmp_path) -> None:
     data, _ = small_run
     run = tmp_path / "long"
     args = ["train", "--data", str(data), "--demos", "2", "--preset", "ci", "--steps", "100000"]
-    err = interrupt([*args, "--out", str(run)], _after(10), tmp_path)
-    assert ("checkpoint at step" in err) or ("before the first checkpoint" in err)
+    # Ctrl-C once the first checkpoint is on disk, however long the imports took.
+    err = interrupt([*args, "--out", str(run)], lambda: (run / META_FILE).is_file(), tmp_path)
+    step = read_meta(run).step
+    assert step > 0
+    assert f"the checkpoint at step {step} is kept in {run} (rerun to resume)" in err
 
 
 def test_eval_says_what_it_left(small_run, tmp_path) -> None:
