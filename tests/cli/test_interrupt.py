@@ -49,10 +49,13 @@ def interrupt(args: list[str], ready: Callable[[], bool], cwd: Path) -> str:
         stderr=subprocess.PIPE,
         text=True,
     )
-    deadline = time.monotonic() + 300
+    deadline = time.monotonic() + 600  # a guard for a busy machine, not a speed
     while not ready() and proc.poll() is None and time.monotonic() < deadline:
         time.sleep(0.2)
     assert proc.poll() is None, f"ended before it could be interrupted: {proc.stderr.read()}"
+    if not ready():
+        proc.kill()
+        raise AssertionError(f"not ready to interrupt in 600 s: {proc.communicate()[1]}")
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=120)
     err = err.strip()
