@@ -23,6 +23,7 @@ pytestmark = [
     pytest.mark.browser,
     pytest.mark.skipif(not chromium_available(), reason="Debian's chromium is not installed"),
 ]
+SETTLE_S = 60.0  # a guard for a busy machine: the waits below end on a condition, not a time
 
 
 def _next_command(q: queue.Queue, timeout_s: float = 5.0) -> object:
@@ -53,6 +54,35 @@ def test_clicks_reach_queue_and_screenshot_is_not_blank(server, toy_model, tmp_p
     pixels = pixels.astype(float)
     assert pixels.shape[0] > 100 and pixels.shape[1] > 100
     assert pixels.std() > 5.0, "screenshot is blank"
+
+
+def _next_frames(page, frames: int = 2) -> None:
+    """Return once the page has drawn ``frames`` more frames (what it shows is then on screen)."""
+    page.evaluate(
+        """(n) => new Promise((done) => {
+            const next = (left) => left ? requestAnimationFrame(() => next(left - 1)) : done();
+            next(n);
+        })""",
+        frames,
+    )
+
+
+def _look_from(page, client, eye: np.ndarray, look_at: np.ndarray) -> None:
+    """Move the page's camera, and return once the page reports it there and has drawn it:
+    a pointer aimed from that camera then lands where it aims, however slow the page is."""
+    there = threading.Event()
+
+    def at_eye(camera) -> bool:
+        return np.allclose(camera.position, eye, atol=1e-3) and np.allclose(
+            camera.look_at, look_at, atol=1e-3
+        )
+
+    # Already there: an earlier call saw the page take it (viser sends no camera it holds).
+    if not at_eye(client.camera):
+        client.camera.on_update(lambda camera: at_eye(camera) and there.set())
+        client.camera.position, client.camera.look_at = eye, look_at
+        assert there.wait(SETTLE_S), "the page never reported the camera it was given"
+    _next_frames(page)
 
 
 def _pixel(point, camera_position, look_at, fov: float, box: dict) -> tuple[float, float]:
@@ -90,8 +120,7 @@ def test_dragging_the_handle_with_the_mouse_moves_the_arm(server, tmp_path) -> N
             handle = np.array(view.handle.position)
             axis = quat_to_matrix(np.array(view.handle.wxyz))[:, 0]  # the red arrow
             eye = handle + np.array([0.9, -0.9, 0.6])
-            client.camera.position, client.camera.look_at = eye, handle
-            time.sleep(2.0)  # the camera reaches the page
+            _look_from(browser.page, client, eye, handle)
             box = browser.page.locator("canvas").first.bounding_box()
             centre = _pixel(handle, eye, handle, client.camera.fov, box)
             grab = _pixel(handle + 0.2 * axis, eye, handle, client.camera.fov, box)
@@ -143,8 +172,10 @@ def test_a_second_browser_watches_until_it_takes_control(server, toy_model) -> N
             _next_command(view.commands, timeout_s=1.0)
 
 
-def _button_tops(page, names: tuple[str, ...]) -> dict[str, float]:
-    """Where each named button's top edge is on the page, once the panel has stopped moving."""
+def _button_tops(page, names: tuple[str, ...], still_frames: int = 10) -> dict[str, float]:
+    """Where each named button's top edge is on the page, once the panel has stopped moving:
+    the same over ``still_frames`` frames the page drew (not over a time, which a busy page
+    may spend drawing nothing)."""
 
     def tops() -> dict[str, float]:
         out = {}
@@ -154,22 +185,26 @@ def _button_tops(page, names: tuple[str, ...]) -> dict[str, float]:
             out[name] = box["y"]
         return out
 
-    last, deadline = tops(), time.monotonic() + 10
-    while True:
-        time.sleep(0.5)
+    last, still, deadline = tops(), 0, time.monotonic() + SETTLE_S
+    while still < still_frames:
+        assert time.monotonic() < deadline, f"the panel kept moving: {last}"
+        _next_frames(page, 1)
         now = tops()
-        if now == last or time.monotonic() > deadline:
-            return now
+        still = still + 1 if now == last else 0
         last = now
+    return last
 
 
 def test_the_buttons_stay_put_while_the_status_and_roles_change(server, toy_model) -> None:
     view = TeachView(server, toy_model, ["green_plate"], ["slot_0"])
     names = ("Record", "Stop and save", "Discard", "Close gripper", "Reset scene")
     url = f"http://127.0.0.1:{server.get_port()}"
+    wait_ms = SETTLE_S * 1000
     with HeadlessBrowser() as browser:
-        browser.open(url, timeout_s=30)
+        browser.open(url, timeout_s=SETTLE_S)
         page = browser.page
+        # The last of what a new page is sent: its role line, then the panel is whole.
+        page.get_by_text("you steer the arm").wait_for(timeout=wait_ms)
         before = _button_tops(page, names)
         # What Stop and save on an unplaced demo shows, while the banner says recording.
         view.set_recording(True, 1234)
@@ -178,14 +213,14 @@ def test_the_buttons_stay_put_while_the_status_and_roles_change(server, toy_mode
             "between the fingers, 12 cm above slot_3): press Stop and save again to keep it as "
             "an unplaced demo, or Discard"
         )
-        page.get_by_text("press Stop and save again").wait_for(timeout=5000)
-        page.get_by_text("1234 steps; Stop and save").wait_for(timeout=5000)
+        page.get_by_text("press Stop and save again").wait_for(timeout=wait_ms)
+        page.get_by_text("1234 steps; Stop and save").wait_for(timeout=wait_ms)
         assert _button_tops(page, names) == before
         # Another browser takes control: this page now shows its Take control button.
         second = browser.new_page()
-        second.goto(url)
-        second.get_by_role("button", name="Take control", exact=True).click(timeout=30000)
-        page.get_by_role("button", name="Take control", exact=True).wait_for(timeout=5000)
+        second.goto(url, timeout=wait_ms)
+        second.get_by_role("button", name="Take control", exact=True).click(timeout=wait_ms)
+        page.get_by_role("button", name="Take control", exact=True).wait_for(timeout=wait_ms)
         assert _button_tops(page, names) == before
 
 
@@ -196,8 +231,7 @@ def _drag_red_arrow(
     the button down ``hold_s`` at the end as a hand does."""
     axis = quat_to_matrix(wxyz)[:, 0]
     eye = handle + np.array([0.9, -0.9, 0.6])
-    client.camera.position, client.camera.look_at = eye, handle
-    time.sleep(2.0)  # the camera reaches the page
+    _look_from(page, client, eye, handle)
     box = page.locator("canvas").first.bounding_box()
     centre = _pixel(handle, eye, handle, client.camera.fov, box)
     grab = _pixel(handle + 0.2 * axis, eye, handle, client.camera.fov, box)

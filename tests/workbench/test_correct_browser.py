@@ -19,7 +19,7 @@ from pvp.dataset import open_dataset
 from pvp.se3 import quat_to_matrix
 from tests.policy.conftest import train_ci_run
 from tests.workbench.conftest import free_port
-from tests.workbench.test_browser import _button_tops, _drag_red_arrow
+from tests.workbench.test_browser import SETTLE_S, _button_tops, _drag_red_arrow
 from workbench.browser import HeadlessBrowser, chromium_available
 from workbench.cli import main
 from workbench.commands import TakeOverCmd
@@ -31,7 +31,10 @@ pytestmark = [
 ]
 
 
-def _wait(predicate, what: str, timeout_s: float = 60.0) -> None:
+WAIT_MS = SETTLE_S * 1000  # the page's waits: conditions, with a guard for a busy machine
+
+
+def _wait(predicate, what: str, timeout_s: float = SETTLE_S) -> None:
     deadline = time.monotonic() + timeout_s
     while not predicate():
         assert time.monotonic() < deadline, f"timed out waiting for {what}"
@@ -66,22 +69,23 @@ class _Person:
     def _correct(self, app) -> None:
         with HeadlessBrowser() as browser:
             page = browser.page
-            browser.open(f"http://127.0.0.1:{self.port}", ready_button="Take over", timeout_s=60)
+            url = f"http://127.0.0.1:{self.port}"
+            browser.open(url, ready_button="Take over", timeout_s=SETTLE_S)
             take_over = page.get_by_role("button", name="Take over", exact=True)
             _wait(lambda: take_over.is_enabled() and app.step >= 2, "a rollout under way")
-            take_over.click(timeout=30000)
+            take_over.click(timeout=WAIT_MS)
             _wait(lambda: app.session is not None, "the takeover")
-            page.get_by_text("Correcting").wait_for(timeout=10000)
+            page.get_by_text("Correcting").wait_for(timeout=WAIT_MS)
             hand = app.scene.tcp_pose()[:3, 3]
             self._drag(page, app, hand)
             self.moved = app.scene.tcp_pose()[:3, 3] - hand
             browser.screenshot(self.shot)
-            browser.click_button("Stop and save", timeout_s=30)
+            browser.click_button("Stop and save", timeout_s=SETTLE_S)
             _wait(lambda: app.outcomes or app.confirming, "the judgement")
             if not app.outcomes:  # held in the air: the second press keeps it as unplaced
-                page.get_by_text("press it again").wait_for(timeout=10000)
-                browser.click_button("Stop and save", timeout_s=30)
-            page.get_by_text("saved demo_").wait_for(timeout=20000)
+                page.get_by_text("press it again").wait_for(timeout=WAIT_MS)
+                browser.click_button("Stop and save", timeout_s=SETTLE_S)
+            page.get_by_text("saved demo_").wait_for(timeout=WAIT_MS)
 
     @staticmethod
     def _drag(page, app, hand: np.ndarray, tries: int = 3) -> None:
@@ -92,7 +96,7 @@ class _Person:
             handle, wxyz = np.array(app.view.handle.position), np.array(app.view.handle.wxyz)
             axis = quat_to_matrix(wxyz)[:, 0]
             _drag_red_arrow(page, client, handle, wxyz, pixels=50, hold_s=0.5)
-            deadline = time.monotonic() + 15
+            deadline = time.monotonic() + SETTLE_S  # the arm follows at the app's pace
             while time.monotonic() < deadline:
                 if np.dot(app.scene.tcp_pose()[:3, 3] - hand, axis) > 0.02:
                     return
