@@ -20,12 +20,12 @@ from textual import on, work
 from textual.app import ComposeResult
 from textual.widgets import DataTable, Input, ProgressBar, Select
 from textual.widgets.select import InvalidSelectValueError
-from textual.worker import get_current_worker
 from textual_plotext import PlotextPlot
 
 from analysis.settings import StudySettings
 from pvp.errors import PvpError
 from pvp.words import counted
+from workbench.tui.background import off_thread
 from workbench.tui.forms import (
     FieldError,
     check_folder_out,
@@ -35,6 +35,7 @@ from workbench.tui.forms import (
     shown_path,
 )
 from workbench.tui.jobs import Job, JobOutcome
+from workbench.tui.kept_settings import as_flags, given_as_stored, unfielded
 from workbench.tui.pane import WorkPane
 from workbench.tui.study_work import (
     RunRecorded,
@@ -51,20 +52,21 @@ log = logging.getLogger(__name__)
 if TYPE_CHECKING:
     from analysis.stats import Cell
 
-RESULT_COLUMNS = ("data", "N", "seeds", "success %", "placed", "95 % CI")
+# Short labels, and the seeds' count left to placed's denominator: at 80x24 the table has 42
+# columns beside the form, with its scrollbar.
+RESULT_COLUMNS = ("data", "N", "%±sd", "placed", "95% CI")
 MAX_WORKERS = 256
 
 
 def result_rows(found: Sequence[Cell]) -> list[tuple[str, tuple[str, ...]]]:
     """The results table's rows, keyed ``arm/N``: the seeds' mean success and its standard
-    deviation, placed of rolled out, and the Wilson 95 % interval, in percent."""
+    deviation, placed of rolled out over every seed, and the Wilson 95 % interval, in percent."""
     return [
         (
             f"{c.arm}/{c.demos}",
             (
                 c.arm,
                 str(c.demos),
-                str(len(c.rates)),
                 f"{100 * c.mean:.0f}±{100 * c.std:.0f}",
                 f"{c.successes}/{c.rollouts}",
                 f"{100 * c.interval.low:.0f}-{100 * c.interval.high:.0f}",
@@ -81,6 +83,12 @@ def _cells(records: list[dict[str, Any]]) -> list[Cell]:
     from analysis.stats import cells
 
     return cells(records)
+
+
+def _read_stored(out: Path) -> StoredStudy | None:
+    import analysis.stats  # noqa: F401  (SciPy: here, so that the table's import is free)
+
+    return stored_study(out)
 
 
 def parse_workers(field: str, text: str, preset_name: str) -> int:
@@ -140,6 +148,7 @@ class StudyPane(WorkPane):
         self.records: dict[str, dict[str, Any]] = {}
         self.drawn: dict[str, tuple[list[int], list[float]]] = {}  # the chart: arm -> (N, mean)
         self.out: Path | None = None
+        self.stored: dict[str, Any] | None = None  # the settings of the study in self.out
 
     def widget_id(self, name: str) -> str:
         """The id of one of this tab's widgets."""
@@ -176,18 +185,16 @@ class StudyPane(WorkPane):
             return
         self._load(out)
 
-    @work(thread=True, exclusive=True, group="study-results", exit_on_error=False)
-    def _load(self, out: Path) -> None:
-        import analysis.stats  # noqa: F401  (SciPy: here, so that the table's import is free)
-
-        stored = stored_study(out)
-        if stored is not None and not get_current_worker().is_cancelled:
-            self.app.call_from_thread(self._show_stored, out, stored)
+    @work(exclusive=True, group="study-results", exit_on_error=False)
+    async def _load(self, out: Path) -> None:
+        stored = await off_thread(_read_stored, out)  # another folder's load cancels this wait
+        if stored is not None:
+            self._show_stored(out, stored)
 
     def _show_stored(self, out: Path, stored: StoredStudy) -> None:
         if self.job is not None or stored.study != self.study:
             return
-        self.out = out
+        self.out, self.stored = out, stored.settings
         try:
             self.fill_form(stored.settings)
         except (KeyError, TypeError, ValueError, IndexError, InvalidSelectValueError):
@@ -197,12 +204,14 @@ class StudyPane(WorkPane):
         bar = self.query_one(f"#{self.widget_id('progress')}", ProgressBar)
         bar.update(total=1, progress=1 if stored.finished else 0)
         where = shown_path(out, self.app.workdir)
+        flags = as_flags(self.kept(out))
+        keeps = f"; ctrl+r keeps its {flags}" if flags else ""
         if stored.finished:
-            self.set_status(f"report: {where}/report.md (finished earlier)")
+            self.set_status(f"report: {where}/report.md (finished earlier{keeps})")
         else:
             self.set_status(
                 f"{where} holds an unfinished study: {counted(len(stored.records), 'run')} kept; "
-                "ctrl+r with its settings continues it"
+                f"ctrl+r with its settings continues it{keeps}"
             )
 
     @on(Input.Submitted)
@@ -217,6 +226,24 @@ class StudyPane(WorkPane):
 
     def fill_form(self, settings: dict[str, Any]) -> None:
         """Show a stored study's settings in the form, so that ctrl+r continues that study."""
+
+    def kept(self, out: Path) -> dict[str, Any]:
+        """The settings without a field of the study in ``out`` (its --seed, --chunk, --mode,
+        --component) when the form shows that study, so that ctrl+r keeps them; else none."""
+        if self.stored is None or self.out != out:
+            return {}
+        return unfielded(self.stored)
+
+    def given(self, out: Path, index: int, path: Path) -> str:
+        """Dataset ``index``'s file as the study in ``out`` spells it, when the form shows that
+        study and names the same file; else ``path`` as the form gives it."""
+        stored = None
+        if self.stored is not None and self.out == out:
+            try:
+                stored = self.stored["datasets"][index]["given"]
+            except (KeyError, IndexError, TypeError):  # settings edited by hand
+                stored = None
+        return given_as_stored(path, stored if isinstance(stored, str) else None)
 
     def set_fields(self, values: dict[str, str]) -> None:
         """Put values into this tab's inputs and choices by field name (the id less the tab's)."""
@@ -253,7 +280,7 @@ class StudyPane(WorkPane):
             return
         self.clear_form_error()
         s = request.settings
-        self.out = request.out
+        self.out, self.stored = request.out, s.to_json()
         self.show_records(tuple(a.label for a in s.arms), {})
         self.query_one(f"#{self.widget_id('progress')}", ProgressBar).update(total=None, progress=0)
         policies = len(s.arms) * len(s.sizes) * s.seeds
@@ -307,7 +334,7 @@ class StudyPane(WorkPane):
             key=lambda c: (order.get(c.arm, len(order)), c.demos),
         )
         table = self.query_one(f"#{self.widget_id('results')}", DataTable)
-        fill_table(table, RESULT_COLUMNS, result_rows(found))
+        fill_table(table, RESULT_COLUMNS, result_rows(found), squeeze=0)
         self.drawn = {}
         for c in found:
             sizes, means = self.drawn.setdefault(c.arm, ([], []))
