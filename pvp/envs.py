@@ -14,7 +14,9 @@ from __future__ import annotations
 
 import gymnasium as gym
 
-ENV_IDS = {"pvp/PlaceDish-v0": "dishrack", "pvp/SetTable-v0": "table"}
+from pvp.tasks import TASK_TABLE
+
+ENV_IDS = {task.env_id: task.name for task in TASK_TABLE.values()}
 
 for _id, _task in ENV_IDS.items():
     if _id not in gym.registry:

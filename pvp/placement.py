@@ -17,13 +17,13 @@ from pvp.se3 import pregrasp_of
 from pvp.sim.panda import FINGER_OPEN_TARGET
 from pvp.sim.robot import SimRobot
 from pvp.sim.scene import Scene
+from pvp.tasks import task_named
 
 PLATE_MAX_TILT_DEG = 30.0  # from vertical; the rack holds plates at about 10 degrees
 PLATE_MAX_RIM_LIFT = 0.01  # the rim's lowest point may be at most this far above the rails
 UPRIGHT_MAX_TILT_DEG = 20.0  # bowl and cup
 ON_TOP_MAX_GAP = 0.025  # vertical gap between a vessel's bottom and its support
 MAX_REST_SPEED = 0.02  # m/s: slower counts as resting
-TABLE_TARGETS = {"bowl": "dinner_plate", "cup": "coaster"}
 MIN_LIFT = 0.05  # m an object must rise with the hand to count as carried off
 TOUCH_GAP = 0.001  # m: geoms this close touch (resting contacts sit at about zero)
 
@@ -168,11 +168,12 @@ def _on_top(scene: Scene, name: str, support: str) -> PlacementResult:
 def placement_status(scene: Scene, name: str) -> PlacementResult:
     """Instantaneous geometric test: is the object inside a valid target right now?"""
     obj = scene.object(name)
-    if scene.config.task == "dishrack":
+    task = task_named(scene.config.task)
+    if task.has_rack:
         if obj.category != "plate":
             return PlacementResult(False, None, f"{name} has no target in the rack", "misplaced")
         return _plate_in_slot(scene, name)
-    support = TABLE_TARGETS.get(name)
+    support = task.targets.get(name)
     if support is None:
         return PlacementResult(False, None, f"{name} has no target on the table", "misplaced")
     return _on_top(scene, name, support)

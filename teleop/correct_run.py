@@ -24,6 +24,7 @@ from pvp.seeding import SeedTree
 from pvp.sim.config import SceneConfig
 from pvp.sim.robot import SimRobot
 from pvp.sim.scene import build_scene
+from pvp.tasks import DEFAULT_TASK, task_named
 from pvp.timing import POLICY_RATE_HZ
 from pvp.world import SimWorld
 from teleop.correction import (
@@ -52,7 +53,7 @@ class CorrectionSettings:
             the browser view; the rules play no part then). The file's teacher.
     """
 
-    task: str = "dishrack"
+    task: str = DEFAULT_TASK
     rollouts: int = 16
     seed: int = 0
     rules: TakeoverRules = TakeoverRules()
@@ -63,7 +64,7 @@ class CorrectionSettings:
     def __post_init__(self) -> None:
         if self.corrector not in CORRECTORS:
             raise ConfigError(f"corrector must be one of {CORRECTORS}, got {self.corrector!r}")
-        if self.task != "dishrack":
+        if not task_named(self.task).correctable:
             raise ConfigError(
                 f"corrections place plates in the dish rack; the {self.task} task has no "
                 "simulated corrector yet"

@@ -32,6 +32,7 @@ PVP_RANK = {
     "pvp.executor": 1,
     "pvp.locks": 1,
     "pvp.atomic": 1,
+    "pvp.tasks": 1,
     "pvp.filter_keys": 2,
     "pvp.reversal": 2,
     "pvp.noise": 2,

@@ -8,6 +8,7 @@ import math
 
 from pvp.errors import ConfigError
 from pvp.sim.config import DishRackConfig, SceneConfig, numbered_plates
+from pvp.tasks import task_named
 
 
 def add_scene_arguments(p: argparse.ArgumentParser) -> None:
@@ -62,7 +63,7 @@ def scene_config(args: argparse.Namespace, task: str) -> SceneConfig:
     """
     options = {"--slots": args.slots, "--pitch": args.pitch, "--plate": args.plate}
     given = [name for name, value in options.items() if value is not None]
-    if task != "dishrack":
+    if not task_named(task).has_rack:
         if given:
             raise ConfigError(
                 f"{', '.join(given)} set the dish rack; --task {task} has no rack: leave "

@@ -11,7 +11,8 @@ from pvp.errors import ConfigError
 from pvp.noise import NoiseConfig
 from pvp.reversal import ReversalConfig
 from pvp.seeding import check_seed
-from pvp.sim.config import TASKS, SceneConfig
+from pvp.sim.config import SceneConfig
+from pvp.tasks import DEFAULT_TASK, task_named
 
 if TYPE_CHECKING:  # the planner and TR modules load numba, MuJoCo and OpenCV: on first use
     from pvp.grasping.planner import PlannerConfig
@@ -24,19 +25,12 @@ SCHEDULES: tuple[str, ...] = ("best", "round-robin")
 DEFAULT_SCHEDULE: Schedule = "round-robin"
 MAX_EPISODES = 100_000  # the most episodes a run collects
 MAX_SHUFFLE_EVERY = MAX_EPISODES
-DEFAULT_QUERIES = {"dishrack": "plates", "table": "objects"}
 
 
-def _dishrack_planner(scene: SceneConfig) -> PlannerConfig:
-    from pvp.grasping.planner import dishrack_planner
+def _default_planner(scene: SceneConfig) -> PlannerConfig:
+    from pvp.grasping.planner import planner_for
 
-    return dishrack_planner(scene.rack)
-
-
-def _table_planner(_scene: SceneConfig) -> PlannerConfig:
-    from pvp.grasping.planner import table_planner
-
-    return table_planner()
+    return planner_for(scene)
 
 
 def _default_tactile() -> TactileConfig:
@@ -45,12 +39,6 @@ def _default_tactile() -> TactileConfig:
     return TactileConfig()
 
 
-# Each task's planner, from the scene: the rack's approach limit follows its slots' lean.
-DEFAULT_PLANNERS = {"dishrack": _dishrack_planner, "table": _table_planner}
-# Above the rack's centre (anchored on the rails) high enough that the largest plate, held by
-# its rim, clears the rims of the plates standing in the rack by 3 sigma of clearance noise;
-# above the table setting at the height of its per-object clearance poses.
-DEFAULT_CLEARANCE_OFFSETS = {"dishrack": (-0.08, 0.0, 0.54), "table": (-0.08, 0.0, 0.45)}
 CLEARANCE_SIGMA = 0.025  # m per axis: the paper's N(0, 2.5 cm) around the clearance pose
 
 
@@ -88,10 +76,11 @@ class CollectionConfig:
     """Everything that decides what a collection run does.
 
     Attributes:
-        task: ``"dishrack"`` or ``"table"``.
+        task: A task's name (``pvp.tasks``): ``"dishrack"`` or ``"table"``.
         ablation: ``"naive"`` (stiff grasp, no regrasp), ``"ccg"`` (compliant closing) or
             ``"ccg+tr"`` (compliant closing and tactile regrasping, the paper's PvP).
-        query: Text naming the objects to collect with ("plates", "green plate", "bowl").
+        query: Text naming the objects to collect with ("plates", "green plate", "bowl");
+            empty: the task's default query.
         noise: Perturb the first 75 % of the place poses (``pvp.noise``).
         seed: Seed of everything random: camera errors, grasp choice, clearance, noise.
         schedule: Which object each cycle collects (:mod:`pvp.collection.schedule`):
@@ -104,7 +93,7 @@ class CollectionConfig:
         clearance_offset: The fixed clearance position, "a set fixed pose above the scene",
             relative to the scene's anchor (m, world frame; see
             :func:`~pvp.collection.start.clearance_anchor`): the same for every object. None:
-            the task's default (``DEFAULT_CLEARANCE_OFFSETS``), above the rack's centre or the
+            the task's default (its record's ``clearance_offset``), above the rack's centre or the
             middle of the table setting, 8 cm toward the robot.
         clearance_sigma: Std of the random translation per axis added to it (m); 2.5 cm.
         approach_speed: TCP speed in free space: back to the scan pose and on to the pregrasp
@@ -125,8 +114,8 @@ class CollectionConfig:
         scan_tolerance: A TCP this close to the scan pose is already there (m).
         settle: Rest times of the cycle's motions.
         planner: Grasp planner settings. None: the task's default for the scene
-            (``DEFAULT_PLANNERS``: a rack's approach limit follows how far its plates lean,
-            see :func:`~pvp.grasping.planner.dishrack_planner`; the
+            (:func:`~pvp.grasping.planner.planner_for`: a rack's approach limit follows how
+            far its plates lean, see :func:`~pvp.grasping.planner.dishrack_planner`; the
             table's bowl and cup are grasped on a flared or upright rim, see
             :func:`~pvp.grasping.planner.table_planner`).
         tactile: TR thresholds.
@@ -135,7 +124,7 @@ class CollectionConfig:
         scene: The simulated world, sensing errors included.
     """
 
-    task: Literal["dishrack", "table"] = "dishrack"
+    task: str = DEFAULT_TASK
     ablation: Ablation = "ccg+tr"
     query: str = ""
     noise: bool = False
@@ -161,16 +150,15 @@ class CollectionConfig:
     scene: SceneConfig | None = None
 
     def __post_init__(self) -> None:
-        if self.task not in TASKS:
-            raise ConfigError(f"unknown task {self.task!r}: valid tasks are {', '.join(TASKS)}")
+        task = task_named(self.task)
         if self.ablation not in ABLATIONS:
             raise ConfigError(
                 f"unknown ablation {self.ablation!r}: valid ablations are {', '.join(ABLATIONS)}"
             )
         if not self.query:
-            object.__setattr__(self, "query", DEFAULT_QUERIES[self.task])
+            object.__setattr__(self, "query", task.default_query)
         if self.clearance_offset is None:
-            object.__setattr__(self, "clearance_offset", DEFAULT_CLEARANCE_OFFSETS[self.task])
+            object.__setattr__(self, "clearance_offset", task.clearance_offset)
         if len(self.clearance_offset) != 3:
             raise ConfigError("clearance_offset must be three numbers (x, y, z) in metres")
         object.__setattr__(self, "clearance_offset", tuple(map(float, self.clearance_offset)))
@@ -179,7 +167,7 @@ class CollectionConfig:
         elif self.scene.task != self.task:
             raise ConfigError(f"scene config is for task {self.scene.task!r}, not {self.task!r}")
         if self.planner is None:
-            object.__setattr__(self, "planner", DEFAULT_PLANNERS[self.task](self.scene))
+            object.__setattr__(self, "planner", _default_planner(self.scene))
         check_seed(self.seed)
         self._check_coverage()
         if not 0.0 <= self.clearance_sigma <= 0.1:
@@ -210,7 +198,7 @@ class CollectionConfig:
             )
         if every > MAX_SHUFFLE_EVERY:
             raise ConfigError(f"--shuffle-every must be at most {MAX_SHUFFLE_EVERY}, got {every}")
-        if every and self.task != "dishrack":
+        if every and not task_named(self.task).has_rack:
             raise ConfigError(
                 f"--shuffle-every re-stands the rack's plates; --task {self.task} has no rack"
             )

@@ -19,12 +19,13 @@ import numpy as np
 from pvp.grasping.antipodal import GraspPlan, NoGraspError
 from pvp.grasping.planner import plan_grasp
 from pvp.grasping.query import select_objects
-from pvp.placement import MIN_LIFT, TABLE_TARGETS, placement_status, touches_fingers
+from pvp.placement import MIN_LIFT, placement_status, touches_fingers
 from pvp.se3 import pregrasp_of
 from pvp.sim.controller import ROTATION_COMPLIANT, STIFF
 from pvp.sim.panda import FINGER_OPEN_TARGET
 from pvp.sim.robot import PoseLogger, SimRobot
 from pvp.sim.scene import Scene
+from pvp.tasks import task_named
 
 from .config import CollectionConfig
 from .grasp import GraspOutcome, execute_grasp, let_go
@@ -36,7 +37,8 @@ def clearance_anchor(scene: Scene) -> np.ndarray:
     if scene.rack is not None:
         cx, cy = scene.config.rack.center
         return np.array([cx, cy, scene.rack.rail_height])
-    targets = [scene.object_pose(t)[:3, 3] for t in TABLE_TARGETS.values()]
+    supports = task_named(scene.config.task).targets.values()
+    targets = [scene.object_pose(t)[:3, 3] for t in supports]
     return np.mean(targets, axis=0)
 
 

@@ -13,6 +13,7 @@ from typing import Literal
 
 from pvp.errors import ConfigError
 from pvp.sim.config import DishRackConfig, SceneConfig
+from pvp.tasks import TASK_TABLE, task_named
 
 StartKind = Literal["rack", "table"]
 START_KINDS: tuple[str, ...] = ("rack", "table")
@@ -24,14 +25,17 @@ def check_kind(task: str, kind: str) -> None:
     """Refuse a kind of start that does not exist, or that the task has no scene for.
 
     Raises:
-        ConfigError: ``kind`` is not a start kind, or is ``"table"`` outside the dish rack.
+        ConfigError: ``kind`` is not a start kind, or not one the task has (``"table"``
+            outside the dish rack), or ``task`` is not a task.
     """
     if kind not in START_KINDS:
         raise ConfigError(f"unknown start {kind!r}: valid starts are {', '.join(START_KINDS)}")
-    if kind == "table" and task != "dishrack":
+    record = task_named(task)
+    if kind not in record.start_kinds:  # only the dish rack has a plate stand
+        having = " or ".join(t.name for t in TASK_TABLE.values() if kind in t.start_kinds)
         raise ConfigError(
-            f"--start table needs a dishrack policy: the {task} task has no plate stand; "
-            "use --start rack"
+            f"--start {kind} needs a {having} policy: the {task} task has no plate stand; "
+            f"use --start {' or '.join(record.start_kinds)}"
         )
 
 

@@ -44,6 +44,7 @@ import pyarrow.parquet as pq
 from pvp.dataset import IMAGE_SHAPE, DatasetReader, Episode, open_dataset
 from pvp.errors import ConfigError, DatasetError, OutputError
 from pvp.export import files, stats
+from pvp.tasks import TASK_TABLE
 
 log = logging.getLogger(__name__)
 
@@ -176,9 +177,8 @@ def _task_text(reader: DatasetReader) -> str:
     query = reader.meta.config.get("query")
     if isinstance(query, str) and query.strip():
         return query
-    from pvp.collection.config import DEFAULT_QUERIES  # the simulator's side: only here
-
-    return DEFAULT_QUERIES.get(reader.meta.task, reader.meta.task)
+    task = TASK_TABLE.get(reader.meta.task)
+    return reader.meta.task if task is None else task.default_query
 
 
 def _layout(reader: DatasetReader, first: Episode) -> _Layout:

@@ -36,10 +36,11 @@ from pvp.grasping.pointcloud import (
 )
 from pvp.grasping.query import describe_scene, select_objects
 from pvp.se3 import pregrasp_of
-from pvp.sim.config import PREGRASP_OFFSET, DishRackConfig
+from pvp.sim.config import PREGRASP_OFFSET, DishRackConfig, SceneConfig
 from pvp.sim.labels import SceneObject
 from pvp.sim.panda import hand_boxes
 from pvp.sim.tableware import slot_max_lean
+from pvp.tasks import task_named
 
 logger = logging.getLogger(__name__)
 
@@ -141,6 +142,14 @@ def dishrack_planner(rack: DishRackConfig) -> PlannerConfig:
     limit = min(base.sampler.max_approach_angle_deg + float(further), 90.0)
     sampler = dataclasses.replace(base.sampler, max_approach_angle_deg=limit)
     return dataclasses.replace(base, sampler=sampler)
+
+
+def planner_for(scene: SceneConfig) -> PlannerConfig:
+    """The planner settings a collection in ``scene`` uses unless told otherwise: a rack's
+    follow its slots' lean (:func:`dishrack_planner`), a setting's its vessels' walls."""
+    if task_named(scene.task).has_rack:
+        return dishrack_planner(scene.rack)
+    return table_planner()
 
 
 def _balanced(candidates, points: np.ndarray, ids: np.ndarray, max_offset: float):

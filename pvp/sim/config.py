@@ -9,10 +9,9 @@ from typing import Literal
 import numpy as np
 
 from pvp.errors import ConfigError
+from pvp.tasks import DEFAULT_TASK, task_named
 from pvp.words import counted
 
-TaskName = Literal["dishrack", "table"]
-TASKS: tuple[str, ...] = ("dishrack", "table")
 PREGRASP_OFFSET = 0.15  # m back along the approach: a plate withdrawn this far clears the tines
 # How far to the side (|y|, from the robot's base) a rack slot may be: the Panda reaches the rim
 # grasp and the pregrasp of a plate there, from its home posture (mink IK to 1 mm); 0.46 m is
@@ -436,7 +435,7 @@ class SceneConfig:
             at less than half the cost of a wrist frame. Collisions never see these meshes.
     """
 
-    task: TaskName = "dishrack"
+    task: str = DEFAULT_TASK
     rack: DishRackConfig = field(default_factory=DishRackConfig)
     table: TableConfig = field(default_factory=TableConfig)
     camera: CameraConfig = field(default_factory=CameraConfig)
@@ -445,11 +444,10 @@ class SceneConfig:
     render_meshes: bool = True
 
     def __post_init__(self) -> None:
-        if self.task not in TASKS:
-            raise ConfigError(f"unknown task {self.task!r}: valid tasks are {', '.join(TASKS)}")
+        task = task_named(self.task)
         if not 32 <= self.wrist_size <= 512:
             raise ConfigError("wrist_size must be in [32, 512] pixels")
-        if self.task != "dishrack" and self.rack.table_plate is not None:
+        if not task.has_rack and self.rack.table_plate is not None:
             raise ConfigError(
                 f"table_plate is a dish-rack setting; the {self.task} task has no plate stand"
             )

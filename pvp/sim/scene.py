@@ -30,6 +30,7 @@ from pvp.sim.tableware import (
     plate_rest_height,
     stand_rest_height,
 )
+from pvp.tasks import Task, task_named
 
 # Two plates lying on each other touch at 500 or more primitive pairs, and noslip's dense
 # matrix grows with the square of the constraints: MuJoCo's default arena for this model
@@ -252,7 +253,7 @@ def _add_cameras(spec: mujoco.MjSpec, hand_body: mujoco.MjsBody, config: SceneCo
     hand_body.add_camera(
         name="wrist", pos=[0.0, -0.11, 0.045], quat=matrix_to_quat(r).tolist(), fovy=70.0
     )
-    if config.task == "dishrack":
+    if task_named(config.task).has_rack:
         # The plates lean with their faces towards +y: from the +y side the camera sees every
         # plate's face, where from the rack's middle it saw the backs of those right of it.
         cx, cy = config.rack.center
@@ -313,6 +314,49 @@ def physics_failure_reason(exc: mujoco.FatalError) -> str:
     return f"{PHYSICS_FAILURE}: {first}"
 
 
+@dataclass(frozen=True)
+class _Fixtures:
+    """What a task's part of the scene added: its objects, and the rack's parts if any."""
+
+    objects: dict[str, SceneObject]
+    slots: tuple[Slot, ...] = ()
+    rack: RackGeometry | None = None
+    stand: StandGeometry | None = None
+
+
+def _add_rack(spec: mujoco.MjSpec, config: SceneConfig) -> _Fixtures:
+    """The dish rack, the plate stand when a plate starts on it, and the plates."""
+    rack = add_dish_rack(spec, config.rack)
+    if config.render_meshes:
+        merge_for_rendering(spec, spec.body("rack"))
+    half = config.rack.slot_pitch / 2
+    slots = tuple(Slot(i, c, half) for i, c in enumerate(rack.slot_centers))
+    stand = None
+    if config.rack.table_plate is not None:
+        stand = add_plate_stand(spec, config.rack.stand)
+    objects: dict[str, SceneObject] = {}
+    for plate, slot in zip(config.rack.plates, config.rack.plate_slots, strict=True):
+        if plate.name == config.rack.table_plate:
+            pos, quat = _on_stand(plate, stand)
+        else:
+            pos, quat = _in_slot(plate, rack, slot, config.rack.slot_pitch)
+        body = add_plate(spec.worldbody, plate, pos, quat)
+        if config.render_meshes:
+            merge_for_rendering(spec, body)
+        objects[plate.name] = SceneObject(plate.name, "plate", plate.colour, plate.rgba)
+    return _Fixtures(objects, slots, rack, stand)
+
+
+def _add_setting(spec: mujoco.MjSpec, config: SceneConfig, task: Task) -> _Fixtures:
+    """The task's fixed setting of objects, as its record lists them."""
+    colours = add_table_setting(spec, config.table)
+    objects = {
+        o.name: SceneObject(o.name, o.category, o.colour, colours[o.name], o.movable)
+        for o in task.setting
+    }
+    return _Fixtures(objects)
+
+
 def build_scene(config: SceneConfig | None = None) -> Scene:
     """Compile the scene described by ``config`` (the default dish rack when None)."""
     config = config or SceneConfig()
@@ -325,38 +369,8 @@ def build_scene(config: SceneConfig | None = None) -> Scene:
     hand_body = add_panda(spec, hand=hand)
     _add_cameras(spec, hand_body, config)
 
-    objects: dict[str, SceneObject] = {}
-    slots: tuple[Slot, ...] = ()
-    rack = stand = None
-    if config.task == "dishrack":
-        rack = add_dish_rack(spec, config.rack)
-        if config.render_meshes:
-            merge_for_rendering(spec, spec.body("rack"))
-        half = config.rack.slot_pitch / 2
-        slots = tuple(Slot(i, c, half) for i, c in enumerate(rack.slot_centers))
-        if config.rack.table_plate is not None:
-            stand = add_plate_stand(spec, config.rack.stand)
-        for plate, slot in zip(config.rack.plates, config.rack.plate_slots, strict=True):
-            if plate.name == config.rack.table_plate:
-                pos, quat = _on_stand(plate, stand)
-            else:
-                pos, quat = _in_slot(plate, rack, slot, config.rack.slot_pitch)
-            body = add_plate(spec.worldbody, plate, pos, quat)
-            if config.render_meshes:
-                merge_for_rendering(spec, body)
-            objects[plate.name] = SceneObject(plate.name, "plate", plate.colour, plate.rgba)
-    else:
-        colours = add_table_setting(spec, config.table)
-        for name, category in (
-            ("bowl", "bowl"),
-            ("cup", "cup"),
-            ("dinner_plate", "plate"),
-            ("coaster", "coaster"),
-        ):
-            colour = {"bowl": "orange", "cup": "blue", "dinner_plate": "white"}.get(name, "brown")
-            objects[name] = SceneObject(
-                name, category, colour, colours[name], movable=name in ("bowl", "cup")
-            )
+    task = task_named(config.task)
+    fixtures = _add_rack(spec, config) if task.has_rack else _add_setting(spec, config, task)
 
     spec.add_key(name="home")
     model = spec.compile()
@@ -369,4 +383,6 @@ def build_scene(config: SceneConfig | None = None) -> Scene:
         key_q[model.jnt_qposadr[model.joint(f"finger_{side}").id]] = FINGER_TRAVEL
     model.key_qpos[0] = key_q
     model.key_ctrl[0, 7] = FINGER_OPEN_TARGET
-    return Scene(config, model, objects, slots, hand, rack, stand)
+    return Scene(
+        config, model, fixtures.objects, fixtures.slots, hand, fixtures.rack, fixtures.stand
+    )

@@ -9,9 +9,10 @@ import pytest
 from pvp.collection.config import CollectionConfig
 from pvp.collection.cycle import Collector
 from pvp.grasping.planner import PlannerConfig, plan_grasp
-from pvp.placement import TABLE_TARGETS, placement_status
+from pvp.placement import placement_status
 from pvp.sim.config import SceneConfig
 from pvp.sim.scene import build_scene
+from pvp.tasks import TABLE
 from tests.awake import awake_data
 
 MAX_CYCLES = 10  # per object; a miss (TR let go) is retried: on the cup, most cycles miss
@@ -81,8 +82,8 @@ def test_table_cycle_collects_and_places_back(query: str) -> None:
                 break
         assert result.outcome == "success", outcomes
         assert result.object_name == name
-        assert result.placement is not None and result.placement.target == TABLE_TARGETS[name]
-        assert result.episode_attrs()["placed_target"] == TABLE_TARGETS[name]
+        assert result.placement is not None and result.placement.target == TABLE.targets[name]
+        assert result.episode_attrs()["placed_target"] == TABLE.targets[name]
         assert result.actions is not None and len(result.actions) > 20
         # It truly rests on its support: upright, at its resting height, near where it was.
         final = scene.object_pose(name)

@@ -8,6 +8,7 @@ import sys
 from pathlib import Path
 
 from analysis.settings import NOISE_ROLLOUTS
+from pvp.tasks import task_named
 from pvp.words import counted
 from workbench.cli.collect import add_collection_arguments, collection_config
 from workbench.cli.compare import add_sweep_arguments, run_study_command
@@ -151,7 +152,8 @@ def _report(args: argparse.Namespace, cfg, rows, failures) -> None:
 
     table = format_table(rows)
     shuffle = f"every {counted(cfg.shuffle_every, 'episode')}" if cfg.shuffle_every else "never"
-    rack = f"Rack: {describe_rack(cfg.scene.rack)}.\n" if args.task == "dishrack" else ""
+    has_rack = task_named(args.task).has_rack
+    rack = f"Rack: {describe_rack(cfg.scene.rack)}.\n" if has_rack else ""
     header = (
         f"# Robustness ablation: task {args.task}, seed {args.seed}, depth model "
         f"{args.depth_model}, {counted(args.episodes, 'episode')} per variant\n\n"

@@ -8,7 +8,8 @@ import time
 from pathlib import Path
 
 from pvp.collection.config import ABLATIONS, DEFAULT_SCHEDULE, SCHEDULES, CollectionConfig
-from pvp.sim.config import DEPTH_MODELS, TASKS, CameraConfig, SceneConfig
+from pvp.sim.config import DEPTH_MODELS, CameraConfig, SceneConfig
+from pvp.tasks import DEFAULT_TASK, TASKS
 from pvp.words import counted
 from workbench.cli.workers import add_worker_arguments, collection_executor, running
 from workbench.scene_options import add_scene_arguments, scene_config
@@ -16,7 +17,9 @@ from workbench.scene_options import add_scene_arguments, scene_config
 
 def add_collection_arguments(p: argparse.ArgumentParser) -> None:
     """Options shared by ``collect`` and ``ablate``."""
-    p.add_argument("--task", choices=TASKS, default="dishrack", help="scene (default dishrack)")
+    p.add_argument(
+        "--task", choices=TASKS, default=DEFAULT_TASK, help=f"scene (default {DEFAULT_TASK})"
+    )
     p.add_argument(
         "--query",
         type=_query,

@@ -9,7 +9,7 @@ from pathlib import Path
 
 from pvp.errors import OutputError
 from pvp.seeding import check_seed
-from pvp.sim.config import TASKS
+from pvp.tasks import DEFAULT_TASK, TASKS
 from workbench.output import check_writable_dir, write_files
 from workbench.scene_options import add_scene_arguments, scene_config
 from workbench.scene_outputs import FILES, IMAGES
@@ -31,7 +31,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         ),
     )
     p.add_argument(
-        "--task", choices=TASKS, default="dishrack", help="which scene (default dishrack)"
+        "--task", choices=TASKS, default=DEFAULT_TASK, help=f"which scene (default {DEFAULT_TASK})"
     )
     p.add_argument("--out", type=Path, required=True, help="output folder (created if missing)")
     add_scene_arguments(p)

@@ -10,6 +10,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from pvp.errors import ConfigError, DatasetError
+from pvp.tasks import DEFAULT_TASK, TEACHABLE_TASKS
 from pvp.words import counted
 from workbench.cli.collect import add_coverage_arguments
 from workbench.cli.workers import add_worker_arguments, collection_executor, running
@@ -34,7 +35,7 @@ def register(sub: argparse._SubParsersAction) -> None:
             "Demos go to --out (HDF5, source kinesthetic)."
         ),
     )
-    p.add_argument("--task", choices=("dishrack",), default="dishrack", help="the scene")
+    p.add_argument("--task", choices=TEACHABLE_TASKS, default=DEFAULT_TASK, help="the scene")
     p.add_argument("--out", type=Path, required=True, help="dataset file to write (.hdf5)")
     p.add_argument("--host", default="127.0.0.1", help="address to serve on (default loopback)")
     p.add_argument("--port", type=int, default=8080, help="port of the browser view")

@@ -15,7 +15,8 @@ from pvp.collection.config import (
     CollectionConfig,
 )
 from pvp.errors import ConfigError
-from pvp.sim.config import DEPTH_MODELS, TASKS, CameraConfig, SceneConfig
+from pvp.sim.config import DEPTH_MODELS, CameraConfig, SceneConfig
+from pvp.tasks import DEFAULT_TASK, TASKS
 from pvp.words import counted
 from workbench.tui.collect_work import (
     CollectProgress,
@@ -74,7 +75,7 @@ class CollectPane(WorkPane):
                 yield field_row("Out", text_input("collect-out", "data/pvp.hdf5", "file.hdf5"))
                 yield field_row("Episodes", text_input("collect-episodes", "32"))
                 yield field_row("Ablation", _select("collect-ablation", ABLATIONS, "ccg+tr"))
-                yield field_row("Task", _select("collect-task", TASKS, "dishrack"))
+                yield field_row("Task", _select("collect-task", TASKS, DEFAULT_TASK))
                 yield field_row("Query", text_input("collect-query", "", "plates / objects"))
                 yield field_row(
                     "Schedule", _select("collect-schedule", SCHEDULES, DEFAULT_SCHEDULE)

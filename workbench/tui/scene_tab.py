@@ -12,7 +12,7 @@ from textual.containers import Horizontal, Vertical
 from textual.widgets import Checkbox, DataTable, Input, Select, Static
 
 from pvp.errors import ConfigError, PvpError
-from pvp.sim.config import TASKS
+from pvp.tasks import DEFAULT_TASK, TASKS, task_named
 from workbench.scene_outputs import FILES
 from workbench.tui.confirm import ConfirmReplace
 from workbench.tui.forms import (
@@ -66,7 +66,7 @@ class ScenePane(WorkPane):
                     "Task",
                     Select(
                         [(t, t) for t in TASKS],
-                        value="dishrack",
+                        value=DEFAULT_TASK,
                         allow_blank=False,
                         compact=True,
                         id="scene-task",
@@ -93,7 +93,7 @@ class ScenePane(WorkPane):
     def _slots(self) -> int | None:
         """The rack's slots (None for the table), refused unless the rack they make is valid."""
         task = str(self.query_one("#scene-task", Select).value)
-        if task != "dishrack":
+        if not task_named(task).has_rack:
             return None
         text = self.query_one("#scene-slots", Input).value
         slots = parse_int("scene-slots", text, "slots", 1, MAX_SLOTS)
@@ -105,8 +105,8 @@ class ScenePane(WorkPane):
 
     @on(Select.Changed, "#scene-task")
     def _task_changed(self, event: Select.Changed) -> None:
-        dishrack = event.value == "dishrack"
-        self.query_one("#scene-slots", Input).disabled = not dishrack
+        has_rack = task_named(str(event.value)).has_rack
+        self.query_one("#scene-slots", Input).disabled = not has_rack
         self.refresh_objects()
 
     @on(Input.Submitted, "#scene-slots")

@@ -8,6 +8,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from pvp.sim.config import SceneConfig
+from pvp.tasks import task_named
 from workbench.output import check_writable_dir, write_files
 
 PREVIEW_IMAGE = "overview.png"
@@ -57,7 +58,7 @@ def scene_config(task: str, slots: int | None) -> SceneConfig:
     """The scene ``pvp-workbench scene --task TASK --slots N`` builds (same rule for the plates)."""
     from workbench.scene_options import scene_config as from_options
 
-    slots = slots if task == "dishrack" else None
+    slots = slots if task_named(task).has_rack else None
     return from_options(argparse.Namespace(slots=slots, pitch=None, plate=None), task)
 
 

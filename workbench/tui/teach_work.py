@@ -6,13 +6,14 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from pvp.tasks import TEACHABLE_TASKS
 from workbench.tui.jobs import Job
 
 if TYPE_CHECKING:  # the teach app loads MuJoCo, mink and viser: in the job, not at start-up
     from pvp.dataset import DatasetMeta
     from workbench.tui.teach_counting import CountingTeachApp
 
-TASK = "dishrack"  # the teach view's only scene, as for ``pvp-workbench teach``
+TASK = TEACHABLE_TASKS[0]  # the teach view's only scene, as for ``pvp-workbench teach``
 
 
 @dataclass(frozen=True)
