@@ -11,6 +11,7 @@ import socket
 import viser
 
 from pvp.errors import ConfigError
+from workbench.address import VIEW_HOST, VIEW_PORT
 from workbench.errors import PortInUseError
 
 logger = logging.getLogger(__name__)
@@ -98,7 +99,7 @@ def _in_use(host: str, port: int) -> str:
     return f"port {port} on {host} is already in use; stop the other program or pass another --port"
 
 
-def server_on_loopback(host: str = "127.0.0.1", port: int = 8080) -> viser.ViserServer:
+def server_on_loopback(host: str = VIEW_HOST, port: int = VIEW_PORT) -> viser.ViserServer:
     """Start a viser server on exactly ``host:port``.
 
     Viser itself silently moves to the next free port when the requested one is taken; a

@@ -11,6 +11,7 @@ from pvp.collection.config import ABLATIONS, DEFAULT_SCHEDULE, SCHEDULES, Collec
 from pvp.sim.config import DEPTH_MODELS, CameraConfig, SceneConfig
 from pvp.tasks import DEFAULT_TASK, TASKS
 from pvp.words import counted
+from workbench.address import VIEW_HOST, VIEW_PORT
 from workbench.cli.workers import add_worker_arguments, collection_executor, running
 from workbench.scene_options import add_scene_arguments, scene_config
 
@@ -117,8 +118,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--view", action="store_true", help="watch the collection live in a browser (viser)"
     )
-    p.add_argument("--host", default="127.0.0.1", help="address the view binds (--view)")
-    p.add_argument("--port", type=int, default=8080, help="port of the view (--view)")
+    p.add_argument("--host", default=VIEW_HOST, help="address the view binds (--view)")
+    p.add_argument("--port", type=int, default=VIEW_PORT, help="port of the view (--view)")
     p.set_defaults(func=run, kept=kept)
 
 

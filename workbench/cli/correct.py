@@ -11,6 +11,7 @@ from pathlib import Path
 from pvp.errors import ConfigError, DatasetError
 from pvp.timing import HORIZON
 from pvp.words import counted
+from workbench.address import VIEW_HOST, VIEW_PORT
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -41,8 +42,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--rollouts", type=int, default=16, help="rollouts to run (default 16)")
     p.add_argument("--seed", type=int, default=0, help="seed of the starts and the corrector")
     p.add_argument("--simulated", action="store_true", help="headless simulated corrector")
-    p.add_argument("--host", default="127.0.0.1", help="address to serve on (default loopback)")
-    p.add_argument("--port", type=int, default=8080, help="port of the browser view")
+    p.add_argument("--host", default=VIEW_HOST, help="address to serve on (default loopback)")
+    p.add_argument("--port", type=int, default=VIEW_PORT, help="port of the browser view")
     p.add_argument(
         "--horizon", type=int, default=HORIZON, help=f"most policy steps per rollout ({HORIZON})"
     )

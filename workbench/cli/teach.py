@@ -12,6 +12,7 @@ from typing import TYPE_CHECKING
 from pvp.errors import ConfigError, DatasetError
 from pvp.tasks import DEFAULT_TASK, TEACHABLE_TASKS
 from pvp.words import counted
+from workbench.address import VIEW_HOST, VIEW_PORT
 from workbench.cli.collect import add_coverage_arguments
 from workbench.cli.workers import add_worker_arguments, collection_executor, running
 from workbench.output import written_so_far
@@ -37,8 +38,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--task", choices=TEACHABLE_TASKS, default=DEFAULT_TASK, help="the scene")
     p.add_argument("--out", type=Path, required=True, help="dataset file to write (.hdf5)")
-    p.add_argument("--host", default="127.0.0.1", help="address to serve on (default loopback)")
-    p.add_argument("--port", type=int, default=8080, help="port of the browser view")
+    p.add_argument("--host", default=VIEW_HOST, help="address to serve on (default loopback)")
+    p.add_argument("--port", type=int, default=VIEW_PORT, help="port of the browser view")
     p.add_argument("--simulated", action="store_true", help="headless simulated teacher")
     p.add_argument("--episodes", type=int, default=32, help="demos to record with --simulated")
     p.add_argument("--seed", type=int, default=0, help="seed of clearance noise and teacher")

@@ -7,9 +7,8 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from pvp.collection.config import CollectionConfig
+from workbench.address import VIEW_HOST
 from workbench.tui.jobs import Job
-
-HOST = "127.0.0.1"
 
 
 @dataclass(frozen=True)
@@ -69,8 +68,8 @@ def run_collection(job: Job, settings: CollectSettings) -> CollectProgress:
 
     server = None
     if settings.watch_port is not None:
-        server = server_on_loopback(HOST, settings.watch_port)  # a taken port fails here
-        job.report(WatchStarted(f"http://{HOST}:{server.get_port()}"))
+        server = server_on_loopback(VIEW_HOST, settings.watch_port)  # a taken port fails here
+        job.report(WatchStarted(f"http://{VIEW_HOST}:{server.get_port()}"))
     view = None
     t0 = time.perf_counter()
 

@@ -11,6 +11,7 @@ from textual.containers import Horizontal, Vertical
 from textual.widgets import Checkbox, Input, ProgressBar, Static
 
 from pvp.words import counted
+from workbench.address import VIEW_HOST, VIEW_PORT
 from workbench.tui.forms import (
     FieldError,
     Tick,
@@ -35,7 +36,6 @@ from workbench.tui.teach_work import (
 if TYPE_CHECKING:
     from workbench.tui.teach_counting import CountingTeachApp
 
-HOST = "127.0.0.1"
 POLL_SECONDS = 0.5
 VIEW_TITLE = "teach view"
 
@@ -67,7 +67,7 @@ class TeachPane(WorkPane):
             with Vertical(classes="form"):
                 yield field_row("Out", text_input("teach-out", "data/human.hdf5", "file.hdf5"))
                 yield field_row("", Tick("resume the file", False, id="teach-resume"))
-                yield field_row("Port", text_input("teach-port", "8080"))
+                yield field_row("Port", text_input("teach-port", str(VIEW_PORT)))
                 yield field_row("Seed", text_input("teach-seed", "0"))
                 yield field_row("Demos", text_input("teach-demos", "8", "for ctrl+t"))
                 yield Static("", classes="form-error")
@@ -103,7 +103,7 @@ class TeachPane(WorkPane):
         check_dataset_out("teach-out", out, resume)
         return TeachSettings(
             out=out,
-            host=HOST,
+            host=VIEW_HOST,
             port=parse_int("teach-port", value("port"), "port", 1, 65535),
             resume=resume,
             seed=parse_int("teach-seed", value("seed"), "seed", 0, 2**31 - 1),
