@@ -43,6 +43,8 @@ class RunConfig:
         rollout: Horizon, period and release length of each rollout.
         mode: How a mixture picks its mode at low noise.
         chunking: How a chunked policy's predictions become actions.
+        size: The size of the report's cell the run belongs to, where it is not the demos it
+            trains on (the corrected arm's N + k; 0: the spec's demos).
         starts: The starts file (where, not what: not part of the key).
         folder: The run folder (not part of the key).
     """
@@ -55,13 +57,14 @@ class RunConfig:
     rollout: RolloutConfig
     mode: str
     chunking: ChunkExecution = ChunkExecution()
+    size: int = 0
     starts: str = ""
     folder: str = ""
 
     @property
     def demos(self) -> int:
-        """Training demos N."""
-        return self.spec.demos
+        """The run's size in the report: its training demos N, or :attr:`size` if set."""
+        return self.size or self.spec.demos
 
     @property
     def seed(self) -> int:

@@ -199,10 +199,13 @@ def _rollout_section(results: dict[str, Any]) -> list[str]:
 def comparisons(results: dict[str, Any]) -> list[tuple[str, str]]:
     """The pairs of arms a study compares at each size, (A, B) with differences A minus B:
     PvP against kinesthetic (``compare``), with against without noise for each head
-    (``noise``); none for one arm (``sizes``)."""
+    (``noise``), the corrected arm against the PvP arm (``corrections``, at N + k); none for
+    one arm (``sizes``)."""
     arms = results["settings"]["arms"]
     if results["study"] == "compare":
         return [(arms[0]["label"], arms[1]["label"])]
+    if results["study"] == "corrections":
+        return [(arms[1]["label"], arms[0]["label"])]
     if results["study"] != "noise":
         return []
     noisy = {d["label"]: d["noise_augmented"] for d in results["datasets"]}
@@ -325,7 +328,63 @@ TITLES = {
     "compare": "PvP against kinesthetic teaching: success by dataset size",
     "noise": "Noise augmentation ablation (the paper's Table I)",
     "sizes": "One dataset: success by dataset size",
+    "corrections": "Corrections against more demos at the same total",
 }
+
+
+def _corrections_section(results: dict[str, Any]) -> list[str]:
+    """How often each base policy needed a takeover, by which rule and at which step."""
+    s = results["settings"]
+    small, large = s["sizes"]
+    k = s["corrections"]
+    rows = []
+    for made in results["corrections"]:
+        rollouts = made["rollouts"]
+        taken = [r for r in rollouts if r["takeover_step"] >= 0]
+        alone = [r for r in rollouts if r["takeover_step"] < 0]
+        rules = Counter(r["trigger"] for r in taken)
+        where = ", ".join(f"{r['trigger']} at step {r['takeover_step']}" for r in taken)
+        rows.append(
+            [
+                str(made["seed"]),
+                f"{len(taken)}/{len(rollouts)}",
+                f"{sum(r['placed'] for r in taken)}/{len(taken)}",
+                f"{sum(r['placed'] for r in alone)}/{len(alone)}",
+                "; ".join(f"{rule} {n}" for rule, n in rules.items()) or "none",
+                where or "none",
+                str(made["usable"]),
+                made["file"],
+            ]
+        )
+    header = [
+        "seed",
+        "taken over",
+        "placed by the corrector",
+        "placed by the policy alone",
+        "rules",
+        "where",
+        "episodes trained on",
+        "file",
+    ]
+    return [
+        "## Corrections",
+        "",
+        f"Each seed's {small}-demo PvP policy ran {k} rollouts from the seed tree's correction "
+        "starts (none of them an evaluation start) under the simulated corrector, which takes "
+        "over when a rule a person watching would also follow fires (teleop.correction."
+        f"TakeoverRules). The {results['settings']['arms'][1]['label']} policy of the seed "
+        f"trains on the {small} demos plus that file's placed episodes ({_segment_words(s)}) "
+        f"and is set against the {large}-demo PvP policy of the same seed: {k} correction "
+        f"rollouts against {k} more demos.",
+        "",
+        *_table(header, rows),
+    ]
+
+
+def _segment_words(settings: dict[str, Any]) -> str:
+    if settings["segment"] == "expert":
+        return "the corrector's steps of the rollouts it took over"
+    return "every step, the policy's own part too, of every placed rollout"
 
 
 def _noise_table(results: dict[str, Any]) -> list[str]:
@@ -362,6 +421,8 @@ def report_markdown(results: dict[str, Any], timing: dict[str, Any]) -> str:
     if study == "noise":
         lines += [*_noise_table(results), ""]
     lines += [*_data_section(results), "", *_success_section(results), ""]
+    if study == "corrections":
+        lines += [*_corrections_section(results), ""]
     if comparisons(results):
         lines += [*_paired_section(results), ""]
     lines += [*_object_section(results), "", *_rollout_section(results), ""]

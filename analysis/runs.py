@@ -157,7 +157,17 @@ _IN_CONFIG = ("dataset", "data", "demos_sha256")  # paths, and what the config a
 
 def _record(cfg: RunConfig, meta: CheckpointMeta, records) -> RunRecord:
     policy = {k: v for k, v in policy_description(meta).items() if k not in _IN_CONFIG}
-    (part,) = meta.data  # a study's run trains on one dataset
+    part, *more = meta.data  # the study's dataset, then any correction files
+    if more:  # what each file gave, without its path (the key hashes none)
+        policy["parts"] = [
+            {
+                "source": p.source,
+                "demos": p.demos,
+                "sha256": p.sha256,
+                "train": list(p.selection.train),
+            }
+            for p in meta.data
+        ]
     return RunRecord(
         cfg.key,
         cfg.to_json(),

@@ -1,9 +1,10 @@
 """What a study asks for: the datasets, the policies, the sizes, seeds and rollouts.
 
-Three studies share one engine. ``compare`` trains one head on PvP and on kinesthetic demos
+Four studies share one engine. ``compare`` trains one head on PvP and on kinesthetic demos
 across dataset sizes (the paper's comparison figure); ``noise`` trains both heads on PvP
 demos collected with and without noise augmentation at one size (the paper's Table I);
-``sizes`` trains one head on one given dataset across sizes (how far its demos carry).
+``sizes`` trains one head on one given dataset across sizes (how far its demos carry);
+``corrections`` sets N PvP demos plus k simulated corrections against N + k PvP demos.
 Every setting that shapes a result is here and is stored with the report; an output folder
 that holds a report made with other settings is refused.
 """
@@ -22,6 +23,7 @@ from pvp.policy.config import (
     HEADS,
     MODE_CHOICES,
     PRESETS,
+    SEGMENTS,
     ChunkExecution,
     Preset,
     TrainConfig,
@@ -29,7 +31,7 @@ from pvp.policy.config import (
 )
 from pvp.seeding import MAX_SEED
 
-Study = Literal["compare", "noise", "sizes"]
+Study = Literal["compare", "noise", "sizes", "corrections"]
 Source = Literal["pvp", "kinesthetic"]
 MAX_SIZE = 100_000
 MAX_SEEDS = 100
@@ -117,6 +119,9 @@ class StudySettings:
         chunk: Actions per prediction of every policy (0: the preset's).
         component: Which of a chunked mixture's components each prediction acts on
             (:class:`pvp.policy.config.ChunkExecution`).
+        corrections: Correction rollouts k on each base policy (``corrections`` only; 0
+            elsewhere).
+        segment: Which steps of a correction train (:data:`pvp.policy.config.SEGMENTS`).
     """
 
     study: Study
@@ -132,6 +137,8 @@ class StudySettings:
     seed: int = 0
     chunk: int = 0
     component: str = ChunkExecution().component
+    corrections: int = 0
+    segment: str = "expert"
 
     def __post_init__(self) -> None:
         check_sizes(self.sizes)
@@ -145,6 +152,12 @@ class StudySettings:
         if self.chunk:
             _check_count("--chunk", self.chunk, 64)
         ChunkExecution(component=self.component)  # refuses an unknown --component
+        if self.segment not in SEGMENTS:
+            raise ConfigError(
+                f"unknown --segment {self.segment!r}: valid are {', '.join(SEGMENTS)}"
+            )
+        if self.study == "corrections":
+            _check_count("--corrections", self.corrections, MAX_ROLLOUTS)
         seed = self.seed
         # The collections and starts take it as their seed: refused here, before a study starts.
         if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed <= MAX_SEED:
@@ -171,12 +184,16 @@ class StudySettings:
         return next(d for d in self.datasets if d.label == label)
 
     def to_json(self) -> dict[str, Any]:
-        """Plain JSON data (tuples as lists)."""
-        return dataclasses.asdict(self) | {
+        """Plain JSON data (tuples as lists); the correction settings only where they play a
+        part, so the settings of the other studies read as they always have."""
+        data = dataclasses.asdict(self) | {
             "datasets": [dataclasses.asdict(d) for d in self.datasets],
             "arms": [dataclasses.asdict(a) for a in self.arms],
             "sizes": list(self.sizes),
         }
+        if self.study != "corrections":
+            del data["corrections"], data["segment"]
+        return data
 
 
 def _check_count(name: str, value: Any, most: int) -> None:
@@ -311,6 +328,38 @@ def sizes_settings(
         seeds=seeds,
         rollouts=rollouts,
         preset=preset,
+        **rest,
+    )
+
+
+BASE_ARM = "pvp"
+CORRECTED_ARM = "pvp + corrections"
+
+
+def corrections_settings(
+    demos: int = 32,
+    corrections: int = 16,
+    seeds: int = 3,
+    rollouts: int = NOISE_ROLLOUTS,
+    head: str = "gmm",
+    preset: str = "cpu",
+    **rest: Any,
+) -> StudySettings:
+    """N noise-augmented PvP demos plus k simulated corrections of the N-demo policy, against
+    N + k PvP demos: sizes N and N + k of the PvP arm, and the corrected arm at N + k."""
+    _scale(preset)
+    _check_count("--demos", demos, MAX_SIZE)
+    _check_count("--corrections", corrections, MAX_ROLLOUTS)
+    return StudySettings(
+        study="corrections",
+        task="dishrack",
+        datasets=(DataSpec("pvp", "pvp", True),),
+        arms=(ArmSpec(BASE_ARM, "pvp", head), ArmSpec(CORRECTED_ARM, "pvp", head)),
+        sizes=(demos, demos + corrections),
+        seeds=seeds,
+        rollouts=rollouts,
+        preset=preset,
+        corrections=corrections,
         **rest,
     )
 

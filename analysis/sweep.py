@@ -136,6 +136,14 @@ class _Tracker:
             self.hook(what, self.done, self.total)
 
 
+def study_units(settings: StudySettings) -> int:
+    """Training runs (and correction runs) of a study: one per arm, size and seed; the
+    corrections study's corrected arm has only the larger size, and a correction run per seed."""
+    if settings.study == "corrections":
+        return settings.seeds * (len(settings.sizes) + 2)
+    return len(settings.arms) * len(settings.sizes) * settings.seeds
+
+
 def _collect(settings: StudySettings, out: Path, executor: Executor, track: _Tracker) -> float:
     needed = demos_needed(settings)
     tasks = [
@@ -213,7 +221,7 @@ def run_study(
     (out / RUNS_FOLDER).mkdir(parents=True, exist_ok=True)
     _write(out / SETTINGS_FILE, json.dumps(settings.to_json(), indent=1).encode())
     collecting = sum(spec.given is None for spec in settings.datasets)
-    runs_total = len(settings.arms) * len(settings.sizes) * settings.seeds
+    runs_total = study_units(settings)
     track = _Tracker(collecting + settings.rollouts + runs_total, on_progress)
 
     collect_seconds = _collect(settings, out, executor, track)
@@ -228,12 +236,31 @@ def run_study(
     )
     t2 = time.perf_counter()
     records, files = _datasets(settings, out)
-    planned = plan_runs(settings, starts_digest(starts), files, demos_digest)
-    configs = [
-        dataclasses.replace(cfg, starts=str(starts_path), folder=str(out / RUNS_FOLDER / cfg.name))
-        for cfg in planned
-    ]
-    finished, cached = _run_all(configs, executor, track, on_run)
+
+    def placed(planned: list[RunConfig]) -> list[RunConfig]:
+        folder = out / RUNS_FOLDER
+        return [
+            dataclasses.replace(cfg, starts=str(starts_path), folder=str(folder / cfg.name))
+            for cfg in planned
+        ]
+
+    def run_all(configs: list[RunConfig]) -> tuple[dict[str, RunResult], int]:
+        return _run_all(configs, executor, track, on_run)
+
+    extra: dict[str, Any] = {}
+    if settings.study == "corrections":
+        from .corrections import run_corrections_study
+
+        def on_corrected(made) -> None:
+            track.tell(f"corrected seed {made.seed}'s policy", track.done + 1)
+
+        configs, finished, cached, made = run_corrections_study(
+            settings, out, placed, starts_digest(starts), files, executor, run_all, on_corrected
+        )
+        extra["corrections"] = [m.to_json() for m in made]
+    else:
+        configs = placed(list(plan_runs(settings, starts_digest(starts), files, demos_digest)))
+        finished, cached = run_all(configs)
     t3 = time.perf_counter()
     results = {
         "format": FORMAT,
@@ -249,6 +276,7 @@ def run_study(
         },
         "datasets": records,
         "runs": [finished[cfg.key].record.to_json() for cfg in configs],
+        **extra,
         "versions": package_versions(),
     }
     run_results = [finished[cfg.key] for cfg in configs]
@@ -277,7 +305,10 @@ def _charts(results: dict[str, Any]) -> dict[str, bytes]:
     lengths = {d["label"]: d["lengths"] for d in results["datasets"]}
     title = f"{results['settings']['preset']} preset"
     charts = {"lengths.png": plots.length_histograms(lengths, f"Demo lengths, {title}")}
-    if results["study"] in ("compare", "sizes"):
+    if results["study"] == "corrections":
+        named = [dataclasses.replace(c, arm=f"{c.arm}, {c.demos}") for c in cells]
+        charts["corrections.png"] = plots.success_bars(named, f"Success, {title}")
+    elif results["study"] in ("compare", "sizes"):
         chart = plots.success_vs_size(cells, arms, f"Success by dataset size, {title}")
         charts["success_vs_size.png"] = chart
     else:

@@ -1,5 +1,6 @@
-"""``pvp-workbench ablate``: ``robustness`` (naive vs CCG vs CCG+TR interventions) and
-``noise`` (Gaussian and mixture policies on data with and without noise augmentation)."""
+"""``pvp-workbench ablate``: ``robustness`` (naive vs CCG vs CCG+TR interventions),
+``noise`` (Gaussian and mixture policies on data with and without noise augmentation) and
+``corrections`` (N PvP demos plus k simulated corrections against N + k PvP demos)."""
 
 from __future__ import annotations
 
@@ -18,7 +19,9 @@ from workbench.scene_options import describe_rack
 
 def register(sub: argparse._SubParsersAction) -> None:
     """Add the ``ablate`` sub-command and its studies."""
-    p = sub.add_parser("ablate", help="ablation studies: PvP's robustness, noise augmentation")
+    p = sub.add_parser(
+        "ablate", help="ablation studies: PvP's robustness, noise augmentation, corrections"
+    )
     studies = p.add_subparsers(dest="study", metavar="STUDY", required=True)
     r = studies.add_parser(
         "robustness",
@@ -60,6 +63,65 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     add_sweep_arguments(n, "ablation_noise")
     n.set_defaults(func=run_noise)
+    _register_corrections(studies)
+
+
+def _register_corrections(studies: argparse._SubParsersAction) -> None:
+    from pvp.policy.config import HEADS, SEGMENTS
+
+    c = studies.add_parser(
+        "corrections",
+        help="N PvP demos plus k simulated corrections against N + k PvP demos",
+        description=(
+            "Collect --demos + --corrections noise-augmented PvP demos; per training seed, "
+            "train on the first --demos and on all of them, let the simulated corrector take "
+            "over --corrections rollouts of the smaller policy (starts of the seed tree's "
+            "correction branch, never the evaluation's), train on the --demos demos plus "
+            "those corrections, evaluate every policy on the same starts, and write "
+            "results.json, report.md (with the paired test of corrections against more "
+            "demos, and where the corrector took over), corrections.png and lengths.png "
+            "into --out. Finished runs and correction files are kept when repeated."
+        ),
+    )
+    c.add_argument("--demos", type=int, default=32, help="PvP demos of the base policy N")
+    c.add_argument("--corrections", type=int, default=16, help="correction rollouts k (default 16)")
+    c.add_argument("--seeds", type=int, default=3, help="training seeds per policy")
+    c.add_argument(
+        "--rollouts",
+        type=int,
+        default=NOISE_ROLLOUTS,
+        help=f"evaluation starts per policy (default {NOISE_ROLLOUTS})",
+    )
+    c.add_argument("--policy", choices=HEADS, default="gmm", help="action head (default gmm)")
+    c.add_argument(
+        "--segment",
+        choices=SEGMENTS,
+        default="expert",
+        help="which steps of a correction train: the corrector's (default) or all",
+    )
+    add_sweep_arguments(c, "ablation_corrections")
+    c.set_defaults(func=run_corrections)
+
+
+def run_corrections(args: argparse.Namespace) -> int:
+    """Run the corrections study."""
+    from analysis.settings import corrections_settings
+
+    settings = corrections_settings(
+        demos=args.demos,
+        corrections=args.corrections,
+        seeds=args.seeds,
+        rollouts=args.rollouts,
+        head=args.policy,
+        preset=args.preset,
+        segment=args.segment,
+        horizon=args.horizon,
+        mode=args.mode,
+        seed=args.seed,
+        chunk=args.chunk,
+        component=args.component,
+    )
+    return run_study_command(args, settings)
 
 
 def run_noise(args: argparse.Namespace) -> int:
