@@ -142,15 +142,21 @@ def read_corrections(path: Path, base: RunConfig, segment: str) -> CorrectionFil
 
 
 def corrected_run(
-    base: RunConfig, corrections: CorrectionFile, path: Path, size: int, segment: str
+    base: RunConfig,
+    corrections: CorrectionFile,
+    path: Path,
+    size: int,
+    segment: str,
+    digest: Callable[[RunSpec], str] = demos_digest,
 ) -> RunConfig:
     """The corrected arm's run of ``base``'s seed: its demos plus the usable corrections (the
-    base's demos alone if none is), in the report's cell of ``size``."""
+    base's demos alone if none is), in the report's cell of ``size``; ``digest`` gives the
+    ``demos_sha256`` of its demos (:func:`pvp.policy.train.demos_digest`)."""
     parts = base.spec.data
     if corrections.usable:
         parts = (*parts, DataPart(str(path), corrections.usable))
     spec = RunSpec(parts, base.spec.preset, base.network, base.train, segment=segment)
-    spec = dataclasses.replace(spec, demos_sha256=demos_digest(spec))
+    spec = dataclasses.replace(spec, demos_sha256=digest(spec))
     run = dataclasses.replace(base, arm=CORRECTED_ARM, spec=spec, size=size, folder="")
     return dataclasses.replace(run, folder=str(Path(base.folder).with_name(run.name)))
 
