@@ -9,9 +9,11 @@ part. Stop and save judges the place as ``teach`` does (:func:`pvp.placement.pla
 and writes one episode, the policy's steps and the person's marked in ``obs/expert``
 (:func:`teleop.correction.outcome_corrected`). A correction that did not place the plate is
 kept only on a second Stop and save (``placed`` False; until then the person may go on
-guiding it). A rollout the policy ends alone is judged and written as the simulated
-corrector's run writes it, and the next one starts. Episodes are written one at a time, so
-stopping loses only the rollout in progress.
+guiding it). Discard drops the correction in progress unwritten and plays the same start's
+rollout again (the policy's draws are the start's, so it replays as before), so episode ``i``
+of the file stays the rollout of start ``i``. A rollout the policy ends alone is judged and
+written as the simulated corrector's run writes it, and the next one starts. Episodes are
+written one at a time, so stopping loses only the rollout in progress.
 """
 
 from __future__ import annotations
@@ -43,6 +45,7 @@ from teleop.correction import (
 )
 from teleop.session import TeachingSession
 from workbench.commands import (
+    DiscardCmd,
     GripperCmd,
     HandleCmd,
     StopSaveCmd,
@@ -50,11 +53,18 @@ from workbench.commands import (
     TeachCommand,
     drain,
 )
-from workbench.correct_view import TAKE_OVER_KEY, CorrectView
+from workbench.correct_view import DISCARD_KEY, TAKE_OVER_KEY, CorrectView
 
 log = logging.getLogger(__name__)
 
 PERSON = "person"  # the trigger of a takeover from the browser
+
+
+class Discarded:
+    """What a correction ends as when the person discards it: nothing to write."""
+
+
+DISCARDED = Discarded()
 
 
 class WallClock:
@@ -155,7 +165,10 @@ class CorrectApp:
                     return
                 self.index, self.phase = index, "drawing"
                 self._show_between(f"drawing start {index + 1} of {s.rollouts}")
-                outcome = self._play(world, source.draw(index))
+                start = source.draw(index)
+                outcome = self._play(world, start)
+                while isinstance(outcome, Discarded):
+                    outcome = self._play(world, start, f"discarded: rollout {index + 1} again")
                 if outcome is None or not self._write(outcome):
                     return
         self.phase = "done"
@@ -174,12 +187,15 @@ class CorrectApp:
             self._next_mirror = now + 1.0 / self.mirror_hz
 
     # ----- one rollout ---------------------------------------------------------------------------
-    def _play(self, world: SimWorld, start: EvalStart) -> CorrectionOutcome | None:
-        """The policy's rollout, and the person's part if they take over (None: stopped)."""
+    def _play(
+        self, world: SimWorld, start: EvalStart, note: str = ""
+    ) -> CorrectionOutcome | Discarded | None:
+        """The policy's rollout, and the person's part if they take over (None: stopped;
+        :data:`DISCARDED`: the person dropped the correction). ``note``: the first message."""
         # A press made while the last rollout ended or this start was drawn is not for this one.
         late = any(isinstance(c, TakeOverCmd) for c in drain(self.view.commands))
         self.message = (
-            f"Take over came between rollouts; watch rollout {self.index + 1}" if late else ""
+            f"Take over came between rollouts; watch rollout {self.index + 1}" if late else note
         )
         self._taken, self.phase = False, "watching"
         self.clock.restart()
@@ -213,8 +229,9 @@ class CorrectApp:
 
     def _correct(
         self, world: SimWorld, start: EvalStart, at: int, steps: PolicySteps
-    ) -> CorrectionOutcome | None:
-        """The person guides the arm from step ``at`` until Stop and save (None: stopped)."""
+    ) -> CorrectionOutcome | Discarded | None:
+        """The person guides the arm from step ``at`` until Stop and save or Discard (None:
+        stopped)."""
         session = TeachingSession(world.robot, wrist=world.wrist)  # targets the hand: no jump
         self.phase, self.confirming = "correcting", False
         try:
@@ -222,7 +239,10 @@ class CorrectApp:
             self.view.snap_handle(tcp[:3, 3], matrix_to_quat(tcp[:3, :3]))
             self.view.set_gripper_closed(session.gripper_closed)
             session.start_recording()
-            self.message = f"taken over at step {at}: drag the handle, then Stop and save"
+            self.message = (
+                f"taken over at step {at}: drag the handle, then Stop and save "
+                f"(Discard or {DISCARD_KEY}: drop it and replay the rollout)"
+            )
             self._show_correcting(session)
             self.session = session  # the view shows it from here
             next_status = time.perf_counter() + 1.0 / self.status_hz
@@ -249,8 +269,12 @@ class CorrectApp:
         start: EvalStart,
         at: int,
         steps: PolicySteps,
-    ) -> CorrectionOutcome | None:
-        """One command while correcting; the finished correction on its Stop and save."""
+    ) -> CorrectionOutcome | Discarded | None:
+        """One command while correcting; the finished correction on its Stop and save,
+        :data:`DISCARDED` on Discard."""
+        if isinstance(cmd, DiscardCmd):
+            session.discard()
+            return DISCARDED
         if isinstance(cmd, HandleCmd):
             session.set_target(pose_from_pos_quat(np.array(cmd.position), np.array(cmd.wxyz)))
         elif isinstance(cmd, GripperCmd):
@@ -273,8 +297,8 @@ class CorrectApp:
             self.confirming = True
             self.message = (
                 f"{start.object_name} is not placed ({_why_not(result)}): guide it on and "
-                "press Stop and save once placed, or press it again to keep it as an unplaced "
-                "correction"
+                "press Stop and save once placed, press it again to keep it as an unplaced "
+                "correction, or Discard to drop it"
             )
             return None
         return outcome_corrected(start, at, PERSON, steps, session.stop_recording(), result)

@@ -2,9 +2,10 @@
 
 It is the teach view (:class:`~workbench.teach_view.TeachView`: the mirrored scene, the
 handle, one steering browser, the status line and the wrist image) with the correction's
-controls: Take over (a button, and the key T) while the policy acts; Stop and save and the
-gripper toggle once the person guides the arm. A button that does nothing in the current
-phase is disabled rather than hidden, so that none moves under the pointer.
+controls: Take over (a button, and the key T) while the policy acts; Stop and save, Discard
+(and the key D) and the gripper toggle once the person guides the arm. A button that does
+nothing in the current phase is disabled rather than hidden, so that none moves under the
+pointer.
 """
 
 from __future__ import annotations
@@ -16,12 +17,15 @@ import mujoco
 import numpy as np
 import viser
 
-from workbench.commands import StopSaveCmd, TakeOverCmd
+from workbench.commands import DiscardCmd, StopSaveCmd, TakeOverCmd
 from workbench.scene_mirror import DEFAULT_GROUPS
 from workbench.teach_view import TeachView, gripper_label
 
 TAKE_OVER_KEY = "T"
 """The key that takes over, as the Take over button does (viser's command hotkey)."""
+
+DISCARD_KEY = "D"
+"""The key that drops the correction in progress, as the Discard button does."""
 
 Phase = Literal["between", "watching", "correcting"]
 
@@ -31,9 +35,10 @@ class CorrectView(TeachView):
 
     Attributes:
         commands: Queue of :class:`~workbench.commands.TakeOverCmd`, ``StopSaveCmd``,
-            ``GripperCmd`` and ``HandleCmd`` values, in click order.
-        buttons: Button handles by role: "take_over", "stop_save", "gripper".
+            ``DiscardCmd``, ``GripperCmd`` and ``HandleCmd`` values, in click order.
+        buttons: Button handles by role: "take_over", "stop_save", "discard", "gripper".
         take_over_key: The command palette's entry whose hotkey is :data:`TAKE_OVER_KEY`.
+        discard_key: The command palette's entry whose hotkey is :data:`DISCARD_KEY`.
     """
 
     def __init__(
@@ -61,6 +66,7 @@ class CorrectView(TeachView):
                 "Take over", color="orange", hint=f"or press {TAKE_OVER_KEY}"
             ),
             "stop_save": gui.add_button("Stop and save", color="green"),
+            "discard": gui.add_button("Discard", hint=f"or press {DISCARD_KEY}"),
             "gripper": gui.add_button(gripper_label(True)),
         }
         take_over = self._make_simple(TakeOverCmd())
@@ -71,6 +77,12 @@ class CorrectView(TeachView):
             "Take over", description="the arm follows the handle", hotkey=TAKE_OVER_KEY
         )
         self.take_over_key.on_trigger(take_over)  # type: ignore[arg-type]  # same client fields
+        discard = self._make_simple(DiscardCmd())
+        self.buttons["discard"].on_click(discard)
+        self.discard_key = gui.add_command(
+            "Discard", description="drop this correction, replay the rollout", hotkey=DISCARD_KEY
+        )
+        self.discard_key.on_trigger(discard)  # type: ignore[arg-type]
 
     # ---- simulation thread -> browser ----
 
@@ -79,7 +91,7 @@ class CorrectView(TeachView):
 
         Args:
             phase: ``watching`` (the policy acts: Take over), ``correcting`` (the person
-                guides: Stop and save, the gripper) or ``between`` (a start is being drawn,
+                guides: Stop and save, Discard, the gripper) or ``between`` (a start is being drawn,
                 or a rollout judged: nothing to press).
             line: The banner's second line, short enough for one line of the panel (the
                 rollout and its step, or the steps recorded).
@@ -87,6 +99,8 @@ class CorrectView(TeachView):
         self.buttons["take_over"].disabled = phase != "watching"
         self.take_over_key.disabled = phase != "watching"
         self.buttons["stop_save"].disabled = phase != "correcting"
+        self.buttons["discard"].disabled = phase != "correcting"
+        self.discard_key.disabled = phase != "correcting"
         self.buttons["gripper"].disabled = phase != "correcting"
         self._recording.content = _banner(phase, line)
         with self._lock:

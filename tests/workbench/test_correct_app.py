@@ -1,6 +1,6 @@
 """The correction app driven by queued commands: a takeover between policy steps, the arm
-following the handle from where the hand is, Stop and save, the next rollout, a rollout the
-policy ends alone, and the pace of wall time."""
+following the handle from where the hand is, Stop and save, Discard, the next rollout, a
+rollout the policy ends alone, and the pace of wall time."""
 
 from __future__ import annotations
 
@@ -22,7 +22,7 @@ from pvp.sim.config import SceneConfig
 from pvp.sim.scene import build_scene
 from teleop.correct_run import CorrectionSettings
 from tests.teleop.test_correction import HOVER, ConstantPolicy
-from workbench.commands import GripperCmd, HandleCmd, StopSaveCmd, TakeOverCmd
+from workbench.commands import DiscardCmd, GripperCmd, HandleCmd, StopSaveCmd, TakeOverCmd
 from workbench.correct_app import CorrectApp
 from workbench.correct_view import CorrectView
 from workbench.teach_view import HANDLE_OFFSET
@@ -165,3 +165,24 @@ def test_a_take_over_pressed_between_rollouts_is_not_applied_to_the_next(app: Co
     app.view.commands.put(TakeOverCmd())
     _wait(lambda: app.phase == "watching" and app.step >= 3, "three policy steps")
     assert app.session is None and "Take over came between rollouts" in app.message
+
+
+def test_discard_drops_the_correction_unwritten_and_replays_the_same_start(app: CorrectApp):
+    _wait(lambda: app.phase == "watching" and app.step >= 3, "three policy steps")
+    assert app.view.buttons["discard"].disabled and app.view.discard_key.disabled
+    app.view.commands.put(TakeOverCmd())
+    _wait(lambda: app.session is not None, "the takeover")
+    assert not app.view.buttons["discard"].disabled and not app.view.discard_key.disabled
+    _drag(app, np.array([0.0, 0.04, 0.02]))
+    app.view.commands.put(StopSaveCmd())  # held in the air: asked again, not written
+    _wait(lambda: app.confirming, "the unplaced warning")
+    assert "Discard to drop it" in app.message
+    app.view.commands.put(DiscardCmd())  # a second Stop and save would have kept it
+    _wait(lambda: app.session is None and app.phase == "watching", "the replay")
+    assert app.writer.episodes == 0 and app.index == 0 and "discarded" in app.message
+    # Watched to its horizon this time: start 0's rollout is the file's first episode.
+    _wait(lambda: len(app.outcomes) == 1, "the replayed rollout", timeout_s=120)
+    (alone,) = app.outcomes
+    assert alone.index == 0 and alone.takeover_step == -1 and alone.steps == HORIZON
+    episode = open_dataset(app.writer.path).episode(0)
+    assert episode.attrs["start_index"] == 0 and not episode.obs["expert"].any()
