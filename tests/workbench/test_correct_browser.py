@@ -1,10 +1,12 @@
 """Correcting a policy in headless chromium with real mouse events: ``correct`` on a ci policy,
-Take over clicked mid-rollout, the handle dragged, Stop and save, the file read back; the
-key T, and buttons that stay put."""
+Take over clicked mid-rollout, the handle dragged, Stop and save, the file read back and
+trained on beside PvP demos; the keys T and D, and buttons that stay put."""
 
 from __future__ import annotations
 
 import _thread
+import hashlib
+import json
 import signal
 import threading
 import time
@@ -16,13 +18,14 @@ import pytest
 import workbench.correct_app
 import workbench.server
 from pvp.dataset import open_dataset
+from pvp.policy.checkpoint import read_meta
 from pvp.se3 import quat_to_matrix
 from tests.policy.conftest import train_ci_run
 from tests.workbench.conftest import free_port
 from tests.workbench.test_browser import _button_tops, _drag_red_arrow
 from workbench.browser import HeadlessBrowser, chromium_available
 from workbench.cli import main
-from workbench.commands import TakeOverCmd
+from workbench.commands import DiscardCmd, TakeOverCmd
 from workbench.correct_view import CorrectView
 
 pytestmark = [
@@ -140,18 +143,38 @@ def test_take_over_drag_and_save_a_correction_in_the_browser(
     assert np.linalg.norm(person.moved) > 0.02
     ee = corrected.obs["ee_pose"]
     assert np.linalg.norm(ee[-1, :3] - ee[at, :3]) > 0.01  # the person's part holds the drag
+    _train_on_pvp_demos_and(out, corrected.index, ckpt.parent / "d.hdf5", tmp_path / "mixed")
+
+
+def _train_on_pvp_demos_and(fixes: Path, index: int, pvp: Path, run: Path) -> None:
+    """``train --data PVP --data FIXES`` on the saved correction: policy.json names the
+    correction's episode as trained on, and the run's digest covers both files."""
+    args = ["train", "--data", f"{pvp}:3", "--data", f"{fixes}:1", "--preset", "ci"]
+    # The person held the plate in the air: an unplaced correction trains only when asked.
+    assert main([*args, "--steps", "4", "--include-unplaced", "--out", str(run)]) == 0
+    meta = read_meta(run)
+    first, second = meta.data
+    assert (first.source, len(first.selection.train)) == ("pvp", 3)
+    assert (second.source, second.teacher) == ("correction", "human")
+    # The episode the person corrected, not the rollouts the policy finished alone.
+    assert second.selection.train == (index,) and second.demos == 1
+    assert meta.train_demos == 4 and meta.spec.segment == "expert"
+    pairs = [[3, first.sha256], [1, second.sha256]]
+    assert meta.spec.demos_sha256 == hashlib.sha256(json.dumps(pairs).encode()).hexdigest()
+    assert first.sha256 != second.sha256
 
 
 def test_the_key_and_the_steering_browser_take_over_only_while_watching_buttons_stay_put(
     server, toy_model
 ) -> None:
     view = CorrectView(server, toy_model)
-    names = ("Take over", "Stop and save", "Open gripper")
+    names = ("Take over", "Stop and save", "Discard", "Open gripper")
     with HeadlessBrowser() as browser:
         page = browser.page
         browser.open(f"http://127.0.0.1:{server.get_port()}", ready_button="Take over")
         before = _button_tops(page, names)
-        page.keyboard.press("t")  # between rollouts: the key does nothing
+        page.keyboard.press("t")  # between rollouts: the keys do nothing
+        page.keyboard.press("d")
         view.set_phase("watching", "Rollout 16 of 16, step 100; T takes over")
         page.get_by_text("Rollout 16 of 16, step 100").wait_for(timeout=10000)
         assert _button_tops(page, names) == before
@@ -176,3 +199,7 @@ def test_the_key_and_the_steering_browser_take_over_only_while_watching_buttons_
         )
         page.get_by_text("press it again").wait_for(timeout=10000)
         assert _button_tops(page, names) == before
+        _wait(lambda: page.get_by_role("button", name="Discard").is_enabled(), "Discard enabled")
+        page.keyboard.press("d")
+        _wait(lambda: not view.commands.empty(), "the key's command", timeout_s=10)
+        assert view.commands.get_nowait() == DiscardCmd() and view.commands.empty()
