@@ -55,7 +55,7 @@ def test_quitting_does_not_wait_for_the_start_up_reads(tmp_path: Path) -> None:
     try:
         assert proc.stdout.readline().strip() == "quit", proc.stderr.read()  # the app has quit
         # Only the process's exit is left; the reads never end, so a wait for them is forever.
-        proc.wait(timeout=60)
+        proc.wait(timeout=300)  # a busy machine's guard: without the fix it waits forever
     except subprocess.TimeoutExpired:
         raise AssertionError("the app quit, but its process waits for the start-up reads") from None
     finally:

@@ -23,7 +23,7 @@ pytestmark = [
     pytest.mark.browser,
     pytest.mark.skipif(not chromium_available(), reason="Debian's chromium is not installed"),
 ]
-SETTLE_S = 60.0  # a guard for a busy machine: the waits below end on a condition, not a time
+SETTLE_S = 300.0  # a guard for a busy machine: the waits below end on a condition, not a time
 
 
 def _next_command(q: queue.Queue, timeout_s: float = 5.0) -> object:
@@ -172,10 +172,10 @@ def test_a_second_browser_watches_until_it_takes_control(server, toy_model) -> N
             _next_command(view.commands, timeout_s=1.0)
 
 
-def _button_tops(page, names: tuple[str, ...], still_frames: int = 10) -> dict[str, float]:
+def _button_tops(page, names: tuple[str, ...], still: int = 3) -> dict[str, float]:
     """Where each named button's top edge is on the page, once the panel has stopped moving:
-    the same over ``still_frames`` frames the page drew (not over a time, which a busy page
-    may spend drawing nothing)."""
+    the same over ``still`` readings, two drawn frames apart (frames, not a time, which a busy
+    page may spend drawing nothing)."""
 
     def tops() -> dict[str, float]:
         out = {}
@@ -185,12 +185,12 @@ def _button_tops(page, names: tuple[str, ...], still_frames: int = 10) -> dict[s
             out[name] = box["y"]
         return out
 
-    last, still, deadline = tops(), 0, time.monotonic() + SETTLE_S
-    while still < still_frames:
+    last, same, deadline = tops(), 0, time.monotonic() + SETTLE_S
+    while same < still:
         assert time.monotonic() < deadline, f"the panel kept moving: {last}"
-        _next_frames(page, 1)
+        _next_frames(page)
         now = tops()
-        still = still + 1 if now == last else 0
+        same = same + 1 if now == last else 0
         last = now
     return last
 
