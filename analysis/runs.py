@@ -17,7 +17,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from pvp.errors import CheckpointError, DatasetError, OutputError
+from pvp.atomic import write_text_atomic
+from pvp.errors import CheckpointError, DatasetError
 from pvp.evaluation.evaluate import evaluate, summarize_rollouts
 from pvp.evaluation.report import (
     policy_description,
@@ -196,13 +197,8 @@ def _write_result(folder: Path, result: RunResult) -> None:
         "train_seconds": result.train_seconds,
         "eval_seconds": result.eval_seconds,
     }
-    tmp = folder / f".{RESULT_FILE}.tmp"
-    try:
-        tmp.write_text(json.dumps(content, indent=1))
-        tmp.replace(folder / RESULT_FILE)
-    except OSError as exc:  # a full disk: the checkpoint stays, a rerun evaluates it again
-        tmp.unlink(missing_ok=True)
-        raise OutputError(f"cannot write {folder / RESULT_FILE}: {exc.strerror or exc}") from None
+    # A full disk raises OutputError: the checkpoint stays, a rerun evaluates it again.
+    write_text_atomic(folder / RESULT_FILE, json.dumps(content, indent=1))
 
 
 def run_policy(cfg: RunConfig) -> RunResult:

@@ -22,6 +22,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from pvp.atomic import write_bytes_atomic
 from pvp.dataset import open_dataset
 from pvp.errors import ConfigError, OutputError
 from pvp.executor import Executor
@@ -114,16 +115,6 @@ def _check_collectable(settings: StudySettings) -> None:
         )
 
 
-def _write(path: Path, content: bytes) -> None:
-    tmp = path.with_name(f".{path.name}.tmp")
-    try:
-        tmp.write_bytes(content)
-        tmp.replace(path)
-    except OSError as exc:
-        tmp.unlink(missing_ok=True)
-        raise OutputError(f"cannot write {path}: {exc.strerror or exc}") from None
-
-
 class _Tracker:
     """Units of work done so far, forwarded to the caller's progress hook."""
 
@@ -211,7 +202,7 @@ def run_study(
     t0 = time.perf_counter()
     out = Path(out)
     (out / RUNS_FOLDER).mkdir(parents=True, exist_ok=True)
-    _write(out / SETTINGS_FILE, json.dumps(settings.to_json(), indent=1).encode())
+    write_bytes_atomic(out / SETTINGS_FILE, json.dumps(settings.to_json(), indent=1).encode())
     collecting = sum(spec.given is None for spec in settings.datasets)
     runs_total = len(settings.arms) * len(settings.sizes) * settings.seeds
     track = _Tracker(collecting + settings.rollouts + runs_total, on_progress)
@@ -294,7 +285,7 @@ def _write_outputs(out: Path, results: dict[str, Any], timing: dict[str, Any]) -
         **_charts(results),
     }
     for name, content in files.items():
-        _write(out / name, content)
+        write_bytes_atomic(out / name, content)
     return tuple(files)
 
 

@@ -46,6 +46,7 @@ import h5py
 import numpy as np
 
 from pvp import filter_keys
+from pvp.atomic import write_atomic
 from pvp.errors import ArrayError, DatasetError, OutputError, PvpError
 from pvp.locks import OutputLock, dataset_lock_file
 from pvp.reversal import ACTION_DIM
@@ -577,12 +578,6 @@ def _remove_empty(folders: list[Path]) -> None:
             return
 
 
-def _umask() -> int:
-    mask = os.umask(0)
-    os.umask(mask)
-    return mask
-
-
 def _mb(n: int) -> str:
     return f"{n / 1e6:.1f} MB"
 
@@ -728,34 +723,37 @@ class DatasetWriter:
     def _create(self, env_args: dict[str, Any]) -> None:
         # Build the empty file under a temporary name and rename it into place, so that a
         # failure leaves nothing behind and a reader never sees a file without metadata.
-        parent = self._path.absolute().parent
         self._require_space(_METADATA_BYTES, "a new dataset")
         try:
-            fd, tmp = tempfile.mkstemp(dir=parent, prefix=f".{self._path.name}.", suffix=".tmp")
-        except OSError as exc:
+            attributes = self._new_attributes(env_args)
+        except (TypeError, ValueError) as exc:  # settings JSON cannot hold
             raise OutputError(f"cannot write {self._path}: {exc}; choose another --out") from None
-        os.close(fd)
-        os.chmod(tmp, 0o666 & ~_umask())  # as open() would make it; mkstemp's is owner-only
-        try:
+
+        def write_empty(tmp: Path) -> None:
             with h5py.File(tmp, "w") as f:
-                data = f.create_group("data")
-                a = data.attrs
-                a["format"] = FORMAT
-                a["source"] = self._meta.source
-                a["teacher"] = self._meta.teacher
-                a["task"] = self._meta.task
-                a["noise_augmented"] = self._meta.noise_augmented
-                a["seed"] = self._meta.seed
-                a["config_json"] = self._meta.config_json()
-                a["versions_json"] = json.dumps(package_versions(), sort_keys=True)
-                a["env_args"] = json.dumps(env_args, sort_keys=True)
-                a["total"] = 0
-                a["interventions"] = 0
-            os.replace(tmp, self._path)
-        except (OSError, TypeError, ValueError) as exc:
-            Path(tmp).unlink(missing_ok=True)
-            raise OutputError(f"cannot write {self._path}: {exc}; choose another --out") from None
+                f.create_group("data").attrs.update(attributes)
+
+        try:
+            write_atomic(self._path, write_empty)
+        except OutputError as exc:
+            raise OutputError(f"{exc}; choose another --out") from None
         log.info("created dataset %s", self._path)
+
+    def _new_attributes(self, env_args: dict[str, Any]) -> dict[str, Any]:
+        """The attributes of a new file's ``data`` group: its metadata, no episodes yet."""
+        return {
+            "format": FORMAT,
+            "source": self._meta.source,
+            "teacher": self._meta.teacher,
+            "task": self._meta.task,
+            "noise_augmented": self._meta.noise_augmented,
+            "seed": self._meta.seed,
+            "config_json": self._meta.config_json(),
+            "versions_json": json.dumps(package_versions(), sort_keys=True),
+            "env_args": json.dumps(env_args, sort_keys=True),
+            "total": 0,
+            "interventions": 0,
+        }
 
     def _resume(self) -> tuple[list[int], int]:
         if not os.access(self._path, os.W_OK):
