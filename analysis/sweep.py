@@ -22,6 +22,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from pvp.atomic import write_bytes_atomic
 from pvp.dataset import open_dataset
 from pvp.errors import ConfigError, OutputError
 from pvp.executor import Executor
@@ -112,16 +113,6 @@ def _check_collectable(settings: StudySettings) -> None:
             f"out need {needed} collected demos, more than a collection holds "
             f"({MAX_EPISODES}); choose sizes of at most {MAX_EPISODES - held_out}"
         )
-
-
-def _write(path: Path, content: bytes) -> None:
-    tmp = path.with_name(f".{path.name}.tmp")
-    try:
-        tmp.write_bytes(content)
-        tmp.replace(path)
-    except OSError as exc:
-        tmp.unlink(missing_ok=True)
-        raise OutputError(f"cannot write {path}: {exc.strerror or exc}") from None
 
 
 class _Tracker:
@@ -219,7 +210,7 @@ def run_study(
     t0 = time.perf_counter()
     out = Path(out)
     (out / RUNS_FOLDER).mkdir(parents=True, exist_ok=True)
-    _write(out / SETTINGS_FILE, json.dumps(settings.to_json(), indent=1).encode())
+    write_bytes_atomic(out / SETTINGS_FILE, json.dumps(settings.to_json(), indent=1).encode())
     collecting = sum(spec.given is None for spec in settings.datasets)
     runs_total = study_units(settings)
     track = _Tracker(collecting + settings.rollouts + runs_total, on_progress)
@@ -325,7 +316,7 @@ def _write_outputs(out: Path, results: dict[str, Any], timing: dict[str, Any]) -
         **_charts(results),
     }
     for name, content in files.items():
-        _write(out / name, content)
+        write_bytes_atomic(out / name, content)
     return tuple(files)
 
 
