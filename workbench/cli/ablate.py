@@ -55,16 +55,20 @@ def register(sub: argparse._SubParsersAction) -> None:
         ),
     )
     n.add_argument("--demos", type=int, default=128, help="training demos per policy")
-    n.add_argument("--seeds", type=int, default=3, help="training seeds per policy")
-    n.add_argument(
+    _add_seeds_and_rollouts(n)
+    add_sweep_arguments(n, "ablation_noise")
+    n.set_defaults(func=run_noise)
+    _register_corrections(studies)
+
+
+def _add_seeds_and_rollouts(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--seeds", type=int, default=3, help="training seeds per policy")
+    p.add_argument(
         "--rollouts",
         type=int,
         default=NOISE_ROLLOUTS,
         help=f"evaluation starts per policy (default {NOISE_ROLLOUTS})",
     )
-    add_sweep_arguments(n, "ablation_noise")
-    n.set_defaults(func=run_noise)
-    _register_corrections(studies)
 
 
 def _register_corrections(studies: argparse._SubParsersAction) -> None:
@@ -86,13 +90,7 @@ def _register_corrections(studies: argparse._SubParsersAction) -> None:
     )
     c.add_argument("--demos", type=int, default=32, help="PvP demos of the base policy N")
     c.add_argument("--corrections", type=int, default=16, help="correction rollouts k (default 16)")
-    c.add_argument("--seeds", type=int, default=3, help="training seeds per policy")
-    c.add_argument(
-        "--rollouts",
-        type=int,
-        default=NOISE_ROLLOUTS,
-        help=f"evaluation starts per policy (default {NOISE_ROLLOUTS})",
-    )
+    _add_seeds_and_rollouts(c)
     c.add_argument("--policy", choices=HEADS, default="gmm", help="action head (default gmm)")
     c.add_argument(
         "--segment",
