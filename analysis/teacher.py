@@ -11,6 +11,7 @@ from pathlib import Path
 
 from pvp.collection.config import CollectionConfig
 from pvp.dataset import DatasetWriter
+from pvp.tasks import DEFAULT_TASK
 from teleop.start import teaching_meta
 from teleop.teach_run import teach_simulated_chunks
 
@@ -18,7 +19,7 @@ from teleop.teach_run import teach_simulated_chunks
 TEACHER_START = "the simulated teacher's demos start from the same pick-up"
 
 
-def teach_simulated(path: Path, episodes: int, seed: int, task: str = "dishrack") -> int:
+def teach_simulated(path: Path, episodes: int, seed: int, task: str = DEFAULT_TASK) -> int:
     """Extend ``path`` to ``episodes`` simulated-teacher demos; returns the demos it holds.
 
     An extension continues on the streams the seed tree derives from how far the file got

@@ -22,11 +22,12 @@ from pvp.placement import placement_status
 from pvp.seeding import TeachingStreams
 from pvp.sim.arrangement import RESTAND_SETTLE, shift_plates
 from pvp.sim.robot import SimRobot
+from pvp.tasks import DEFAULT_TASK
 from pvp.timing import POLICY_RATE_HZ
 
 
 def teaching_collector(
-    streams: TeachingStreams, task: str = "dishrack", cfg: CollectionConfig | None = None
+    streams: TeachingStreams, task: str = DEFAULT_TASK, cfg: CollectionConfig | None = None
 ) -> Collector:
     """The scene, robot and sensors teaching picks its starts up with (make it on the thread
     that will render: its cameras hold EGL contexts). Use as a context manager.

@@ -18,6 +18,7 @@ from pvp.collection.cycle import Collector
 from pvp.dataset import AttrValue, DatasetWriter, EpisodeData
 from pvp.executor import Executor, WorkerCache, in_order
 from pvp.seeding import SeedTree
+from pvp.tasks import DEFAULT_TASK
 from pvp.words import counted
 from teleop.errors import TeachingStalled
 from teleop.simulated_teacher import CollectionStats, collect_simulated
@@ -130,7 +131,7 @@ def teach_simulated_chunks(
     writer: DatasetWriter,
     episodes: int,
     seed: int,
-    task: str = "dishrack",
+    task: str = DEFAULT_TASK,
     executor: Executor | None = None,
     on_attempt: Callable[[int, int, int], None] | None = None,
     cfg: CollectionConfig | None = None,

@@ -88,3 +88,32 @@ def test_no_code_branches_on_a_task_name_outside_the_table() -> None:
                 if _compares_to_a_task_name(node)
             ]
     assert found == []
+
+
+def _task_defaults_to_a_name(node: ast.AST) -> bool:
+    """A parameter named ``task`` whose default is a task's name written out."""
+    if not isinstance(node, ast.arguments):
+        return False
+    positional = [*node.posonlyargs, *node.args]
+    pairs = list(
+        zip(positional[len(positional) - len(node.defaults) :], node.defaults, strict=True)
+    )
+    pairs += [
+        (a, d) for a, d in zip(node.kwonlyargs, node.kw_defaults, strict=True) if d is not None
+    ]
+    return any(
+        a.arg == "task" and isinstance(d, ast.Constant) and d.value in TASKS for a, d in pairs
+    )
+
+
+def test_no_function_defaults_its_task_to_a_name_outside_the_table() -> None:
+    found = []
+    for package in ("pvp", "teleop", "analysis", "workbench"):
+        for path in sorted((ROOT / package).rglob("*.py")):
+            tree = ast.parse(path.read_text(), filename=str(path))
+            found += [
+                f"{path.relative_to(ROOT)}:{node.args[0].lineno if node.args else 0}"
+                for node in ast.walk(tree)
+                if _task_defaults_to_a_name(node)
+            ]
+    assert found == []

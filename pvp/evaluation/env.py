@@ -42,6 +42,7 @@ from pvp.sim.config import SceneConfig
 from pvp.sim.robot import SimRobot
 from pvp.sim.scene import build_scene
 from pvp.sim.sensors import WristCamera
+from pvp.tasks import DEFAULT_TASK
 from pvp.world import SimWorld
 
 FRAMES = 4  # the policies' frame stack
@@ -105,7 +106,7 @@ class PlaceEnv(gym.Env):
 
     def __init__(
         self,
-        task: str = "dishrack",
+        task: str = DEFAULT_TASK,
         kind: str = "rack",
         query: str = "",
         rollout: RolloutConfig | None = None,
