@@ -8,7 +8,7 @@ from pathlib import Path
 from typing import Any
 
 from pvp.atomic import write_text_atomic
-from pvp.errors import DatasetError
+from pvp.errors import ConfigError, DatasetError
 from pvp.evaluation.evaluate import EvalSummary, summarize_rollouts
 from pvp.evaluation.rollout import RolloutConfig, RolloutRecord
 from pvp.policy.checkpoint import CheckpointMeta, package_versions
@@ -85,7 +85,10 @@ def rollout_from_json(data: dict[str, Any]) -> RolloutRecord:
     if not isinstance(data, dict) or sorted(data) != sorted(names):
         found = sorted(data) if isinstance(data, dict) else type(data).__name__
         raise DatasetError(f"a rollout record must hold {names}, not {found}")
-    return RolloutRecord(**data)
+    try:
+        return RolloutRecord(**data)
+    except ConfigError as e:
+        raise DatasetError(f"{e} (a record of another schema)") from None
 
 
 @dataclasses.dataclass(frozen=True)

@@ -139,6 +139,18 @@ class RolloutRecord:
     failure: str
     reason: str
 
+    def __post_init__(self) -> None:
+        # Statistics count these names: a record with another one would be counted nowhere.
+        if self.failure and self.failure not in FAILURES:
+            raise ConfigError(
+                f"unknown failure mode {self.failure!r}: valid are {', '.join(FAILURES)}"
+            )
+        if self.success == bool(self.failure):
+            raise ConfigError(
+                f"rollout {self.index}: a record names a failure exactly when it failed, "
+                f"not success={self.success} with failure {self.failure!r}"
+            )
+
 
 def restore(world: World, start: EvalStart) -> None:
     """Put the world back at a start: state, stiff controller, target.

@@ -3,13 +3,14 @@ schema version: written and read back whole, another schema refused in one line.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import logging
 
 import pytest
 
 from analysis.runs import RESULT_FILE, RunRecord, read_result
-from pvp.errors import DatasetError
+from pvp.errors import ConfigError, DatasetError
 from pvp.evaluation.report import (
     EvalReport,
     EvalSettings,
@@ -59,6 +60,21 @@ def test_a_rollout_record_with_a_missing_or_unknown_field_is_refused():
     for bad in ({k: v for k, v in data.items() if k != "failure"}, data | {"mode": "x"}):
         with pytest.raises(DatasetError, match="a rollout record must hold"):
             rollout_from_json(bad)
+
+
+def test_a_rollout_record_with_an_unknown_failure_mode_is_refused_in_one_line():
+    data = rollout_json(ROLLOUTS[1])
+    with pytest.raises(DatasetError, match="unknown failure mode 'tilted over'"):
+        rollout_from_json(data | {"failure": "tilted over"})
+    with pytest.raises(ConfigError, match="unknown failure mode"):
+        dataclasses.replace(ROLLOUTS[1], failure="late")
+
+
+def test_a_rollout_record_names_a_failure_exactly_when_it_failed():
+    with pytest.raises(DatasetError, match="names a failure exactly when it failed"):
+        rollout_from_json(rollout_json(ROLLOUTS[1]) | {"success": True})
+    with pytest.raises(ConfigError, match="names a failure exactly when it failed"):
+        dataclasses.replace(ROLLOUTS[0], success=False)
 
 
 def test_an_evaluation_reads_back_whole_and_another_format_is_one_line(tmp_path):
