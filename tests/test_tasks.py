@@ -77,7 +77,8 @@ def _compares_to_a_task_name(node: ast.AST) -> bool:
     return named and mentions_task
 
 
-def test_no_code_branches_on_a_task_name_outside_the_table() -> None:
+def _places_where(matches) -> list[str]:
+    """``file:line`` of every syntax node of the project's code that ``matches``."""
     found = []
     for package in ("pvp", "teleop", "analysis", "workbench"):
         for path in sorted((ROOT / package).rglob("*.py")):
@@ -85,15 +86,20 @@ def test_no_code_branches_on_a_task_name_outside_the_table() -> None:
             found += [
                 f"{path.relative_to(ROOT)}:{node.lineno}"
                 for node in ast.walk(tree)
-                if _compares_to_a_task_name(node)
+                if matches(node)
             ]
-    assert found == []
+    return found
+
+
+def test_no_code_branches_on_a_task_name_outside_the_table() -> None:
+    assert _places_where(_compares_to_a_task_name) == []
 
 
 def _task_defaults_to_a_name(node: ast.AST) -> bool:
-    """A parameter named ``task`` whose default is a task's name written out."""
-    if not isinstance(node, ast.arguments):
+    """A function with a parameter named ``task`` whose default is a task's name written out."""
+    if not isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef, ast.Lambda)):
         return False
+    node = node.args
     positional = [*node.posonlyargs, *node.args]
     pairs = list(
         zip(positional[len(positional) - len(node.defaults) :], node.defaults, strict=True)
@@ -107,13 +113,4 @@ def _task_defaults_to_a_name(node: ast.AST) -> bool:
 
 
 def test_no_function_defaults_its_task_to_a_name_outside_the_table() -> None:
-    found = []
-    for package in ("pvp", "teleop", "analysis", "workbench"):
-        for path in sorted((ROOT / package).rglob("*.py")):
-            tree = ast.parse(path.read_text(), filename=str(path))
-            found += [
-                f"{path.relative_to(ROOT)}:{node.args[0].lineno if node.args else 0}"
-                for node in ast.walk(tree)
-                if _task_defaults_to_a_name(node)
-            ]
-    assert found == []
+    assert _places_where(_task_defaults_to_a_name) == []

@@ -109,16 +109,9 @@ def run_corrections(args: argparse.Namespace) -> int:
     settings = corrections_settings(
         demos=args.demos,
         corrections=args.corrections,
-        seeds=args.seeds,
-        rollouts=args.rollouts,
         head=args.policy,
-        preset=args.preset,
         segment=args.segment,
-        horizon=args.horizon,
-        mode=args.mode,
-        seed=args.seed,
-        chunk=args.chunk,
-        component=args.component,
+        **_study_options(args),
     )
     return run_study_command(args, settings)
 
@@ -130,18 +123,14 @@ def run_noise(args: argparse.Namespace) -> int:
 
     if isinstance(args.demos, bool) or args.demos < 1:
         raise ConfigError(f"--demos must be a positive integer, got {args.demos}")
-    settings = noise_settings(
-        demos=args.demos,
-        seeds=args.seeds,
-        rollouts=args.rollouts,
-        preset=args.preset,
-        horizon=args.horizon,
-        mode=args.mode,
-        seed=args.seed,
-        chunk=args.chunk,
-        component=args.component,
-    )
+    settings = noise_settings(demos=args.demos, **_study_options(args))
     return run_study_command(args, settings)
+
+
+def _study_options(args: argparse.Namespace) -> dict:
+    """The settings every policy study takes from its command line."""
+    names = ("seeds", "rollouts", "preset", "horizon", "mode", "seed", "chunk", "component")
+    return {name: getattr(args, name) for name in names}
 
 
 def run(args: argparse.Namespace) -> int:
