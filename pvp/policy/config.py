@@ -31,6 +31,8 @@ Precision = Literal["float32", "bfloat16"]
 PRECISIONS: tuple[str, ...] = ("float32", "bfloat16")
 Schedule = Literal["constant", "cosine"]
 SCHEDULES: tuple[str, ...] = ("constant", "cosine")
+GripperKind = Literal["continuous", "binary"]  # the gripper channel: one more dimension, or a class
+GRIPPER_KINDS: tuple[str, ...] = ("continuous", "binary")
 ChunkingKind = Literal["ensemble", "receding"]
 CHUNKINGS: tuple[str, ...] = ("ensemble", "receding")
 Segment = Literal["expert", "all"]  # which steps of a correction train: the corrector's or all
@@ -73,6 +75,11 @@ class NetworkConfig:
         action_dim: Action size: translation (3), rotation vector (3), gripper (1).
         chunk: Actions K predicted from one observation, the next K steps' (1: one step).
             A mixture chooses one component for the whole chunk.
+        gripper: ``"continuous"``: the gripper command is one more dimension of the head's
+            actions; ``"binary"``: the head models the motion alone and a separate logistic
+            output gives, per step of the chunk, the probability that the gripper stays
+            closed (trained by cross-entropy, acted on as that probability, so ensembling
+            averages probabilities and the hand opens once they fall below one half).
         flow_width: Hidden width of the flow head's velocity network.
         flow_steps: Euler steps that integrate the flow at rollout time.
     """
@@ -90,6 +97,7 @@ class NetworkConfig:
     min_std: float = 0.05
     action_dim: int = 7
     chunk: int = 1
+    gripper: GripperKind = "continuous"
     flow_width: int = 256
     flow_steps: int = 10
 
@@ -103,6 +111,11 @@ class NetworkConfig:
         _check_int("keypoints", self.keypoints, 1, 512)
         _check_int("modes", self.modes, 1, 16)
         _check_int("action_dim", self.action_dim, 1, 32)
+        if self.gripper not in GRIPPER_KINDS:
+            valid = ", ".join(GRIPPER_KINDS)
+            raise ConfigError(f"unknown gripper channel {self.gripper!r}: valid are {valid}")
+        if self.gripper == "binary" and self.action_dim < 2:
+            raise ConfigError("a binary gripper channel needs at least one motion dimension")
         _check_float("min_std", self.min_std, 1e-6, 1.0)
         _check_int("chunk", self.chunk, 1, 64)
         _check_int("flow_width", self.flow_width, 1, 8192)
@@ -118,6 +131,11 @@ class NetworkConfig:
         object.__setattr__(self, "conv_channels", tuple(self.conv_channels))
         object.__setattr__(self, "conv_strides", tuple(self.conv_strides))
         object.__setattr__(self, "mlp", tuple(self.mlp))
+
+    @property
+    def motion_dim(self) -> int:
+        """Dimensions per step that the head itself models (all but a binary gripper's)."""
+        return self.action_dim - 1 if self.gripper == "binary" else self.action_dim
 
 
 @dataclass(frozen=True)

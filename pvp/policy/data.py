@@ -62,6 +62,12 @@ class ActionStats:
         actions = np.asarray(actions, dtype=np.float64)
         return ActionStats(actions.mean(axis=0), np.maximum(actions.std(axis=0), STD_FLOOR))
 
+    def unscaled(self, dims: Sequence[int]) -> ActionStats:
+        """These statistics with ``dims`` left in their own units (mean 0, deviation 1)."""
+        mean, std = self.mean.copy(), self.std.copy()
+        mean[list(dims)], std[list(dims)] = 0.0, 1.0
+        return ActionStats(mean, std)
+
     def normalize(self, actions: np.ndarray) -> np.ndarray:
         """(…, D) actions -> zero mean, unit deviation."""
         return (np.asarray(actions, dtype=np.float64) - self.mean) / self.std
@@ -296,9 +302,11 @@ def build_demo_set(
     chunk: int = 1,
     segment: Segment = "all",
     digest: str = "",
+    unscaled: Sequence[int] = (),
 ) -> tuple[DemoSet, ActionStats]:
     """Demos in memory; normalised with ``stats`` (default: the statistics of the actions
-    that train, the expert's alone on the expert segment).
+    that train, the expert's alone on the expert segment, ``unscaled`` dimensions left in
+    their own units).
 
     Raises:
         DatasetError: No demos given, or no step of them is the expert's.
@@ -312,7 +320,7 @@ def build_demo_set(
     if trained is not None and not trained.any():
         raise DatasetError("the demos hold no expert step to train on; try --segment all")
     used = all_actions if trained is None else all_actions[trained]
-    stats = stats or ActionStats.of(used)
+    stats = stats or ActionStats.of(used).unscaled(unscaled)
     frames = np.stack([prepare_frame(f, size) for d in demos for f in d.frames])
     if pad:
         frames = np.pad(frames, ((0, 0), (pad, pad), (pad, pad), (0, 0)), mode="edge")

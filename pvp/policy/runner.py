@@ -102,13 +102,14 @@ class LearnedPolicy:
         cfg = self.net.config
         if cfg.head == "flow" or cfg.modes == 1:
             return self.net.act(x, self.mode, self._generator)[0]
-        mixture = self.net(x)
+        features = self.net.features(x)
+        mixture = self.net.mixture(features)
         if self.chunking.component == "mean":
-            return mixture.mean()[0].reshape(cfg.chunk, cfg.action_dim)
+            return self.net.chunk(mixture.mean(), features)[0]
         k = self._component(mixture)
         self.components.append(k)
         flat = mixture.component_action(torch.tensor([k]), self._generator)
-        return flat.reshape(cfg.chunk, cfg.action_dim)
+        return self.net.chunk(flat, features)[0]
 
     def _component(self, mixture: Mixture) -> int:
         """The component this prediction takes (``ChunkExecution.component``)."""
@@ -119,8 +120,9 @@ class LearnedPolicy:
         if committed is None:
             return int(mixture.choose(self.mode, self._generator)[0])
         cfg = self.net.config
-        plans = mixture.means[0].double().numpy().reshape(cfg.modes, cfg.chunk, cfg.action_dim)
-        gap = plans[:, : len(committed)] - self.stats.normalize(committed)[None]
+        plans = mixture.means[0].double().numpy().reshape(cfg.modes, cfg.chunk, cfg.motion_dim)
+        committed_motion = self.stats.normalize(committed)[:, : cfg.motion_dim]
+        gap = plans[:, : len(committed)] - committed_motion[None]
         return int(np.argmin((gap * gap).sum(axis=(1, 2))))
 
 

@@ -116,7 +116,10 @@ def _load_data(spec: RunSpec) -> _Data:
         files = ", ".join(part.path for part in spec.data)
         raise DatasetError(f"the demos of {files} are not the ones this run was planned on")
     size, frames, k = net.image_size, net.frames, net.chunk
-    train, stats = build_demo_set(read.train, size, frames, shift, chunk=k, segment=spec.segment)
+    raw = (net.action_dim - 1,) if net.gripper == "binary" else ()  # a class, not a value
+    train, stats = build_demo_set(
+        read.train, size, frames, shift, chunk=k, segment=spec.segment, unscaled=raw
+    )
     val = None
     if read.val:
         val, _ = build_demo_set(read.val, size, frames, 0, stats, k, spec.segment)

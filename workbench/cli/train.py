@@ -6,7 +6,7 @@ import argparse
 import dataclasses
 from pathlib import Path
 
-from pvp.policy.config import HEADS, PRESETS, SEGMENTS
+from pvp.policy.config import GRIPPER_KINDS, HEADS, PRESETS, SEGMENTS
 from pvp.words import counted
 
 
@@ -56,6 +56,14 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="actions K the policy predicts from one observation (preset default); "
         "rollouts execute chunks by temporal ensembling",
     )
+    p.add_argument(
+        "--gripper",
+        choices=GRIPPER_KINDS,
+        default=None,
+        help="the gripper channel: continuous (one more dimension of the head's actions) or "
+        "binary (a separate probability of staying closed, trained by cross-entropy); "
+        "preset default",
+    )
     p.add_argument("--seed", type=int, default=0, help="seed of weights, batches, augmentation")
     p.add_argument(
         "--steps",
@@ -80,6 +88,8 @@ def _spec(args: argparse.Namespace):
     network = chosen.network
     if args.chunk is not None:
         network = dataclasses.replace(network, chunk=args.chunk)
+    if args.gripper is not None:
+        network = dataclasses.replace(network, gripper=args.gripper)
     train = dataclasses.replace(chosen.train, seed=args.seed)
     if args.steps is not None:
         train = dataclasses.replace(train, steps=args.steps, steps_sized_for=0)
