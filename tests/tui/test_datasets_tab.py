@@ -84,3 +84,21 @@ async def test_at_80x24_every_column_shows_whole_and_a_long_path_keeps_its_name(
         assert all(c.width >= len(c.label.plain) for c in columns)
         assert table.get_row_at(1)[0].endswith("data/pvp.hdf5")
         assert table.get_row_at(0)[3] == "6 (1 unpl.)"  # the others whole
+
+
+@drive
+async def test_ctrl_r_reaches_the_tab_on_show_when_nothing_has_the_focus(tmp_path: Path) -> None:
+    app = WorkbenchApp(tmp_path)
+    async with app.run_test(size=(100, 30)) as pilot:
+        await pilot.pause()
+        await pilot.press("f4")
+        pane = app.query_one("#datasets")
+        await wait_until(
+            pilot, lambda: "0 datasets under" in text_of(app, "#datasets .status"), "a scan"
+        )
+        write_demos(tmp_path / "new.hdf5", [4, 5])
+        app.set_focus(None)  # as after a click on the tab bar, or a field being disabled
+        await pilot.press("ctrl+r")
+        table = app.query_one("#datasets-table", DataTable)
+        await wait_until(pilot, lambda: table.row_count == 1, "the rescan")
+        assert app.focused is not None and pane in app.focused.ancestors

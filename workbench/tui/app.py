@@ -48,6 +48,10 @@ class WorkbenchApp(App[None]):
             for i, tab in enumerate(TABS, start=1)
         ),
         Binding("ctrl+l", "toggle_log", "Log", tooltip="Show or hide the log pane"),
+        # Reached only when the focus is outside the tab on show (none after a disabled field
+        # or a click on the tab bar): the tab's own keys must work whatever has the focus.
+        Binding("ctrl+r", "tab_key('ctrl+r')", show=False),
+        Binding("escape", "tab_key('escape')", show=False),
         Binding("ctrl+q", "quit", "Quit", priority=True, tooltip="Quit (asks if work runs)"),
     ]
 
@@ -106,6 +110,19 @@ class WorkbenchApp(App[None]):
         pane = self.active_pane()
         if isinstance(pane, DatasetsPane):
             pane.action_refresh()
+
+    async def action_tab_key(self, key: str) -> None:
+        """Run the action the tab on show binds to ``key``, and give the tab the focus."""
+        pane = self.active_pane()
+        if pane.screen is not self.screen:  # a dialog is up: the tab's keys wait for it
+            return
+        self._focus_pane()
+        bindings = (b for cls in type(pane).__mro__ for b in getattr(cls, "BINDINGS", ()))
+        for binding in bindings:
+            if isinstance(binding, Binding) and binding.key == key:
+                if pane.check_action(binding.action, ()) is not False:
+                    await pane.run_action(binding.action)
+                return
 
     def _focus_pane(self) -> None:
         pane = self.active_pane()
