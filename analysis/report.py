@@ -10,7 +10,7 @@ import math
 from collections import Counter
 from typing import Any
 
-from pvp.evaluation.rollout import FAILURES
+from pvp.outcomes import FailureMode
 from pvp.words import counted
 
 from . import stats
@@ -183,7 +183,7 @@ def _rollout_section(results: dict[str, Any]) -> list[str]:
         counts = stats.failure_counts(rollouts)
         successes = sum(r["success"] for r in rollouts)
         failure_rows.append(
-            [arm, str(len(rollouts)), str(successes), *(str(counts[m]) for m in FAILURES)]
+            [arm, str(len(rollouts)), str(successes), *(str(counts[m]) for m in FailureMode)]
         )
     return [
         "## Rollouts",
@@ -192,7 +192,7 @@ def _rollout_section(results: dict[str, Any]) -> list[str]:
         "",
         "Failure modes over every rollout of every size and seed:",
         "",
-        *_table(["policy", "rollouts", "successes", *FAILURES], failure_rows),
+        *_table(["policy", "rollouts", "successes", *FailureMode], failure_rows),
     ]
 
 

@@ -25,7 +25,7 @@ from typing import Any
 import numpy as np
 from scipy import stats as sps
 
-from pvp.evaluation.rollout import FAILURES
+from pvp.outcomes import FailureMode
 
 CONFIDENCE = 0.95  # every interval of the report
 
@@ -172,9 +172,13 @@ def arm_rollouts(runs: Sequence[dict[str, Any]], arm: str) -> list[dict[str, Any
     return [r for run in runs if run["config"]["arm"] == arm for r in _rollouts(run)]
 
 
-def failure_counts(rollouts: Sequence[dict[str, Any]]) -> dict[str, int]:
-    """Rollouts per failure mode (every mode listed, zeros included)."""
-    return {mode: sum(r["failure"] == mode for r in rollouts) for mode in FAILURES}
+def failure_counts(rollouts: Sequence[dict[str, Any]]) -> dict[FailureMode, int]:
+    """Rollouts per failure mode (every mode listed, in order, zeros included).
+
+    Records come from files already checked to name modes
+    (:func:`pvp.evaluation.report.rollout_from_json`).
+    """
+    return {mode: sum(r["failure"] == mode for r in rollouts) for mode in FailureMode}
 
 
 def success_steps(rollouts: Sequence[dict[str, Any]]) -> Spread:

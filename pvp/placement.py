@@ -8,11 +8,11 @@ away, and it stays there, nearly still, for ``stable_time`` seconds of simulatio
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Literal
 
 import mujoco
 import numpy as np
 
+from pvp.outcomes import PLACEMENT_FAULTS, FailureMode
 from pvp.se3 import pregrasp_of
 from pvp.sim.panda import FINGER_OPEN_TARGET
 from pvp.sim.robot import SimRobot
@@ -28,12 +28,6 @@ MIN_LIFT = 0.05  # m an object must rise with the hand to count as carried off
 TOUCH_GAP = 0.001  # m: geoms this close touch (resting contacts sit at about zero)
 
 
-# What kept an object from being placed, as statistics count it: the words of ``reason`` may
-# change, these may not.
-Fault = Literal["", "tilted", "not resting", "misplaced"]
-FAULTS: tuple[str, ...] = ("tilted", "not resting", "misplaced")
-
-
 @dataclass(frozen=True)
 class PlacementResult:
     """Whether an object is placed, where, and if not, why.
@@ -42,18 +36,20 @@ class PlacementResult:
         success: True if the object rests in a valid target.
         target: Name of the target (e.g. ``slot_3`` or ``coaster``), or None.
         reason: A short explanation for people (empty on success).
-        fault: The kind of failure (empty on success): ``"tilted"`` past the limit,
-            ``"not resting"`` (still moving, still held, or off its support's surface) or
-            ``"misplaced"`` (outside every valid target).
+        fault: The kind of failure (None on success), one of
+            :data:`~pvp.outcomes.PLACEMENT_FAULTS`: the words of ``reason`` may change, the
+            mode statistics count may not.
     """
 
     success: bool
     target: str | None
     reason: str = ""
-    fault: Fault = ""
+    fault: FailureMode | None = None
 
     def __post_init__(self) -> None:
-        if self.success == bool(self.fault) or (self.fault and self.fault not in FAULTS):
+        if self.success == (self.fault is not None) or (
+            self.fault is not None and self.fault not in PLACEMENT_FAULTS
+        ):
             raise ValueError(f"a placement result needs a fault exactly when it failed: {self}")
 
 
@@ -110,17 +106,21 @@ def slot_between_tines(scene: Scene, name: str) -> str | None:
 def _plate_in_slot(scene: Scene, name: str) -> PlacementResult:
     tilt = plate_tilt_deg(scene, name)
     if tilt > PLATE_MAX_TILT_DEG:
-        return PlacementResult(False, None, f"plate tilted {tilt:.0f} deg from upright", "tilted")
+        return PlacementResult(
+            False, None, f"plate tilted {tilt:.0f} deg from upright", FailureMode.WRONG_ANGLE
+        )
     bottom = plate_bottom(scene, name)
     rack = scene.rack
     if abs(bottom[0] - scene.config.rack.center[0]) > rack.rail_offset:
-        return PlacementResult(False, None, "plate is not over the rack", "misplaced")
+        return PlacementResult(False, None, "plate is not over the rack", FailureMode.MISPLACED)
     if bottom[2] > rack.rail_height + PLATE_MAX_RIM_LIFT:
-        return PlacementResult(False, None, "plate is not resting on the rails", "not resting")
+        return PlacementResult(
+            False, None, "plate is not resting on the rails", FailureMode.NOT_RESTING
+        )
     for slot in scene.slots:
         if abs(bottom[1] - slot.center[1]) < slot.half_width:
             return PlacementResult(True, slot.name)
-    return PlacementResult(False, None, "plate is outside every slot", "misplaced")
+    return PlacementResult(False, None, "plate is outside every slot", FailureMode.MISPLACED)
 
 
 def bodies_touch(scene: Scene, a: str, b: str, within: float = TOUCH_GAP) -> bool:
@@ -146,7 +146,9 @@ def _on_top(scene: Scene, name: str, support: str) -> PlacementResult:
     pose = scene.object_pose(name)
     tilt = np.degrees(np.arccos(np.clip(pose[2, 2], -1.0, 1.0)))
     if tilt > UPRIGHT_MAX_TILT_DEG:
-        return PlacementResult(False, None, f"{name} tilted {tilt:.0f} deg", "tilted")
+        return PlacementResult(
+            False, None, f"{name} tilted {tilt:.0f} deg", FailureMode.WRONG_ANGLE
+        )
     m, d = scene.model, scene.data
     base = m.body(support).id
     sup_xy = d.xpos[base][:2]
@@ -156,11 +158,13 @@ def _on_top(scene: Scene, name: str, support: str) -> PlacementResult:
     sup_radius = max(float(m.geom_size[g][0]) for g in geoms)
     com_xy = d.xipos[m.body(name).id][:2]
     if np.linalg.norm(com_xy - sup_xy) > sup_radius or not bodies_touch(scene, name, support):
-        return PlacementResult(False, None, f"{name} is not over the {support}", "misplaced")
+        return PlacementResult(
+            False, None, f"{name} is not over the {support}", FailureMode.MISPLACED
+        )
     sup_top = max(float(scene.data.geom_xpos[g][2] + scene.model.geom_size[g][1]) for g in geoms)
     if pose[2, 3] - sup_top > ON_TOP_MAX_GAP:
         return PlacementResult(
-            False, None, f"{name} is not resting on the {support}", "not resting"
+            False, None, f"{name} is not resting on the {support}", FailureMode.NOT_RESTING
         )
     return PlacementResult(True, support)
 
@@ -171,11 +175,15 @@ def placement_status(scene: Scene, name: str) -> PlacementResult:
     task = task_named(scene.config.task)
     if task.has_rack:
         if obj.category != "plate":
-            return PlacementResult(False, None, f"{name} has no target in the rack", "misplaced")
+            return PlacementResult(
+                False, None, f"{name} has no target in the rack", FailureMode.MISPLACED
+            )
         return _plate_in_slot(scene, name)
     support = task.targets.get(name)
     if support is None:
-        return PlacementResult(False, None, f"{name} has no target on the table", "misplaced")
+        return PlacementResult(
+            False, None, f"{name} has no target on the table", FailureMode.MISPLACED
+        )
     return _on_top(scene, name, support)
 
 
@@ -207,13 +215,15 @@ def placement_now(scene: Scene, name: str) -> PlacementResult:
     the arm nor time moves, so it can judge a demonstration where its recording stopped.
     """
     if touches_fingers(scene, name):
-        return PlacementResult(False, None, "the fingers still hold the object", "not resting")
+        return PlacementResult(
+            False, None, "the fingers still hold the object", FailureMode.NOT_RESTING
+        )
     vel = np.zeros(6)
     body = scene.model.body(name).id
     mujoco.mj_objectVelocity(scene.model, scene.data, mujoco.mjtObj.mjOBJ_BODY, body, vel, 0)
     speed = float(np.linalg.norm(vel[3:]))
     if speed > MAX_REST_SPEED:
         return PlacementResult(
-            False, None, f"{name} still moving at {speed:.2f} m/s", "not resting"
+            False, None, f"{name} still moving at {speed:.2f} m/s", FailureMode.NOT_RESTING
         )
     return placement_status(scene, name)

@@ -253,7 +253,7 @@ def outcome_alone(start: EvalStart, rollout: Rollout, steps: PolicySteps) -> Cor
         record.success,
         record.target,
         record.steps,
-        record.failure,
+        str(record.failure or ""),
         steps.episode(attrs),
     )
 

@@ -28,6 +28,7 @@ PVP_RANK = {
     "pvp.words": 0,
     "pvp.timing": 0,
     "pvp.se3": 1,
+    "pvp.outcomes": 1,
     "pvp.seeding": 1,
     "pvp.executor": 1,
     "pvp.locks": 1,

@@ -6,6 +6,7 @@ import mujoco
 import numpy as np
 import pytest
 
+from pvp.outcomes import PLACEMENT_FAULTS, FailureMode
 from pvp.placement import MAX_REST_SPEED, placement_now, placement_status
 from pvp.se3 import pregrasp_of
 from pvp.sim.config import PREGRASP_OFFSET
@@ -52,19 +53,25 @@ def test_a_plate_the_fingers_hold_in_its_slot_is_not_placed() -> None:
 def test_a_result_carries_a_fault_exactly_when_it_failed():
     from pvp.placement import PlacementResult
 
-    assert PlacementResult(True, "slot_1").fault == ""
-    assert PlacementResult(False, None, "any words", "tilted").fault == "tilted"
-    for bad in ((False, None, "no fault"), (True, "slot_1", "", "tilted")):
+    assert PlacementResult(True, "slot_1").fault is None
+    tilted = PlacementResult(False, None, "any words", FailureMode.WRONG_ANGLE)
+    assert tilted.fault is FailureMode.WRONG_ANGLE
+    for bad in (
+        (False, None, "no fault"),
+        (True, "slot_1", "", FailureMode.WRONG_ANGLE),
+        (False, None, "ended before judging", FailureMode.TIMEOUT),  # not the judge's to name
+    ):
         with pytest.raises(ValueError, match="fault"):
             PlacementResult(*bad)
 
 
-def test_every_fault_maps_onto_a_rollout_failure_mode_whatever_the_words():
-    from pvp.evaluation.rollout import FAILURE_OF_FAULT, FAILURES
-    from pvp.placement import FAULTS
+def test_the_judges_faults_are_failure_modes_a_rollout_record_holds_as_they_are():
+    from pvp.evaluation.rollout import RolloutRecord
 
-    assert set(FAILURE_OF_FAULT) == set(FAULTS)
-    assert set(FAILURE_OF_FAULT.values()) <= set(FAILURES)
+    assert set(FailureMode) > PLACEMENT_FAULTS
+    for fault in PLACEMENT_FAULTS:
+        record = RolloutRecord(0, 0, "green_plate", "slot_1", False, "", False, 3, 1, fault, "")
+        assert record.failure is fault
 
 
 def test_a_plate_laid_flat_is_tilted_and_one_beside_the_rack_misplaced() -> None:
@@ -77,9 +84,9 @@ def test_a_plate_laid_flat_is_tilted_and_one_beside_the_rack_misplaced() -> None
     mujoco.mju_mulQuat(turned, quarter_about_x, upright[3:])  # its face turned to the sky
     d.qpos[adr + 3 : adr + 7] = turned
     mujoco.mj_forward(m, d)
-    assert placement_status(scene, "green_plate").fault == "tilted"
+    assert placement_status(scene, "green_plate").fault is FailureMode.WRONG_ANGLE
     d.qpos[adr : adr + 7] = upright
     d.qpos[adr] += 0.5  # upright, half a metre off the rack
     mujoco.mj_forward(m, d)
     result = placement_status(scene, "green_plate")
-    assert (result.success, result.fault) == (False, "misplaced")
+    assert (result.success, result.fault) == (False, FailureMode.MISPLACED)

@@ -30,6 +30,7 @@ from pvp.collection.cycle import Collector
 from pvp.collection.start import PickUp, pick_up
 from pvp.dataset import DatasetMeta, DatasetWriter
 from pvp.errors import PvpError
+from pvp.outcomes import FailureMode
 from pvp.placement import PlacementResult, placement_now
 from pvp.se3 import matrix_to_quat, pose_from_pos_quat
 from pvp.seeding import SeedTree, TeachingStreams
@@ -94,7 +95,8 @@ class TeachApp:
         self.writer: DatasetWriter | None = None
         self.saved = 0
         self.unconfirmed: Recording | None = None  # an unplaced demo awaiting a second save
-        self._unplaced = PlacementResult(False, None, "not judged", "misplaced")  # its judgement
+        # the unconfirmed demo's judgement
+        self._unplaced = PlacementResult(False, None, "not judged", FailureMode.MISPLACED)
         self.unsaved: tuple[Recording, PlacementResult] | None = None  # its write failed
         self.message = ""
         self.sim_seconds = 0.0  # since the last reset
@@ -140,7 +142,7 @@ class TeachApp:
         """Whether the held plate is placed where the demo ended (moves nothing)."""
         if self.start is None:
             return PlacementResult(
-                False, None, "no plate was handed to the arm at the reset", "misplaced"
+                False, None, "no plate was handed to the arm at the reset", FailureMode.MISPLACED
             )
         return placement_now(self.scene, self.start.object_name)
 

@@ -11,8 +11,9 @@ import numpy as np
 
 from pvp.errors import ConfigError
 from pvp.evaluation.env import PlaceEnv
-from pvp.evaluation.rollout import FAILURES, EvalStart, RolloutConfig, RolloutRecord
+from pvp.evaluation.rollout import EvalStart, RolloutConfig, RolloutRecord
 from pvp.evaluation.video import RolloutVideo, video_name
+from pvp.outcomes import FailureMode
 from pvp.policy.runner import PlacePolicy
 
 
@@ -32,7 +33,7 @@ class EvalSummary:
     rollouts: int
     successes: int
     own_target: int
-    failures: dict[str, int]
+    failures: dict[FailureMode, int]
     steps_mean: float
     steps_std: float
 
@@ -50,7 +51,7 @@ def summarize_rollouts(records: Sequence[RolloutRecord]) -> EvalSummary:
         rollouts=len(records),
         successes=sum(r.success for r in records),
         own_target=sum(r.success and r.own_target for r in records),
-        failures={mode: counts.get(mode, 0) for mode in FAILURES},
+        failures={mode: counts.get(mode, 0) for mode in FailureMode},
         steps_mean=float(steps.mean()) if steps.size else 0.0,
         steps_std=float(steps.std()) if steps.size else 0.0,
     )

@@ -71,8 +71,11 @@ def summary_json(summary: EvalSummary) -> dict[str, Any]:
 
 
 def rollout_json(record: RolloutRecord) -> dict[str, Any]:
-    """A rollout record as plain JSON data (eval.json's and results.json's layout)."""
-    return dataclasses.asdict(record)
+    """A rollout record as plain JSON data (eval.json's and results.json's layout).
+
+    A success stores its failure as "", as files have always held it.
+    """
+    return {**dataclasses.asdict(record), "failure": str(record.failure or "")}
 
 
 def rollout_from_json(data: dict[str, Any]) -> RolloutRecord:

@@ -17,44 +17,20 @@ from __future__ import annotations
 import logging
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Literal
 
 import numpy as np
 
 from pvp.actions import gripper_closed
 from pvp.errors import ConfigError, PhysicsFailure
 from pvp.evaluation.kinds import StartKind, kind_of
+from pvp.outcomes import TRUNCATING, FailureMode, failure_mode
 from pvp.policy.runner import PlacePolicy
 from pvp.sim.config import SceneConfig
-from pvp.sim.scene import PHYSICS_FAILURE
 from pvp.timing import HORIZON, POLICY_DT, RELEASE_STEPS
 from pvp.world import World
 
 logger = logging.getLogger(__name__)
 
-Failure = Literal[
-    "",
-    "wrong angle",
-    "misplaced",
-    "not resting",
-    "slot taken",
-    "gripper never opened",
-    "dropped",
-    "early release",
-    "timeout",
-    "physics failure",
-]
-FAILURES: tuple[str, ...] = (
-    "wrong angle",
-    "misplaced",
-    "not resting",
-    "slot taken",
-    "gripper never opened",
-    "dropped",
-    "early release",
-    "timeout",
-    PHYSICS_FAILURE,
-)
 DROP_STEPS = 2  # policy steps without finger contact, gripper closed, that count as a drop
 
 
@@ -123,7 +99,8 @@ class RolloutRecord:
         own_target: Whether that is where it came from.
         steps: Policy steps taken.
         release_step: The first step with the gripper open (-1 if never).
-        failure: The failure mode ("" on success).
+        failure: The failure mode (None on success); a mode's word (or "" for none) is
+            taken too, as eval.json and results.json store it.
         reason: The placement test's words, or why the rollout ended.
     """
 
@@ -136,16 +113,13 @@ class RolloutRecord:
     own_target: bool
     steps: int
     release_step: int
-    failure: str
+    failure: FailureMode | None
     reason: str
 
     def __post_init__(self) -> None:
-        # Statistics count these names: a record with another one would be counted nowhere.
-        if self.failure and self.failure not in FAILURES:
-            raise ConfigError(
-                f"unknown failure mode {self.failure!r}: valid are {', '.join(FAILURES)}"
-            )
-        if self.success == bool(self.failure):
+        # Statistics count the modes: a record with another word would be counted nowhere.
+        object.__setattr__(self, "failure", failure_mode(self.failure))
+        if self.success == (self.failure is not None):
             raise ConfigError(
                 f"rollout {self.index}: a record names a failure exactly when it failed, "
                 f"not success={self.success} with failure {self.failure!r}"
@@ -165,14 +139,6 @@ def restore(world: World, start: EvalStart) -> None:
             "scene; roll it out in build_scene(start.scene)"
         )
     world.reset_to(np.asarray(start.state), np.asarray(start.target))
-
-
-# The placement test's fault -> the rollout's failure mode.
-FAILURE_OF_FAULT: dict[str, str] = {
-    "tilted": "wrong angle",
-    "not resting": "not resting",
-    "misplaced": "misplaced",
-}
 
 
 class Rollout:
@@ -197,7 +163,7 @@ class Rollout:
         self.release_step = -1  # the first step with the gripper open
         self._open_run = 0
         self._loose = 0
-        self._ended = ""  # why it ended before the placement test, if it did
+        self._ended: FailureMode | None = None  # why it ended before the placement test
         self._reason = ""
         self._done = False
         self._frame: np.ndarray | None = None
@@ -224,7 +190,7 @@ class Rollout:
     @property
     def truncated(self) -> bool:
         """Whether it ended at the horizon rather than by the policy's release or a loss."""
-        return self._done and self._ended in ("timeout", "gripper never opened")
+        return self._done and self._ended in TRUNCATING
 
     def step(self, action: np.ndarray) -> None:
         """Execute ``action`` over one period and update the episode's state.
@@ -239,7 +205,7 @@ class Rollout:
             self.world.act(action, self.cfg.dt)
         except PhysicsFailure as exc:
             logger.warning("rollout from start %d: %s", self.start.index, exc)
-            self._end(PHYSICS_FAILURE, reason=str(exc))
+            self._end(FailureMode.PHYSICS_FAILURE, reason=str(exc))
             return
         self.steps += 1
         if gripper_closed(action):
@@ -247,14 +213,16 @@ class Rollout:
         else:
             self._after_open()
         if not self._done and self.steps >= self.cfg.horizon:
-            self._end("timeout" if self.release_step >= 0 else "gripper never opened")
+            opened = self.release_step >= 0
+            self._end(FailureMode.TIMEOUT if opened else FailureMode.GRIPPER_NEVER_OPENED)
 
     def _after_closed(self) -> None:
         self._open_run = 0
         held = self.world.holds(self.start.object_name)
         self._loose = 0 if held else self._loose + 1
         if self._loose >= DROP_STEPS:  # it fell from a closed hand, or after a brief opening
-            self._end("early release" if self.release_step >= 0 else "dropped")
+            opened = self.release_step >= 0
+            self._end(FailureMode.EARLY_RELEASE if opened else FailureMode.DROPPED)
 
     def _after_open(self) -> None:
         if self.release_step < 0:
@@ -263,8 +231,8 @@ class Rollout:
         if self._open_run >= self.cfg.release_steps:
             self._done = True  # released as the demos release: the placement test judges
 
-    def _end(self, failure: str, reason: str = "") -> None:
-        self._ended, self._reason, self._done = failure, reason or failure, True
+    def _end(self, failure: FailureMode, reason: str = "") -> None:
+        self._ended, self._reason, self._done = failure, reason or str(failure), True
 
     def record(self) -> RolloutRecord:
         """The judged episode (the placement test runs once, on the first call).
@@ -281,30 +249,31 @@ class Rollout:
     def _judged(self) -> RolloutRecord:
         """Where the object is, and whether that counts as placed."""
         name = self.start.object_name
-        if self._ended == PHYSICS_FAILURE:
-            return self._made("", PHYSICS_FAILURE, self._reason)
-        if self._ended:
+        if self._ended is FailureMode.PHYSICS_FAILURE:
+            return self._made("", self._ended, self._reason)
+        if self._ended is not None:
             where = self.world.where(name).target or ""
             return self._made(where, self._ended, self._reason)
         try:
             result = self.world.judge(name)
         except PhysicsFailure as exc:
-            return self._made("", PHYSICS_FAILURE, str(exc))
+            return self._made("", FailureMode.PHYSICS_FAILURE, str(exc))
         target = result.target or ""
         if result.success and target in self.start.taken:
-            return self._made(target, "slot taken", f"{target} already held another object")
+            taken = f"{target} already held another object"
+            return self._made(target, FailureMode.SLOT_TAKEN, taken)
         if result.success:
-            return self._made(target, "", "")
-        return self._made("", FAILURE_OF_FAULT[result.fault], result.reason)
+            return self._made(target, None, "")
+        return self._made("", result.fault, result.reason)
 
-    def _made(self, target: str, failure: str, reason: str) -> RolloutRecord:
+    def _made(self, target: str, failure: FailureMode | None, reason: str) -> RolloutRecord:
         start = self.start
         return RolloutRecord(
             index=start.index,
             seed=start.seed,
             object_name=start.object_name,
             home=start.home,
-            success=not failure,
+            success=failure is None,
             target=target,
             own_target=bool(target) and target == start.home,
             steps=self.steps,

@@ -8,6 +8,7 @@ import mujoco
 import numpy as np
 
 from pvp.errors import UnknownObjectError
+from pvp.outcomes import FailureMode
 from pvp.se3 import matrix_to_quat, pose_from_pos_quat
 from pvp.sim.config import RACK_TINE_RADIUS, PlateSpec, SceneConfig
 from pvp.sim.labels import SceneObject
@@ -36,7 +37,7 @@ from pvp.tasks import Task, task_named
 # matrix grows with the square of the constraints: MuJoCo's default arena for this model
 # (15 MB) drops every constraint there, or overflows. The arena is touched only as used.
 ARENA_BYTES = 128 * 2**20
-PHYSICS_FAILURE = "physics failure"  # what a run calls an episode MuJoCo could not step
+
 SETTLE_SECONDS = 1.5  # objects are dropped into place and settle before the scene is used
 PLATE_LEAN_DEG = 9.0  # initial lean at most; the physics decides the final one
 START_TINE_GAP = 0.001  # m a plate starts clear of the tine it leans towards
@@ -311,7 +312,7 @@ def physics_failure_reason(exc: mujoco.FatalError) -> str:
     """One line for an episode that ended because MuJoCo could not step it (a pile of
     objects beyond the arena, say). :meth:`Scene.set_state` recovers the data from it."""
     first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-    return f"{PHYSICS_FAILURE}: {first}"
+    return f"{FailureMode.PHYSICS_FAILURE}: {first}"
 
 
 @dataclass(frozen=True)

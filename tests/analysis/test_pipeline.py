@@ -18,8 +18,8 @@ import pytest
 from scipy.stats import binomtest
 
 from pvp.dataset import open_dataset
-from pvp.evaluation.rollout import FAILURES
 from pvp.evaluation.starts import load_starts
+from pvp.outcomes import FailureMode
 from workbench.cli import main
 
 pytestmark = pytest.mark.slow
@@ -134,7 +134,7 @@ def test_every_number_in_the_report_comes_from_the_records(ci_report):
         assert row[1:] == [str(steps.size), f"{mean:.2f}", f"{std:.2f}"]
     for row in _table(report, "policy", "rollouts", "successes"):
         rollouts = _arm_rollouts(results, row[0])
-        counts = [sum(x["failure"] == m for x in rollouts) for m in FAILURES]
+        counts = [sum(x["failure"] == m for x in rollouts) for m in FailureMode]
         wins = sum(x["success"] for x in rollouts)
         assert row[1:] == [str(len(rollouts)), str(wins), *map(str, counts)]
         assert wins + sum(counts) == len(rollouts)

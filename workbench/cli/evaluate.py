@@ -234,7 +234,9 @@ def _print_table(records, summary, out: Path, seconds: float) -> None:
         table.add_column(column)
     for r in records:
         placed = r.target if r.success else "-"
-        table.add_row(str(r.index), r.object_name, r.home, placed, str(r.steps), r.failure or "")
+        table.add_row(
+            str(r.index), r.object_name, r.home, placed, str(r.steps), str(r.failure or "")
+        )
     console = Console()
     console.print(table)
     modes = ", ".join(f"{k} {v}" for k, v in summary.failures.items() if v) or "none"
