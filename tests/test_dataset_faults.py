@@ -16,7 +16,7 @@ import h5py
 import pytest
 
 import pvp.dataset as dataset
-from pvp.dataset import DatasetWriter, EpisodeData, open_dataset
+from pvp.dataset import DatasetWriter, EpisodeData, disk, open_dataset
 from pvp.errors import DatasetError, OutputError
 from tests.policy.conftest import write_demos
 from tests.processes import can_mount_tmpfs
@@ -36,7 +36,7 @@ def test_no_room_for_an_episode_is_refused_before_the_file_is_touched(tmp_path, 
     reader = open_dataset(path)
     before = path.read_bytes()
     writer = DatasetWriter(path, reader.meta, resume=True)
-    monkeypatch.setattr(dataset, "_free_bytes", lambda _path: 100_000)  # an injected full disk
+    monkeypatch.setattr(disk, "free_bytes", lambda _path: 100_000)  # an injected full disk
     with pytest.raises(OutputError) as info:
         writer.add_episode(_again(reader, 0))
     message = str(info.value)

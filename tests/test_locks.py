@@ -97,11 +97,11 @@ def test_a_new_file_is_locked_from_its_creation(tmp_path):
 
 
 def test_a_refused_writer_leaves_no_folder_it_made(tmp_path, monkeypatch):
-    import pvp.dataset as dataset
+    from pvp.dataset import disk
 
     path = tmp_path / "a" / "b" / "d.hdf5"
     meta = open_dataset(write_demos(tmp_path / "other.hdf5", [5])).meta
-    monkeypatch.setattr(dataset, "_free_bytes", lambda _path: 0)  # no room for a new file
+    monkeypatch.setattr(disk, "free_bytes", lambda _path: 0)  # no room for a new file
     with pytest.raises(OutputError, match="no space for a new dataset"):
         DatasetWriter(path, meta)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["other.hdf5"]

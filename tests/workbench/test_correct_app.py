@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 
 import pvp.dataset
+import pvp.dataset.disk
 import workbench.correct_app
 from pvp.dataset import DatasetWriter, open_dataset
 from pvp.evaluation.rollout import RolloutConfig
@@ -149,12 +150,12 @@ def test_a_placed_correction_is_saved_at_once_with_its_target(app: CorrectApp, m
 
 
 def test_a_rollout_whose_write_fails_waits_for_stop_and_save(app: CorrectApp, monkeypatch):
-    monkeypatch.setattr(pvp.dataset, "_free_bytes", lambda _path: 10_000)  # a full disk
+    monkeypatch.setattr(pvp.dataset.disk, "free_bytes", lambda _path: 10_000)  # a full disk
     _wait(lambda: "not saved" in app.message, "the failed write of the first rollout")
     assert "no space" in app.message and "Stop and save to try again" in app.message
     assert app.writer.episodes == 0 and app.index == 0  # the next rollout waits
     assert not app.view.buttons["stop_save"].disabled
-    monkeypatch.setattr(pvp.dataset, "_free_bytes", lambda _path: 10**12)  # room made
+    monkeypatch.setattr(pvp.dataset.disk, "free_bytes", lambda _path: 10**12)  # room made
     app.view.commands.put(StopSaveCmd())
     _wait(lambda: len(app.outcomes) == 1, "the second try")
     assert app.writer.episodes == 1 and app.outcomes[0].takeover_step == -1

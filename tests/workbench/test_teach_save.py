@@ -12,6 +12,7 @@ from pathlib import Path
 import pytest
 
 import pvp.dataset
+import pvp.dataset.disk
 import workbench.teach_app
 from pvp.collection.start import Unretrieved
 from pvp.dataset import DatasetMeta, open_dataset, summarize
@@ -115,12 +116,12 @@ def test_a_demo_whose_write_fails_is_kept_for_another_try(app: TeachApp, monkeyp
     monkeypatch.setattr(
         workbench.teach_app, "placement_now", lambda s, n: PlacementResult(True, "slot_2")
     )
-    monkeypatch.setattr(pvp.dataset, "_free_bytes", lambda _path: 10_000)  # a full disk
+    monkeypatch.setattr(pvp.dataset.disk, "free_bytes", lambda _path: 10_000)  # a full disk
     _record(app)
     _press(app, StopSaveCmd(), lambda: "not saved" in app.message, "the failed save")
     assert "no space" in app.message and "Stop and save to try again" in app.message
     assert app.saved == 0 and app.unsaved is not None
-    monkeypatch.setattr(pvp.dataset, "_free_bytes", lambda _path: 10**12)  # room made
+    monkeypatch.setattr(pvp.dataset.disk, "free_bytes", lambda _path: 10**12)  # room made
     _press(app, StopSaveCmd(), lambda: app.saved == 1, "the second try")
     assert open_dataset(app.out).placed == (True,)
 
