@@ -79,7 +79,7 @@ class EpisodeLog:
     def add_episode(
         self, episode: EpisodeData, extra_attrs: dict[str, AttrValue] | None = None
     ) -> int:
-        attrs = {**episode.attrs, **(extra_attrs or {})}
+        attrs = episode.attrs.replaced(extra_attrs or {})
         self.writes.append(EpisodeData(episode.actions, episode.states, episode.obs, attrs))
         self.episodes += 1
         return self.episodes - 1

@@ -23,15 +23,17 @@ last; a demo without it is a crash mid-write, ignored by readers and deleted on 
 (:mod:`pvp.placement`); every writer of demos sets it. In files written before it existed, a
 demo counts as placed when its ``placed_in`` or ``placed_target`` attribute names a target.
 
-The package's parts, each importing only those listed before it: :mod:`~pvp.dataset.schema`
-(the format and :class:`DatasetMeta`), :mod:`~pvp.dataset.episode` (the records written and
-read back), :mod:`~pvp.dataset.hdf5` (opening a file), :mod:`~pvp.dataset.scan` (which demos
-are whole), :mod:`~pvp.dataset.checks` (whether a run may resume a file),
-:mod:`~pvp.dataset.disk` (room and permissions), :mod:`~pvp.dataset.storage` (one demo
-group), :mod:`~pvp.dataset.writer`, :mod:`~pvp.dataset.reader` and
-:mod:`~pvp.dataset.summary`.
+The package's parts, each importing only those listed before it:
+:mod:`~pvp.dataset.schema` (the format and :class:`DatasetMeta`), :mod:`~pvp.dataset.attrs`
+(a demo's attributes, :class:`EpisodeAttrs`), :mod:`~pvp.dataset.episode` (the records
+written and read back), :mod:`~pvp.dataset.hdf5` (opening a file), :mod:`~pvp.dataset.scan`
+(which demos are whole, and their attributes), :mod:`~pvp.dataset.checks` (whether a run
+may resume a file), :mod:`~pvp.dataset.disk` (room and permissions),
+:mod:`~pvp.dataset.storage` (one demo group), :mod:`~pvp.dataset.writer`,
+:mod:`~pvp.dataset.reader` and :mod:`~pvp.dataset.summary`.
 """
 
+from pvp.dataset.attrs import EpisodeAttrs
 from pvp.dataset.episode import Episode, EpisodeData, stack_frames
 from pvp.dataset.hdf5 import READ_LOCK_WAIT_SECONDS
 from pvp.dataset.reader import DatasetReader, open_dataset
@@ -63,6 +65,7 @@ __all__ = [
     "DatasetSummary",
     "DatasetWriter",
     "Episode",
+    "EpisodeAttrs",
     "EpisodeData",
     "Source",
     "format_summary",

@@ -5,11 +5,11 @@ from __future__ import annotations
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from types import MappingProxyType
-from typing import Any
 
 import numpy as np
 
-from pvp.dataset.schema import EXPERT_OBS, OBS_WIDTH, REQUIRED_OBS, RESERVED_ATTRS, AttrValue
+from pvp.dataset.attrs import EpisodeAttrs
+from pvp.dataset.schema import EXPERT_OBS, OBS_WIDTH, REQUIRED_OBS
 from pvp.errors import ArrayError, DatasetError
 from pvp.reversal import ACTION_DIM
 
@@ -26,7 +26,8 @@ class EpisodeData:
         states: (T, S) full simulator state per step, stored as float64.
         obs: At least ``wrist_rgb`` (T, 128, 128, 3) uint8, ``ee_pose`` (T, 7) and
             ``gripper`` (T, 1); extra arrays (T, ...) are stored as given.
-        attrs: Scalars (int, float, str, bool) stored as attributes of the demo group.
+        attrs: The demo group's attributes; a mapping of scalars (int, float, str, bool) by
+            name is taken as :meth:`EpisodeAttrs.of` reads it.
 
     Raises:
         DatasetError: A shape, dtype, name or attribute is invalid.
@@ -35,18 +36,18 @@ class EpisodeData:
     actions: np.ndarray
     states: np.ndarray
     obs: Mapping[str, np.ndarray]
-    attrs: Mapping[str, AttrValue] = field(default_factory=dict)
+    attrs: EpisodeAttrs = field(default_factory=EpisodeAttrs)
 
     def __post_init__(self) -> None:
         actions, states, obs = validated_episode(self.actions, self.states, self.obs)
         object.__setattr__(self, "actions", actions)
         object.__setattr__(self, "states", states)
         object.__setattr__(self, "obs", MappingProxyType(obs))
-        object.__setattr__(self, "attrs", validated_attrs(self.attrs))
+        object.__setattr__(self, "attrs", EpisodeAttrs.of(self.attrs))
 
     def __reduce__(self):
         # The read-only view of obs does not pickle; a worker hands its episodes to the parent.
-        return EpisodeData, (self.actions, self.states, dict(self.obs), dict(self.attrs))
+        return EpisodeData, (self.actions, self.states, dict(self.obs), self.attrs)
 
     @property
     def num_samples(self) -> int:
@@ -63,14 +64,14 @@ class Episode:
         actions: (T, 7) float64.
         states: (T, S) float64.
         obs: Observation arrays by name, each (T, ...).
-        attrs: The episode attributes given at write time.
+        attrs: The episode attributes given at write time, as the file holds them.
     """
 
     index: int
     actions: np.ndarray
     states: np.ndarray
     obs: Mapping[str, np.ndarray]
-    attrs: Mapping[str, AttrValue]
+    attrs: EpisodeAttrs
 
     @property
     def num_samples(self) -> int:
@@ -100,25 +101,6 @@ def stack_frames(frames: np.ndarray, t: int, n: int = 4) -> np.ndarray:
         raise ArrayError(f"n must be >= 1, got {n}")
     idx = [max(0, t - n + 1 + j) for j in range(n)]
     return np.concatenate([frames[i] for i in idx], axis=-1)
-
-
-def _as_attr(key: str, value: Any) -> AttrValue:
-    if not isinstance(key, str) or not key or "/" in key or key in RESERVED_ATTRS:
-        raise DatasetError(
-            f"episode attribute name {key!r} is invalid: use a non-empty string without '/', "
-            f"not one of {list(RESERVED_ATTRS)}"
-        )
-    if isinstance(value, np.generic):
-        value = value.item()
-    if not isinstance(value, (int, float, str, bool)):
-        raise DatasetError(
-            f"episode attribute {key!r} must be int, float, str or bool, got {type(value).__name__}"
-        )
-    return value
-
-
-def validated_attrs(attrs: Mapping[str, Any]) -> MappingProxyType[str, AttrValue]:
-    return MappingProxyType({k: _as_attr(k, v) for k, v in attrs.items()})
 
 
 def validated_episode(

@@ -15,8 +15,8 @@ import numpy as np
 
 from pvp.dataset.episode import Episode
 from pvp.dataset.hdf5 import READ_ERRORS, first_line, meta_from_attrs, not_dataset, open_h5
-from pvp.dataset.scan import attr_text, describe_damage, scan_demos, was_placed
-from pvp.dataset.schema import RESERVED_ATTRS, TAKEOVER_ATTR, DatasetMeta
+from pvp.dataset.scan import demo_attrs, describe_damage, scan_demos
+from pvp.dataset.schema import DatasetMeta
 from pvp.errors import DatasetError
 
 log = logging.getLogger(__name__)
@@ -56,13 +56,13 @@ class DatasetReader:
         if scan.damaged:
             log.warning("%s: not reading damaged %s", self._path, describe_damage(scan.damaged))
         self._indices, self._damaged = scan.good, scan.damaged
-        demos = [data[f"demo_{i}"].attrs for i in scan.good]
-        self._lengths = tuple(int(attrs["num_samples"]) for attrs in demos)
-        self._placed = tuple(was_placed(attrs) for attrs in demos)
-        self._objects = tuple(attr_text(attrs, "object", "plate") for attrs in demos)
-        self._slots = tuple(attr_text(attrs, "slot") for attrs in demos)
-        # A demo without a takeover is the expert's from its first step.
-        self._takeovers = tuple(int(attrs.get(TAKEOVER_ATTR, 0)) for attrs in demos)
+        groups = [data[f"demo_{i}"] for i in scan.good]
+        self._lengths = tuple(int(g.attrs["num_samples"]) for g in groups)
+        demos = [demo_attrs(self._path, g) for g in groups]
+        self._placed = tuple(attrs.was_placed for attrs in demos)
+        self._objects = tuple(attrs.object_name for attrs in demos)
+        self._slots = tuple(attrs.slot or "" for attrs in demos)
+        self._takeovers = tuple(attrs.expert_from for attrs in demos)
         masks = f.get("mask")
         self._masks = {
             key: tuple(s.decode() for s in masks[key][()])
@@ -169,11 +169,7 @@ class DatasetReader:
             try:
                 g = f["data"][f"demo_{i}"]
                 obs = {key: _frozen(g["obs"][key][()]) for key in g["obs"]}
-                attrs = {
-                    k: (v.item() if isinstance(v, np.generic) else v)
-                    for k, v in g.attrs.items()
-                    if k not in RESERVED_ATTRS
-                }
+                attrs = demo_attrs(self._path, g)
                 actions, states = _frozen(g["actions"][()]), _frozen(g["states"][()])
             except (OSError, RuntimeError, KeyError) as exc:
                 raise DatasetError(
@@ -184,7 +180,7 @@ class DatasetReader:
             actions=actions,
             states=states,
             obs=MappingProxyType(obs),
-            attrs=MappingProxyType(attrs),
+            attrs=attrs,
         )
 
 

@@ -4,12 +4,15 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass
+from pathlib import Path
 from types import MappingProxyType
 
 import h5py
 
+from pvp.dataset.attrs import EpisodeAttrs
 from pvp.dataset.hdf5 import READ_ERRORS, first_line
 from pvp.dataset.schema import REQUIRED_OBS
+from pvp.errors import DatasetError
 
 
 def demo_index(name: str) -> int | None:
@@ -74,18 +77,13 @@ def describe_damage(damaged: Mapping[str, str]) -> str:
     return ", ".join(f"{name} ({damaged[name]})" for name in names)
 
 
-def was_placed(attrs: h5py.AttributeManager) -> bool:
-    """A demo's ``placed`` attribute, or in older files whether it recorded a target."""
-    if "placed" in attrs:
-        return bool(attrs["placed"])
-    return any(str(attrs.get(key, "")) for key in ("placed_in", "placed_target"))
+def demo_attrs(path: Path, group: h5py.Group) -> EpisodeAttrs:
+    """A demo's attributes: the one place a file's are read.
 
-
-def attr_text(attrs: h5py.AttributeManager, *keys: str) -> str:
-    """The first of ``keys`` a demo has, as text ("" if none): PvP demos name their object
-    ``object``, kinesthetic ones ``plate``."""
-    for key in keys:
-        if key in attrs:
-            value = attrs[key]
-            return value.decode() if isinstance(value, bytes) else str(value)
-    return ""
+    Raises:
+        DatasetError: One of them does not hold what its name does (one line naming it).
+    """
+    try:
+        return EpisodeAttrs.from_stored(group.attrs)
+    except DatasetError as exc:
+        raise DatasetError(f"{path}: {group.name.rpartition('/')[2]} has {exc}") from None

@@ -4,11 +4,11 @@ from __future__ import annotations
 
 import zlib
 from collections.abc import Mapping
-from typing import Any
 
 import h5py
 import numpy as np
 
+from pvp.dataset.attrs import EpisodeAttrs
 from pvp.dataset.episode import EpisodeData
 
 METADATA_BYTES = 1 << 20  # room for HDF5's metadata of one write: about 40 kB, with margin
@@ -49,7 +49,7 @@ def write_demo(
     f: h5py.File,
     name: str,
     episode: EpisodeData,
-    attrs: Mapping[str, Any],
+    attrs: EpisodeAttrs,
     frames: Mapping[str, list[bytes]],
 ) -> None:
     """Write one demo group into an open file; ``complete`` last, so a crash mid-way leaves a
@@ -80,7 +80,7 @@ def write_demo(
         else:
             og.create_dataset(key, data=arr)
     g.attrs["num_samples"] = episode.num_samples
-    for key, value in attrs.items():
+    for key, value in attrs.items():  # in the order given: HDF5 stores them so
         g.attrs[key] = value
     f.flush()
     g.attrs["complete"] = True  # last: marks the demo as whole

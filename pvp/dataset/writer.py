@@ -15,7 +15,7 @@ from pvp import filter_keys
 from pvp.atomic import write_atomic
 from pvp.dataset import disk
 from pvp.dataset.checks import check_same_meta
-from pvp.dataset.episode import EpisodeData, validated_attrs
+from pvp.dataset.episode import EpisodeData
 from pvp.dataset.hdf5 import (
     READ_ERRORS,
     first_line,
@@ -24,7 +24,7 @@ from pvp.dataset.hdf5 import (
     open_h5,
     open_locked,
 )
-from pvp.dataset.scan import demo_index, scan_demos, was_placed
+from pvp.dataset.scan import demo_attrs, demo_index, scan_demos
 from pvp.dataset.schema import FORMAT, AttrValue, DatasetMeta, package_versions
 from pvp.dataset.storage import METADATA_BYTES, compressed_frames, episode_bytes, write_demo
 from pvp.errors import DatasetError, OutputError, PvpError
@@ -197,7 +197,8 @@ class DatasetWriter:
             data.attrs["total"] = int(
                 sum(int(data[f"demo_{i}"].attrs["num_samples"]) for i in scan.good)
             )
-            self._placed = [i for i in scan.good if was_placed(data[f"demo_{i}"].attrs)]
+            placed = [demo_attrs(self._path, data[f"demo_{i}"]).was_placed for i in scan.good]
+            self._placed = [i for i, ok in zip(scan.good, placed, strict=True) if ok]
             filter_keys.update(f, _demo_names(self._placed))  # a crash may have left them behind
             stored_versions = json.loads(data.attrs.get("versions_json", "{}"))
             if stored_versions != package_versions():
@@ -249,7 +250,7 @@ class DatasetWriter:
                 by a resume). The episodes written before stay whole either way.
         """
         self._require_open()
-        attrs = {**episode.attrs, **validated_attrs(extra_attrs or {})}
+        attrs = episode.attrs.replaced(extra_attrs or {})
         index = self.next_index
         name = f"demo_{index}"
         frames = compressed_frames(episode)
@@ -258,7 +259,7 @@ class DatasetWriter:
             with self._open_append() as f:
                 write_demo(f, name, episode, attrs, frames)
                 self._good.append(index)
-                if was_placed(attrs):
+                if attrs.was_placed:
                     self._placed.append(index)
                 filter_keys.update(f, _demo_names(self._placed))
         except PvpError:
