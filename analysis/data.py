@@ -20,7 +20,7 @@ from pvp.collection.config import CollectionConfig
 from pvp.collection.run import collect
 from pvp.dataset import DatasetMeta, DatasetReader, open_dataset
 from pvp.errors import DatasetError
-from pvp.policy.sources import data_scene, first_difference, scene_layout
+from pvp.policy.sources import first_difference, scene_layout
 from pvp.sim.config import SceneConfig
 
 from .settings import DataSpec
@@ -68,7 +68,7 @@ def check_given(spec: DataSpec, task: str, largest: int) -> DatasetReader:
 def _check_study_scene(option: str, given: str, meta: DatasetMeta, task: str) -> None:
     """A study collects, draws its starts and rolls out in the task's default scene: a file
     recorded in another layout (a 6-slot rack, say) is refused, not silently mixed."""
-    stored = data_scene(meta)
+    stored = meta.scene
     if stored is None:
         return
     default = json.loads(json.dumps(dataclasses.asdict(SceneConfig(task=task))))

@@ -46,6 +46,13 @@ def package_versions() -> dict[str, str]:
 class DatasetMeta:
     """What a dataset was collected with; fixed for the life of the file.
 
+    One schema for every source: the fields below are the file's ``data`` attributes, and
+    ``config`` is the run's settings, whose keys depend on the source (a PvP run stores its
+    whole :class:`~pvp.collection.config.CollectionConfig`; a teaching or correction run its
+    task, seed, scene, rate and how its starts were drawn). What readers take from the config
+    is read here alone, checked where the file is read: :attr:`scene`, :attr:`rate_hz` and
+    :attr:`query`.
+
     Attributes:
         source: ``"pvp"``, ``"kinesthetic"`` or ``"correction"`` (a policy's rollouts, some
             taken over and finished by a corrector; see :data:`EXPERT_OBS`).
@@ -54,7 +61,12 @@ class DatasetMeta:
         task: Task name (non-empty).
         noise_augmented: Whether the place poses were perturbed (see :mod:`pvp.noise`).
         seed: The collection seed.
-        config: The full collection config, JSON-serialisable.
+        config: The full collection config, JSON-serialisable. Where present, ``scene`` is
+            an object, ``rate_hz`` (teaching, corrections) and ``reversal.dt`` (PvP) are
+            positive numbers, and ``query`` is text.
+
+    Raises:
+        DatasetError: A field, or one of the config's keys above, holds what it may not.
     """
 
     source: Source
@@ -90,7 +102,49 @@ class DatasetMeta:
             json.dumps(self.config, allow_nan=False)
         except (TypeError, ValueError) as exc:
             raise DatasetError(f"config must be JSON-serialisable: {exc}") from None
+        _check_config_keys(self.config)
 
     def config_json(self) -> str:
         """The config as canonical JSON (sorted keys)."""
         return json.dumps(self.config, sort_keys=True, allow_nan=False)
+
+    @property
+    def scene(self) -> dict[str, Any] | None:
+        """The scene the demos were recorded in, as stored (None if the file does not say)."""
+        scene = self.config.get("scene")
+        return dict(scene) if scene is not None else None
+
+    @property
+    def rate_hz(self) -> float | None:
+        """Actions per second of the demos (None if the file does not say): a teaching or
+        correction run's ``rate_hz``, else one over a PvP run's ``reversal.dt``."""
+        if "rate_hz" in self.config:
+            return float(self.config["rate_hz"])
+        dt = (self.config.get("reversal") or {}).get("dt")
+        return 1.0 / float(dt) if dt else None
+
+    @property
+    def query(self) -> str | None:
+        """The text naming the objects a PvP run collected (None if empty or not said)."""
+        query = self.config.get("query")
+        return query if isinstance(query, str) and query.strip() else None
+
+
+def _check_config_keys(config: dict[str, Any]) -> None:
+    """Refuse a config whose keys that readers use hold the wrong kind of value."""
+    reversal = config.get("reversal")
+    checks = (
+        ("scene", config.get("scene"), lambda v: isinstance(v, dict), "an object"),
+        ("rate_hz", config.get("rate_hz"), _positive, "a positive number"),
+        ("reversal", reversal, lambda v: isinstance(v, dict), "an object"),
+        ("query", config.get("query"), lambda v: isinstance(v, str), "text"),
+    )
+    if isinstance(reversal, dict):
+        checks += (("reversal.dt", reversal.get("dt"), _positive, "a positive number"),)
+    for key, value, ok, kind in checks:
+        if value is not None and not ok(value):
+            raise DatasetError(f"config's {key} must be {kind}, got {value!r}")
+
+
+def _positive(value: Any) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool) and value > 0

@@ -154,12 +154,8 @@ def _vector_feature(names: Sequence[str]) -> dict[str, Any]:
 
 def _frame_rate(reader: DatasetReader) -> int:
     """Steps per second of the file's demos, an integer as LeRobot's ``fps`` must be."""
-    config = reader.meta.config
-    if "rate_hz" in config:
-        rate = float(config["rate_hz"])
-    elif isinstance(config.get("reversal"), dict) and "dt" in config["reversal"]:
-        rate = 1.0 / float(config["reversal"]["dt"])
-    else:
+    rate = reader.meta.rate_hz
+    if rate is None:
         raise DatasetError(
             f"{reader.path} does not say its data rate (its config has neither reversal.dt nor "
             "rate_hz); it was not written by collect or teach"
@@ -174,9 +170,8 @@ def _frame_rate(reader: DatasetReader) -> int:
 def _task_text(reader: DatasetReader) -> str:
     """The collection's query; a file without one (kinesthetic teaching) gets its task's
     default query, the objects a collection on that task would name."""
-    query = reader.meta.config.get("query")
-    if isinstance(query, str) and query.strip():
-        return query
+    if reader.meta.query is not None:
+        return reader.meta.query
     task = TASK_TABLE.get(reader.meta.task)
     return reader.meta.task if task is None else task.default_query
 

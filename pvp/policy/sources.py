@@ -18,7 +18,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
-from pvp.dataset import DatasetMeta, DatasetReader, open_dataset
+from pvp.dataset import DatasetReader, open_dataset
 from pvp.errors import ConfigError, DatasetError
 from pvp.policy.data import DemoSelection, RawDemo, Segment, read_demos, select_demos
 
@@ -60,20 +60,6 @@ def parse_data_option(text: str, demos: int | None) -> DataPart:
     return DataPart(text, demos)
 
 
-def data_scene(meta: DatasetMeta) -> dict[str, Any] | None:
-    """The scene the file's demos were recorded in, as stored (None if it does not say)."""
-    scene = meta.config.get("scene")
-    return dict(scene) if isinstance(scene, dict) else None
-
-
-def data_rate_hz(meta: DatasetMeta) -> float | None:
-    """Actions per second of the file's demos (None if it does not say)."""
-    if "rate_hz" in meta.config:
-        return float(meta.config["rate_hz"])
-    dt = (meta.config.get("reversal") or {}).get("dt")
-    return 1.0 / float(dt) if dt else None
-
-
 def scene_layout(scene: dict[str, Any]) -> dict[str, Any]:
     """The part of a stored scene a policy sees and acts in (sensing errors left out)."""
     return {k: v for k, v in scene.items() if k not in _SENSING}
@@ -102,12 +88,12 @@ def check_same_world(readers: Sequence[DatasetReader]) -> None:
         pair = f"{first.path} and {other.path}"
         if a.task != b.task:
             raise DatasetError(f"{pair} are of different tasks ({a.task}, {b.task}); mix one")
-        scenes = data_scene(a), data_scene(b)
+        scenes = a.scene, b.scene
         if None not in scenes:
             diff = first_difference(scene_layout(scenes[0]), scene_layout(scenes[1]))
             if diff is not None:
                 raise DatasetError(f"{pair} were recorded in different scenes ({diff})")
-        rates = data_rate_hz(a), data_rate_hz(b)
+        rates = a.rate_hz, b.rate_hz
         if None not in rates and abs(rates[0] - rates[1]) > 1e-9:
             raise DatasetError(
                 f"{pair} hold actions at different rates ({rates[0]:g} Hz, {rates[1]:g} Hz)"
@@ -239,6 +225,6 @@ def read_parts(
         tuple(val),
         tuple(records),
         readers[0].meta.task,
-        data_scene(readers[0].meta),
+        readers[0].meta.scene,
         combined_digest(records),
     )
