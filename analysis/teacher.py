@@ -15,7 +15,7 @@ from pvp.tasks import DEFAULT_TASK
 from teleop.start import teaching_meta
 from teleop.teach_run import teach_simulated_chunks
 
-# How the teacher's demos start, for the report (teleop.start.teaching_collector).
+# How the teacher's demos start, for the report (teleop.start.teaching_bundle).
 TEACHER_START = "the simulated teacher's demos start from the same pick-up"
 
 

@@ -141,14 +141,14 @@ class PhaseClock:
 
         setattr(module, name, timed)
 
-    def attach(self, collector) -> None:
-        """Watch the collector's simulation: its clock and, at ``SAMPLE_HZ``, its contacts."""
-        self.data = collector.robot.data
-        self.timestep = collector.robot.dt
+    def attach(self, bundle) -> None:
+        """Watch the bundle's simulation: its clock and, at ``SAMPLE_HZ``, its contacts."""
+        self.data = bundle.robot.data
+        self.timestep = bundle.robot.dt
         if self.time_stages:
-            self.stages = StageTimer(collector.robot.model)
+            self.stages = StageTimer(bundle.robot.model)
         self._sim0, self._wall0 = self.data.time, time.perf_counter()
-        collector.robot.add_periodic(SAMPLE_HZ, self._sample)
+        bundle.robot.add_periodic(SAMPLE_HZ, self._sample)
 
     def finish(self) -> None:
         """Charge the time since the last phase change to the phase running now."""

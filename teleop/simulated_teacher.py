@@ -28,17 +28,16 @@ import logging
 from collections.abc import Callable
 from dataclasses import dataclass
 
-import mujoco
 import numpy as np
 
-from pvp.collection.cycle import Collector
+from pvp.collection.bundle import SimBundle
 from pvp.collection.run import MAX_FAILED_IN_A_ROW
 from pvp.collection.start import PickUp, Unretrieved, pick_up
 from pvp.dataset import DatasetWriter
-from pvp.errors import ConfigError
+from pvp.errors import ConfigError, PhysicsFailure
 from pvp.placement import check_placement, plate_bottom
 from pvp.se3 import interpolate, pregrasp_of
-from pvp.sim.scene import Scene, physics_failure_reason
+from pvp.sim.scene import Scene, physics_guard
 from pvp.words import counted
 from teleop.errors import TeachingStalled
 from teleop.session import Recording, TeachingSession
@@ -344,7 +343,7 @@ class CollectionStats:
 
 
 def collect_simulated(
-    collector: Collector,
+    bundle: SimBundle,
     writer: DatasetWriter,
     episodes: int,
     teacher_rng: np.random.Generator,
@@ -353,20 +352,20 @@ def collect_simulated(
     on_attempt: Callable[[int, int, int], None] | None = None,
     max_attempts: int | None = None,
     max_failed_in_a_row: int = MAX_FAILED_IN_A_ROW,
+    first_episode: int = 0,
 ) -> CollectionStats:
     """Have the simulated teacher record ``episodes`` successful demos into ``writer``.
 
-    Each attempt resets the scene, picks up the plate the collector's schedule gives the
-    next demo under ``query`` (:meth:`~pvp.collection.cycle.Collector.query_for`, counting
-    on from the collector's ``episodes``; the rack re-stood as its ``shuffle_every`` says) and
-    carries
-    it to a sampled clearance pose (PvP's own pick-up, so the demos start as PvP's do),
+    Each attempt resets the scene, picks up the plate the bundle's schedule gives the next
+    demo under ``query`` (:meth:`~pvp.collection.bundle.SimBundle.query_for`, counting on from
+    ``first_episode``; the rack re-stood as its ``shuffle_every`` says) and carries it to a
+    sampled clearance pose (PvP's own pick-up, so the demos start as PvP's do),
     records one demonstration, and runs :func:`check_placement`; failures are discarded and
     counted with ``writer.add_intervention()``, as a person would redo them.
 
     Args:
-        collector: The scene, robot and sensors the starts are picked up with (a dish rack;
-            its cycle generator draws the pick-ups: the run's teaching streams,
+        bundle: The scene, robot and sensors the starts are picked up with (a dish rack;
+            its generator draws the pick-ups: the run's teaching streams,
             :meth:`pvp.seeding.SeedTree.teaching`).
         writer: Where demos go (source ``kinesthetic``, teacher ``simulated``).
         episodes: Successful demos wanted.
@@ -376,6 +375,7 @@ def collect_simulated(
         on_attempt: Called after each attempt with (saved, failed, episodes).
         max_attempts: Give up after this many attempts (default 3 x episodes + 5).
         max_failed_in_a_row: Give up after this many failed starts or placements in a row.
+        first_episode: Demos the file already holds: where the schedule stands.
 
     Returns:
         Counts and lengths.
@@ -385,7 +385,7 @@ def collect_simulated(
             starts or failed placements); the demos saved so far stay in the file.
     """
     teacher = SimulatedTeacher(teacher_rng, params)
-    run = _TeachingRun(collector, writer, teacher, query)
+    run = _TeachingRun(bundle, writer, teacher, query, first_episode)
     limit = max_attempts if max_attempts is not None else 3 * episodes + 5
     try:
         while run.saved < episodes:
@@ -406,19 +406,20 @@ class _TeachingRun:
 
     def __init__(
         self,
-        collector: Collector,
+        bundle: SimBundle,
         writer: DatasetWriter,
         teacher: SimulatedTeacher,
         query: str,
+        first_episode: int,
     ) -> None:
-        self.collector = collector
-        self.robot = collector.robot
+        self.bundle = bundle
+        self.robot = bundle.robot
         self.writer = writer
         self.teacher = teacher
         self.query = query
-        self.session = TeachingSession(collector.robot)
+        self.session = TeachingSession(bundle.robot)
         self.saved = self.failed = self.setup_failures = self.attempts = 0
-        self.first_episode = collector.episodes  # where the schedule stands (see Collector)
+        self.first_episode = first_episode  # where the schedule stands
         self.lengths: list[int] = []
         self.streak, self.last_failure = 0, ""  # failed starts and placements in a row
 
@@ -454,13 +455,14 @@ class _TeachingRun:
         """Reset the scene and pick a plate up to a clearance pose; None if that failed."""
         self.session.release_arm()
         episode = self.first_episode + self.saved  # the schedule's turn for the next demo
-        self.collector.stand_for(episode)
-        self.collector.reset_scene()
-        query = self.collector.query_for(episode, self.query)
+        self.bundle.stand_for(episode)
+        self.bundle.reset_scene()
+        query = self.bundle.query_for(episode, self.query)
         try:
-            start = pick_up(self.collector, query, self.collector.rng)
-        except mujoco.FatalError as exc:  # the next attempt's reset recovers the data
-            start = Unretrieved("", physics_failure_reason(exc))
+            with physics_guard():
+                start = pick_up(self.bundle, query, self.bundle.rng)
+        except PhysicsFailure as exc:  # the next attempt's reset recovers the data
+            start = Unretrieved("", str(exc))
         if isinstance(start, Unretrieved):
             # Not a demonstration: the start (PvP's pick-up) failed.
             self.setup_failures += 1
@@ -475,16 +477,17 @@ class _TeachingRun:
         self.session.sync_to_arm()
         plate = start.object_name
         try:
-            rec = self.teacher.demonstrate(self.session, start)
-            result = check_placement(self.robot, plate)
-        except mujoco.FatalError as exc:  # the next attempt's reset recovers the data
-            self._discard(physics_failure_reason(exc))
+            with physics_guard():
+                rec = self.teacher.demonstrate(self.session, start)
+                result = check_placement(self.robot, plate)
+        except PhysicsFailure as exc:  # the next attempt's reset recovers the data
+            self._discard(str(exc))
             return
         if result.success:
             attrs = {
                 "plate": plate,
                 "slot": start.home,
-                "arrangement": self.collector.arrangement,
+                "arrangement": self.bundle.arrangement,
                 "placed": True,
                 "placed_in": str(result.target),
             }

@@ -14,8 +14,8 @@ from typing import Protocol
 
 import numpy as np
 
+from pvp.collection.bundle import SimBundle
 from pvp.collection.config import CollectionConfig
-from pvp.collection.cycle import Collector
 from pvp.dataset import DatasetMeta
 from pvp.errors import ConfigError
 from pvp.placement import placement_status
@@ -26,9 +26,9 @@ from pvp.tasks import DEFAULT_TASK
 from pvp.timing import POLICY_RATE_HZ
 
 
-def teaching_collector(
+def teaching_bundle(
     streams: TeachingStreams, task: str = DEFAULT_TASK, cfg: CollectionConfig | None = None
-) -> Collector:
+) -> SimBundle:
     """The scene, robot and sensors teaching picks its starts up with (make it on the thread
     that will render: its cameras hold EGL contexts). Use as a context manager.
 
@@ -37,7 +37,7 @@ def teaching_collector(
         task: The scene, with every other pick-up setting the default (when ``cfg`` is None).
         cfg: The pick-up's settings: scene variant, object schedule, rack arrangements.
     """
-    return Collector(cfg if cfg is not None else CollectionConfig(task=task), streams.pick_up)
+    return SimBundle(cfg if cfg is not None else CollectionConfig(task=task), streams.pick_up)
 
 
 TEACH_RATE_HZ = POLICY_RATE_HZ  # the recorder's rate, stored with the data
@@ -50,7 +50,7 @@ def teaching_meta(teacher: str, cfg: CollectionConfig) -> DatasetMeta:
 
     Args:
         teacher: ``"human"`` or ``"simulated"``.
-        cfg: The pick-up's settings (:func:`teaching_collector`).
+        cfg: The pick-up's settings (:func:`teaching_bundle`).
     """
     config = {"task": cfg.task, "teacher": teacher, "seed": cfg.seed, "rate_hz": TEACH_RATE_HZ}
     config["scene"] = cfg.to_json_dict()["scene"]

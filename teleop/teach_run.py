@@ -12,9 +12,9 @@ import json
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 
+from pvp.collection.bundle import SimBundle
 from pvp.collection.chunks import CHUNK_EPISODES, chunk_spans
 from pvp.collection.config import CollectionConfig
-from pvp.collection.cycle import Collector
 from pvp.dataset import AttrValue, DatasetWriter, EpisodeData
 from pvp.executor import Executor, WorkerCache, in_order
 from pvp.seeding import SeedTree
@@ -22,7 +22,7 @@ from pvp.tasks import DEFAULT_TASK
 from pvp.words import counted
 from teleop.errors import TeachingStalled
 from teleop.simulated_teacher import CollectionStats, collect_simulated
-from teleop.start import teaching_collector
+from teleop.start import teaching_bundle
 
 
 @dataclass(frozen=True)
@@ -101,24 +101,31 @@ def plan_teach_chunks(
     return [TeachChunk(task, seed, j, n, origin, cfg, first) for j, (n, first) in enumerate(spans)]
 
 
-def _record(world: Collector, chunk: TeachChunk, writer, on_attempt=None) -> CollectionStats:
+def _record(bundle: SimBundle, chunk: TeachChunk, writer, on_attempt=None) -> CollectionStats:
     streams = SeedTree(chunk.seed).teaching(*chunk.origin, chunk=chunk.index)
-    world.restart(streams.pick_up, first_episode=chunk.first_episode)
-    return collect_simulated(world, writer, chunk.episodes, streams.teacher, on_attempt=on_attempt)
+    bundle.restart(streams.pick_up)
+    return collect_simulated(
+        bundle,
+        writer,
+        chunk.episodes,
+        streams.teacher,
+        on_attempt=on_attempt,
+        first_episode=chunk.first_episode,
+    )
 
 
-_worlds = WorkerCache(size=2)  # a teaching run has one scene; a second spares a rebuild
+_bundles = WorkerCache(size=2)  # a teaching run has one scene; a second spares a rebuild
 
 
 def run_teach_chunk(chunk: TeachChunk) -> TeachChunkResult:
     """The executor's task: one chunk, on this process's scene for the task and seed."""
     key = json.dumps(chunk.pick_up.to_json_dict(), sort_keys=True)
-    world = _worlds.get(
-        key, lambda: teaching_collector(SeedTree(chunk.seed).teaching(), cfg=chunk.pick_up)
+    bundle = _bundles.get(
+        key, lambda: teaching_bundle(SeedTree(chunk.seed).teaching(), cfg=chunk.pick_up)
     )
     log = EpisodeLog()
     try:
-        stats = _record(world, chunk, log)
+        stats = _record(bundle, chunk, log)
         stalled = None
     except TeachingStalled as exc:
         lengths = tuple(w.num_samples for w in log.writes if w is not None)
@@ -173,7 +180,7 @@ def _record_here(writer, chunks, task, on_attempt) -> CollectionStats:
     if not chunks:
         return total
     first = chunks[0]
-    with teaching_collector(SeedTree(first.seed).teaching(), cfg=first.pick_up) as world:
+    with teaching_bundle(SeedTree(first.seed).teaching(), cfg=first.pick_up) as bundle:
         for chunk in chunks:
             done = total
 
@@ -181,7 +188,7 @@ def _record_here(writer, chunks, task, on_attempt) -> CollectionStats:
                 if on_attempt is not None:
                     on_attempt(done.saved + saved, done.failed + failed, wanted)
 
-            total = _sum(total, _record(world, chunk, writer, report))
+            total = _sum(total, _record(bundle, chunk, writer, report))
     return total
 
 

@@ -25,8 +25,8 @@ from pathlib import Path
 
 import numpy as np
 
+from pvp.collection.bundle import SimBundle
 from pvp.collection.config import CollectionConfig
-from pvp.collection.cycle import Collector
 from pvp.collection.start import PickUp, pick_up
 from pvp.dataset import DatasetMeta, DatasetWriter
 from pvp.errors import PvpError
@@ -88,7 +88,7 @@ class TeachApp:
         self.meta = meta
         self.resume = resume
         self.streams = streams if streams is not None else SeedTree(0).teaching()
-        self.collector: Collector | None = None  # made on the simulation thread (EGL)
+        self.bundle: SimBundle | None = None  # made on the simulation thread (EGL)
         self.session: TeachingSession | None = None
         self.start: PickUp | None = None
         self.writer: DatasetWriter | None = None
@@ -109,11 +109,11 @@ class TeachApp:
         session.discard()
         self.unconfirmed = self.unsaved = None
         session.release_arm()
-        collector = self.collector
-        assert collector is not None
+        bundle = self.bundle
+        assert bundle is not None
         self.start = None
         try:
-            self._hand_over(collector, plate, slot)
+            self._hand_over(bundle, plate, slot)
         except PvpError as exc:
             self.message = f"reset: {exc}"
         session.sync_to_arm()
@@ -121,13 +121,13 @@ class TeachApp:
         self.view.set_handle_pose(tcp[:3, 3], matrix_to_quat(tcp[:3, :3]))
         self.view.set_gripper_closed(session.gripper_closed)
 
-    def _hand_over(self, collector: Collector, plate: str, slot: str) -> None:
+    def _hand_over(self, bundle: SimBundle, plate: str, slot: str) -> None:
         """Stand ``plate`` in ``slot`` and pick it up, afresh after a miss (a pick-up misses
         now and then, as PvP's own do), at most ``PICK_UP_TRIES`` times."""
         for _ in range(PICK_UP_TRIES):
-            collector.reset_scene()
+            bundle.reset_scene()
             stand_in_slot(self.robot, plate, slot)
-            picked = pick_up(collector, plate, collector.rng)
+            picked = pick_up(bundle, plate, bundle.rng)
             if isinstance(picked, PickUp):
                 self.start = picked
                 self.message = f"holding {plate} from {slot}; place it in a slot"
@@ -252,9 +252,9 @@ class TeachApp:
     @property
     def robot(self) -> SimRobot:
         """The simulation's robot (there once :meth:`run` has started)."""
-        if self.collector is None:
+        if self.bundle is None:
             raise RuntimeError("the simulation thread has not started")
-        return self.collector.robot
+        return self.bundle.robot
 
     def _pause_while_unattended(self, stop: threading.Event) -> float:
         """Hold the simulation, and so a recording, while no browser is connected.
@@ -276,10 +276,10 @@ class TeachApp:
         return time.perf_counter() - start
 
     def _run(self, stop: threading.Event) -> None:
-        # The collector's cameras hold EGL contexts: made and used on this thread only.
+        # The bundle's cameras hold EGL contexts: made and used on this thread only.
         cfg = CollectionConfig(task=self.scene.config.task, scene=self.scene.config)
-        self.collector = Collector(cfg, self.streams.pick_up, self.scene)
-        wrist = self.collector.wrist
+        self.bundle = SimBundle(cfg, self.streams.pick_up, self.scene)
+        wrist = self.bundle.wrist
         self.session = TeachingSession(self.robot, wrist=wrist)
         try:
             self._reset(str(self.view.plate_dropdown.value), str(self.view.slot_dropdown.value))
@@ -322,6 +322,6 @@ class TeachApp:
             if self.unsaved is not None:
                 log.warning("stopped with a demo whose write failed: it is not saved")
             self.session.close()
-            self.collector.close()
+            self.bundle.close()
             if self.writer is not None:  # lets go of the file's lock: the process may live on
                 self.writer.close()

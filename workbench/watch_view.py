@@ -48,15 +48,15 @@ class WatchView:
         self._wrist.image = image
 
 
-def attach(view: WatchView, collector) -> None:
-    """Feed ``view`` from a :class:`~pvp.collection.cycle.Collector`'s simulation thread."""
-    data = collector.robot.data
+def attach(view: WatchView, bundle) -> None:
+    """Feed ``view`` from a :class:`~pvp.collection.bundle.SimBundle`'s simulation thread."""
+    data = bundle.robot.data
 
     def mirror(_t: float) -> None:
         view.update_scene(data.xpos.copy(), data.xquat.copy())
 
     def wrist(_t: float) -> None:
-        view.set_wrist_image(collector.wrist.rgb())
+        view.set_wrist_image(bundle.wrist.rgb())
 
-    collector.robot.add_periodic(MIRROR_HZ, mirror)
-    collector.robot.add_periodic(WRIST_HZ, wrist)
+    bundle.robot.add_periodic(MIRROR_HZ, mirror)
+    bundle.robot.add_periodic(WRIST_HZ, wrist)

@@ -16,8 +16,9 @@ from dataclasses import dataclass
 from pvp.executor import WorkerCache
 from pvp.seeding import SeedTree
 
+from .bundle import SimBundle
 from .config import CollectionConfig
-from .cycle import Collector
+from .cycle import PvPCycle
 from .result import CycleResult
 
 CHUNK_EPISODES = 8  # episodes per chunk: part of what a seed means, so a constant
@@ -72,28 +73,29 @@ def plan_chunks(
 
 
 class ChunkRunner:
-    """Runs chunks one after another on one collector, built once (a scene costs seconds)."""
+    """Runs chunks one after another on one bundle, built once (a scene costs seconds)."""
 
     def __init__(self, cfg: CollectionConfig) -> None:
         self.cfg = cfg
-        self.collector = Collector(cfg)
+        self.bundle = SimBundle(cfg)
+        self.cycle = PvPCycle(self.bundle)
 
     def cycles(self, chunk: Chunk) -> Iterator[CycleResult]:
         """Yield the chunk's cycles until it holds its episodes or fails too often in a row."""
         tree = SeedTree(chunk.cfg.seed)
         streams = tree.collection(*chunk.origin, chunk=chunk.index)
-        self.collector.restart(streams, first_episode=chunk.first_episode)
+        self.cycle.restart(streams, first_episode=chunk.first_episode)
         done = streak = 0
         while done < chunk.episodes and streak < chunk.max_failed_in_a_row:
-            result = self.collector.run_cycle()
+            result = self.cycle.run_cycle()
             success = result.outcome == "success"
             done += success
             streak = 0 if success else streak + 1
             yield result
 
     def close(self) -> None:
-        """Free the collector's renderers."""
-        self.collector.close()
+        """Free the bundle's renderers."""
+        self.bundle.close()
 
 
 def run_chunk(chunk: Chunk) -> list[CycleResult]:

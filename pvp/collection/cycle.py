@@ -16,141 +16,53 @@ import logging
 import time
 from collections.abc import Iterator
 
-import mujoco
 import numpy as np
 
-from pvp.errors import ConfigError
-from pvp.grasping.query import select_objects
+from pvp.errors import PhysicsFailure
 from pvp.placement import check_placement, placement_status
-from pvp.seeding import CollectionStreams, SeedTree
-from pvp.sim.arrangement import restand_plates
-from pvp.sim.controller import STIFF
-from pvp.sim.robot import SimRobot
-from pvp.sim.scene import Scene, build_scene, physics_failure_reason
-from pvp.sim.sensors import SceneCamera, TactileSensor, WristCamera
+from pvp.seeding import CollectionStreams
+from pvp.sim.scene import physics_guard
 
-from .config import CollectionConfig
+from .bundle import SimBundle
 from .place import PLACE_STIFFNESS, execute_actions, place_actions
 from .result import CycleResult, Outcome
-from .schedule import arrangement, arrangement_index, scheduled_query
 from .start import PoseLog, Unretrieved, pick_up
 
 logger = logging.getLogger(__name__)
 
 
-def collection_scene(cfg: CollectionConfig) -> Scene:
-    """Build the run's scene and check that its query names only things to pick up.
+class PvPCycle:
+    """Runs PvP cycles on one :class:`~pvp.collection.bundle.SimBundle` (which its caller
+    makes and closes): plan, grasp, retrieve, reverse, place, check, again."""
 
-    A fixture (the table's dinner plate and coaster, which other objects are placed on) is
-    never grasped: the planner proposes grasps on movable objects only, so a run collecting
-    with one would fail every cycle.
-
-    Raises:
-        UnknownObjectError: The query names nothing in the scene (the message lists it).
-        ConfigError: The query names a fixture.
-    """
-    scene = build_scene(cfg.scene)
-    objects = list(scene.objects.values())
-    fixtures = [o.name for o in select_objects(cfg.query, objects) if not o.movable]
-    if fixtures:
-        movable = [o.name for o in objects if o.movable]
-        raise ConfigError(
-            f"--query {cfg.query!r} names {', '.join(fixtures)}, which other objects are placed "
-            f"on and is never picked up; name what to pick up: {', '.join(movable)}"
-        )
-    return scene
-
-
-class Collector:
-    """Runs PvP cycles on one simulated scene. Use as a context manager (it owns renderers)."""
-
-    def __init__(
-        self,
-        cfg: CollectionConfig,
-        streams: CollectionStreams | None = None,
-        scene: Scene | None = None,
-        first_episode: int = 0,
-    ) -> None:
-        """Build the scene (unless given) and the sensors.
+    def __init__(self, bundle: SimBundle, first_episode: int = 0) -> None:
+        """Start counting cycles on ``bundle``.
 
         Args:
-            cfg: The run's settings.
-            streams: Where the randomness comes from; a new run's
-                (``SeedTree(cfg.seed).collection()``) when None. The camera's calibration
-                depends on the seed alone, so a resumed run sees the same miscalibrated camera.
-            scene: A freshly built scene from :func:`collection_scene`, or None to build one.
+            bundle: The scene, robot and sensors; its generator draws the cycles.
             first_episode: Episodes the run's dataset already holds: where the object
                 schedule and the rack's arrangements start (:mod:`pvp.collection.schedule`).
-
-        Raises:
-            UnknownObjectError: The query names nothing in the scene.
         """
-        streams = streams if streams is not None else SeedTree(cfg.seed).collection()
-        self.cfg = cfg
-        self.rng = streams.cycles
-        self.scene: Scene = scene if scene is not None else collection_scene(cfg)
-        self.robot = SimRobot(self.scene)
-        self.home = self.scene.tcp_pose()
-        self.camera = SceneCamera(self.scene, streams.calibration, streams.depth_noise)
-        self.wrist = WristCamera(self.scene)
-        self.tactile = TactileSensor(self.scene)
+        self.bundle = bundle
+        self.cfg = bundle.cfg
         self.cycles = 0
         self.misses_in_a_row = 0
         self.episodes = first_episode  # the schedule's counter; each success adds one
-        self.arrangement = 0  # the rack stands as built
-        self.start_state = self.scene.initial_state  # what an intervention resets to
-
-    def close(self) -> None:
-        """Free the renderers."""
-        self.camera.close()
-        self.wrist.close()
-
-    def __enter__(self) -> Collector:
-        return self
-
-    def __exit__(self, *exc) -> None:
-        self.close()
-
-    def reset_scene(self) -> None:
-        """What a person does at an intervention: everything back to the start (the rack as
-        it is arranged now)."""
-        self.robot.reset(self.start_state)
-        self.robot.set_stiffness(STIFF)
-
-    def stand_for(self, episode: int) -> None:
-        """Re-stand the plates in the arrangement episode ``episode`` is collected from, if
-        they stand otherwise (a reset of the scene; the plates settle before the next scan)."""
-        index = arrangement_index(self.cfg, episode)
-        if index == self.arrangement:
-            return
-        slots = arrangement(self.cfg, index)
-        logger.info("episode %d: plates re-stood in slots %s", episode, slots)
-        self.start_state = restand_plates(self.robot, slots)
-        self.arrangement = index
-        self.reset_scene()
-
-    def query_for(self, episode: int, query: str | None = None) -> str:
-        """What the planner is asked for in the cycle that would make episode ``episode``,
-        under the run's schedule (``query``: the run's own when None)."""
-        query = self.cfg.query if query is None else query
-        return scheduled_query(self.cfg.schedule, query, list(self.scene.objects.values()), episode)
 
     def restart(self, streams: CollectionStreams, first_episode: int = 0) -> None:
-        """Start over on new streams from the scene's initial state, as a new collector would
-        (the next chunk of a run, from episode ``first_episode`` of the schedule); the camera
-        keeps its renderer and draws its errors from the new streams."""
-        self.reset_scene()
+        """Start over on new streams from the scene's initial state, as a new cycle on a new
+        bundle would (the next chunk of a run, from episode ``first_episode`` of the schedule)."""
+        self.bundle.restart(streams)
         self.episodes = first_episode
-        self.rng = streams.cycles
-        self.camera.draw_errors(streams.calibration, streams.depth_noise)
         self.cycles = 0
         self.misses_in_a_row = 0
 
     def _all_placed(self) -> tuple[bool, str]:
-        for name, obj in self.scene.objects.items():
+        scene = self.bundle.scene
+        for name, obj in scene.objects.items():
             if not obj.movable:
                 continue
-            status = placement_status(self.scene, name)
+            status = placement_status(scene, name)
             if not status.success:
                 return False, f"{name}: {status.reason}"
         return True, ""
@@ -160,14 +72,16 @@ class Collector:
         episode :attr:`episodes`; leaves the scene ready for the next."""
         t0 = time.perf_counter()
         self.cycles += 1
-        self.stand_for(self.episodes)
-        start = CycleResult("success", "", self.cycles, arrangement=self.arrangement)
+        bundle = self.bundle
+        bundle.stand_for(self.episodes)
+        start = CycleResult("success", "", self.cycles, arrangement=bundle.arrangement)
         try:
-            result = self._attempt(start, self.query_for(self.episodes))
-        except mujoco.FatalError as exc:  # a person would re-stand the scene; so does the reset
-            reason = physics_failure_reason(exc)
+            with physics_guard():
+                result = self._attempt(start, bundle.query_for(self.episodes))
+        except PhysicsFailure as exc:  # a person would re-stand the scene; so does the reset
+            reason = str(exc)
             logger.warning("cycle %d: %s", self.cycles, reason)
-            self.reset_scene()
+            bundle.reset_scene()
             result = dataclasses.replace(start, outcome="intervention", reason=reason)
         self.episodes += result.outcome == "success"
         self.misses_in_a_row = self.misses_in_a_row + 1 if result.outcome == "miss" else 0
@@ -184,7 +98,7 @@ class Collector:
     # ----- the phases of a cycle ---------------------------------------------------------------
     def _attempt(self, result: CycleResult, query: str) -> CycleResult:
         """Pick an object up (plan, grasp, retrieve), then place it by the reversed retrieval."""
-        picked = pick_up(self, query, self.rng)
+        picked = pick_up(self.bundle, query, self.bundle.rng)
         result = dataclasses.replace(
             result, object_name=picked.object_name, plan=picked.plan, grasp=picked.grasp
         )
@@ -197,11 +111,12 @@ class Collector:
 
     def _place(self, result: CycleResult, clearance: np.ndarray, log: PoseLog) -> CycleResult:
         """Reverse the log into place actions, roll them out from the clearance pose, judge."""
-        cfg, robot, name = self.cfg, self.robot, result.object_name
-        actions = place_actions(log, cfg, self.rng)
+        cfg, bundle, name = self.cfg, self.bundle, result.object_name
+        robot = bundle.robot
+        actions = place_actions(log, cfg, bundle.rng)
         robot.set_stiffness(PLACE_STIFFNESS)
         robot.set_target(clearance)
-        rollout = execute_actions(robot, actions, cfg.reversal.dt, self.wrist)
+        rollout = execute_actions(robot, actions, cfg.reversal.dt, bundle.wrist)
         placement = check_placement(robot, name)
         ok, why = self._all_placed()
         result = dataclasses.replace(
@@ -209,13 +124,13 @@ class Collector:
             actions=actions,
             rollout=rollout,
             placement=placement,
-            final_position=self.scene.object_pose(name)[:3, 3],
+            final_position=bundle.scene.object_pose(name)[:3, 3],
         )
         if placement.success and ok:
             return result
         reason = placement.reason or why
         logger.info("cycle %d: %s misplaced: %s", result.cycle, name, reason)
-        self.reset_scene()
+        bundle.reset_scene()
         return dataclasses.replace(result, outcome="intervention", reason=reason)
 
     def _unretrieved(self, result: CycleResult, reason: str) -> CycleResult:
@@ -230,5 +145,5 @@ class Collector:
         if helped:
             reason = f"{reason}; {limit} misses in a row, a person stepped in"
         if outcome == "intervention":
-            self.reset_scene()
+            self.bundle.reset_scene()
         return dataclasses.replace(result, outcome=outcome, reason=reason)

@@ -27,7 +27,7 @@ class CycleResult:
     Attributes:
         outcome: ``"success"``, ``"intervention"`` or ``"miss"``.
         reason: Why it failed (empty on success).
-        cycle: The cycle's number in its collector, from 1.
+        cycle: The cycle's number in its run of cycles, from 1.
         object_name: The object grasped (empty when no grasp was planned).
         home: Where it stood before the grasp: a rack slot (``slot_3``) or, on the table,
             its support (empty when no grasp was planned).

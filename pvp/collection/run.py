@@ -13,9 +13,9 @@ from pvp.errors import ConfigError, StalledError
 from pvp.executor import Executor, in_order
 from pvp.words import counted
 
+from .bundle import SimBundle, collection_scene
 from .chunks import MAX_FAILED_IN_A_ROW, ChunkRunner, plan_chunks, run_chunk
 from .config import MAX_EPISODES, CollectionConfig
-from .cycle import Collector, collection_scene
 from .result import CycleResult
 
 logger = logging.getLogger(__name__)
@@ -112,7 +112,7 @@ def collect(
     out: str | os.PathLike[str],
     resume: bool = False,
     on_cycle: Callable[[CycleResult, RunStats], None] | None = None,
-    on_start: Callable[[Collector], None] | None = None,
+    on_start: Callable[[SimBundle], None] | None = None,
     max_failed_in_a_row: int = MAX_FAILED_IN_A_ROW,
     executor: Executor | None = None,
 ) -> RunStats:
@@ -127,7 +127,7 @@ def collect(
         out: The HDF5 file.
         resume: Continue an existing file (same settings) to its target count.
         on_cycle: Called after every cycle is written (e.g. a progress bar).
-        on_start: Called once with the collector before the first cycle (e.g. to attach a
+        on_start: Called once with the bundle before the first cycle (e.g. to attach a
             live view to its robot's periodic hooks); only without an executor.
         max_failed_in_a_row: Failed cycles in a row (interventions or misses) that stop the
             run; the episodes written so far stay in ``out``.
@@ -141,7 +141,7 @@ def collect(
     """
     check_episodes(episodes)
     if executor is not None and on_start is not None:
-        raise ConfigError("a live view watches one collector: collect with one worker")
+        raise ConfigError("a live view watches one scene: collect with one worker")
     meta = dataset_meta(cfg)
     runner = ChunkRunner(cfg) if executor is None else None  # a bad query fails here, first
     if runner is None:
@@ -153,7 +153,7 @@ def collect(
                 cfg, episodes, (writer.episodes, writer.interventions), max_failed_in_a_row
             )
             if runner is not None and on_start is not None:
-                on_start(runner.collector)
+                on_start(runner.bundle)
             if runner is not None:
                 results = (r for chunk in chunks for r in runner.cycles(chunk))
             else:

@@ -146,17 +146,17 @@ def to_scan_pose(robot: SimRobot, home: np.ndarray, cfg: CollectionConfig) -> No
         robot.move_to(home, speed=cfg.approach_speed, settle=cfg.settle.scan)
 
 
-def pick_up(collector, query: str, rng: np.random.Generator) -> PickUp | Unretrieved:
+def pick_up(bundle, query: str, rng: np.random.Generator) -> PickUp | Unretrieved:
     """Plan, grasp and retrieve an object the query names, from the scan pose.
 
     Args:
-        collector: A :class:`~pvp.collection.cycle.Collector` (scene, robot and sensors).
+        bundle: A :class:`~pvp.collection.bundle.SimBundle` (scene, robot and sensors).
         query: Text naming the objects to choose from ("plates", "green_plate").
         rng: Source of the planner's choices and the clearance noise.
     """
-    cfg, robot, scene = collector.cfg, collector.robot, collector.scene
-    to_scan_pose(robot, collector.home, cfg)
-    frame = collector.camera.capture(rgb=False)  # the planner reads depth and masks only
+    cfg, robot, scene = bundle.cfg, bundle.robot, bundle.scene
+    to_scan_pose(robot, bundle.home, cfg)
+    frame = bundle.camera.capture(rgb=False)  # the planner reads depth and masks only
     try:
         plan = plan_grasp(frame, list(scene.objects.values()), query, rng, cfg.planner)
     except NoGraspError as exc:
@@ -164,7 +164,7 @@ def pick_up(collector, query: str, rng: np.random.Generator) -> PickUp | Unretri
     name = plan.object_name
     home = placement_status(scene, name).target or ""
     goal = scene.object_pose(name)
-    grasp = execute_grasp(robot, plan, cfg, collector.tactile)
+    grasp = execute_grasp(robot, plan, cfg, bundle.tactile)
     if not grasp.trusted:
         let_go(robot, plan, cfg)
         why = f"TR gave up after {grasp.regrasps} regrasps ({grasp.status} contact)"

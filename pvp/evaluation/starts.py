@@ -36,8 +36,8 @@ import numpy as np
 
 from pvp.actions import controller_target
 from pvp.atomic import write_atomic
+from pvp.collection.bundle import SimBundle
 from pvp.collection.config import CollectionConfig
-from pvp.collection.cycle import Collector
 from pvp.collection.schedule import scheduled_query
 from pvp.collection.start import PickUp, pick_up
 from pvp.errors import ConfigError, DatasetError
@@ -53,9 +53,9 @@ log = logging.getLogger(__name__)
 MAX_ATTEMPTS = 10  # pick-up attempts per start before the scene is declared unusable
 
 
-def _taken(collector: Collector, held: str) -> tuple[str, ...]:
+def _taken(bundle: SimBundle, held: str) -> tuple[str, ...]:
     """The targets the other placeable objects stand in."""
-    scene = collector.scene
+    scene = bundle.scene
     out = []
     for name, obj in scene.objects.items():
         if obj.movable and name != held:
@@ -71,10 +71,10 @@ def policy_seed(seed: int, index: int, branch: str = "evaluation") -> int:
 
 
 def _snapshot(
-    collector: Collector, picked: PickUp, index: int, seed: int, attempts: int, branch: str
+    bundle: SimBundle, picked: PickUp, index: int, seed: int, attempts: int, branch: str
 ) -> EvalStart:
-    robot = collector.robot
-    scene = collector.scene.config
+    robot = bundle.robot
+    scene = bundle.scene.config
     from_stand = scene.rack.table_plate == picked.object_name
     return EvalStart(
         index=index,
@@ -83,7 +83,7 @@ def _snapshot(
         home=TABLE_HOME if from_stand else picked.home,
         state=robot.scene.get_state(),
         target=controller_target(robot),
-        taken=_taken(collector, picked.object_name),
+        taken=_taken(bundle, picked.object_name),
         scene=scene,
         attempts=attempts,
         goal=picked.object_goal.copy(),
@@ -91,10 +91,10 @@ def _snapshot(
 
 
 def draw_start(
-    collector: Collector, index: int, seed: int, query: str = "", branch: str = "evaluation"
+    bundle: SimBundle, index: int, seed: int, query: str = "", branch: str = "evaluation"
 ) -> EvalStart:
     """Start ``index`` of the list seeded by ``seed`` (from a reset scene): the object the
-    grasp planner chooses under ``query`` (the collector's query when empty). :func:`make_starts`
+    grasp planner chooses under ``query`` (the bundle's query when empty). :func:`make_starts`
     gives the name of one object, so the planner chooses among the grasps on it alone.
     ``branch`` is the seed tree's branch of starts (:meth:`pvp.seeding.SeedTree.starts`).
 
@@ -102,31 +102,31 @@ def draw_start(
         DatasetError: No attempt picked an object up (the scene cannot be evaluated).
     """
     streams = SeedTree(seed).starts(branch)
-    query = query or collector.cfg.query
+    query = query or bundle.cfg.query
     for attempt in range(MAX_ATTEMPTS):
-        collector.reset_scene()
-        picked = pick_up(collector, query, streams.start(index, attempt))
+        bundle.reset_scene()
+        picked = pick_up(bundle, query, streams.start(index, attempt))
         if isinstance(picked, PickUp):
-            return _snapshot(collector, picked, index, seed, attempt + 1, branch)
+            return _snapshot(bundle, picked, index, seed, attempt + 1, branch)
         log.info("start %d attempt %d: %s; drawing again", index, attempt, picked.reason)
     raise DatasetError(f"start {index}: nothing was picked up in {MAX_ATTEMPTS} tries")
 
 
-class _TableCollectors:
-    """One collector per plate on the stand, built when its first start is drawn.
+class _TableBundles:
+    """One bundle per plate on the stand, built when its first start is drawn.
 
-    Every collector sees the camera calibrated as the task's default collection does, and
+    Every bundle sees the camera calibrated as the task's default collection does, and
     they share one depth-noise stream, drawn from in the order of the starts.
     """
 
     def __init__(self, cfg: CollectionConfig, seed: int, branch: str) -> None:
         self.cfg, self._seed, self._branch = cfg, seed, branch
         self._streams = SeedTree(seed).starts(branch).collector(cfg.seed)
-        self._built: dict[str, Collector] = {}
+        self._built: dict[str, SimBundle] = {}
         self._stack = ExitStack()
 
-    def for_plate(self, name: str) -> Collector:
-        """The collector of the scene where ``name`` starts on the stand."""
+    def for_plate(self, name: str) -> SimBundle:
+        """The bundle of the scene where ``name`` starts on the stand."""
         if name not in self._built:
             calibration = SeedTree(self._seed).starts(self._branch).collector(self.cfg.seed)
             calibration = calibration.calibration
@@ -134,7 +134,7 @@ class _TableCollectors:
             rack = dataclasses.replace(self.cfg.scene.rack, table_plate=name)
             scene = dataclasses.replace(self.cfg.scene, rack=rack)
             cfg = dataclasses.replace(self.cfg, scene=scene)
-            self._built[name] = self._stack.enter_context(Collector(cfg, streams))
+            self._built[name] = self._stack.enter_context(SimBundle(cfg, streams))
         return self._built[name]
 
     def plates(self) -> list[str]:
@@ -143,7 +143,7 @@ class _TableCollectors:
         objects = list(self.for_plate(first).scene.objects.values())
         return [o.name for o in select_objects(self.cfg.query, objects) if o.category == "plate"]
 
-    def __enter__(self) -> _TableCollectors:
+    def __enter__(self) -> _TableBundles:
         return self
 
     def __exit__(self, *exc) -> None:
@@ -156,7 +156,7 @@ class StartSource:
     Start ``i`` is the same whenever it is drawn, alone or in a list, in any order: its draws
     come from its own streams. The one shared stream, the table scenes' depth noise, is drawn
     in the order of the starts, so draw a table list in order. Use as a context manager (the
-    collectors hold renderers).
+    bundles hold renderers).
 
     Raises:
         ConfigError: ``seed`` is negative, or ``kind`` is not a start the task has.
@@ -178,29 +178,29 @@ class StartSource:
         self.task, self.seed, self.kind, self.branch = task, seed, kind, branch
         self.cfg = CollectionConfig(task=task, query=query, scene=scene)
         self._stack = ExitStack()
-        self._rack: Collector | None = None
-        self._table: _TableCollectors | None = None
+        self._rack: SimBundle | None = None
+        self._table: _TableBundles | None = None
         self._plates: list[str] = []
 
     def draw(self, index: int) -> EvalStart:
         """Start ``index`` of the list."""
         if self.kind == "table":
             if self._table is None:
-                tables = _TableCollectors(self.cfg, self.seed, self.branch)
+                tables = _TableBundles(self.cfg, self.seed, self.branch)
                 self._table = self._stack.enter_context(tables)
                 self._plates = self._table.plates()
             plate = self._plates[index % len(self._plates)]
-            collector = self._table.for_plate(plate)
-            return draw_start(collector, index, self.seed, plate, self.branch)
+            bundle = self._table.for_plate(plate)
+            return draw_start(bundle, index, self.seed, plate, self.branch)
         if self._rack is None:
             streams = self.streams.collector(self.cfg.seed)
-            self._rack = self._stack.enter_context(Collector(self.cfg, streams))
+            self._rack = self._stack.enter_context(SimBundle(self.cfg, streams))
         objects = list(self._rack.scene.objects.values())
         name = scheduled_query("round-robin", self.cfg.query, objects, index)
         return draw_start(self._rack, index, self.seed, name, self.branch)
 
     def close(self) -> None:
-        """Free the collectors' renderers."""
+        """Free the bundles' renderers."""
         self._stack.close()
 
     def __enter__(self) -> StartSource:

@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass
 
 import mujoco
 import numpy as np
 
-from pvp.errors import UnknownObjectError
+from pvp.errors import PhysicsFailure, UnknownObjectError
 from pvp.se3 import matrix_to_quat, pose_from_pos_quat
 from pvp.sim.config import RACK_TINE_RADIUS, PlateSpec, SceneConfig
 from pvp.sim.labels import SceneObject
@@ -312,6 +314,16 @@ def physics_failure_reason(exc: mujoco.FatalError) -> str:
     objects beyond the arena, say). :meth:`Scene.set_state` recovers the data from it."""
     first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
     return f"{PHYSICS_FAILURE}: {first}"
+
+
+@contextmanager
+def physics_guard() -> Iterator[None]:
+    """Run a block of physics; MuJoCo's fatal error leaves it as :class:`PhysicsFailure`, so
+    callers outside ``pvp.sim`` name the project's error, never MuJoCo's."""
+    try:
+        yield
+    except mujoco.FatalError as exc:
+        raise PhysicsFailure(physics_failure_reason(exc)) from None
 
 
 @dataclass(frozen=True)

@@ -15,8 +15,9 @@ import numpy as np
 import pytest
 
 from pvp.collection import cycle
+from pvp.collection.bundle import SimBundle
 from pvp.collection.config import CollectionConfig
-from pvp.collection.cycle import Collector
+from pvp.collection.cycle import PvPCycle
 from pvp.collection.place import PLACE_STIFFNESS, execute_actions
 from pvp.collection.run import collect
 from pvp.dataset import open_dataset
@@ -179,7 +180,7 @@ def test_info_summarises(one_episode, capsys) -> None:
 
 
 def test_intervention_resets_the_scene() -> None:
-    with Collector(CollectionConfig(seed=0)) as c:
+    with SimBundle(CollectionConfig(seed=0)) as c:
         c.robot.step(10)
         c.scene.data.qpos[c.scene.finger_qpos_adr] = 0.0
         c.reset_scene()
@@ -199,9 +200,10 @@ def test_a_cycle_the_physics_cannot_step_is_an_intervention_and_the_run_goes_on(
 
     real = cycle.execute_actions
     monkeypatch.setattr(cycle, "execute_actions", overflows_once)
-    with Collector(CollectionConfig(seed=0)) as c:
+    with SimBundle(CollectionConfig(seed=0)) as bundle:
+        c = PvPCycle(bundle)
         failed = c.run_cycle()
         assert failed.outcome == "intervention" and c.episodes == 0
         assert failed.reason == "physics failure: mj_stackAlloc: out of memory, stack overflow"
-        np.testing.assert_array_equal(c.scene.get_state(), c.start_state)  # re-stood
+        np.testing.assert_array_equal(bundle.scene.get_state(), bundle.start_state)  # re-stood
         assert c.run_cycle().outcome == "success" and c.episodes == 1

@@ -8,8 +8,9 @@ import numpy as np
 import pytest
 
 from pvp.collection import cycle
+from pvp.collection.bundle import SimBundle
 from pvp.collection.config import CollectionConfig
-from pvp.collection.cycle import Collector
+from pvp.collection.cycle import PvPCycle
 from pvp.collection.run import collect
 from pvp.collection.schedule import arrangement, arrangement_index, scheduled_query
 from pvp.collection.start import Unretrieved
@@ -75,37 +76,38 @@ def test_bad_coverage_settings_are_refused(settings, message) -> None:
 def test_restanding_puts_every_plate_in_its_new_slot_and_an_intervention_keeps_it() -> None:
     cfg = CollectionConfig(seed=5, shuffle_every=2)
     slots = arrangement(cfg, 1)
-    with Collector(cfg) as collector, Collector(cfg) as again:
-        collector.stand_for(1)
-        assert collector.arrangement == 0  # not due yet
-        collector.stand_for(2)
+    with SimBundle(cfg) as bundle, SimBundle(cfg) as again:
+        bundle.stand_for(1)
+        assert bundle.arrangement == 0  # not due yet
+        bundle.stand_for(2)
         again.stand_for(3)
-        assert collector.arrangement == again.arrangement == 1
-        np.testing.assert_array_equal(collector.start_state, again.start_state)  # reproduced
-        assert not np.array_equal(collector.start_state, collector.scene.initial_state)
+        assert bundle.arrangement == again.arrangement == 1
+        np.testing.assert_array_equal(bundle.start_state, again.start_state)  # reproduced
+        assert not np.array_equal(bundle.start_state, bundle.scene.initial_state)
         for _ in range(2):  # settled in the new slots, and back there after a reset
             for name, slot in slots.items():
-                status = placement_status(collector.scene, name)
+                status = placement_status(bundle.scene, name)
                 assert status.success and status.target == f"slot_{slot}", (name, status)
-            collector.robot.set_target(collector.robot.scene.tcp_pose())
-            collector.robot.wait(0.3)
-            collector.reset_scene()
+            bundle.robot.set_target(bundle.robot.scene.tcp_pose())
+            bundle.robot.wait(0.3)
+            bundle.reset_scene()
 
 
 def test_a_failed_cycle_is_counted_and_the_same_object_is_tried_again(monkeypatch) -> None:
     asked: list[str] = []
 
-    def no_grasp(collector, query, rng):
+    def no_grasp(bundle, query, rng):
         asked.append(query)
         return Unretrieved("", f"no grasp: {query} hidden")
 
     monkeypatch.setattr(cycle, "pick_up", no_grasp)
-    with Collector(CollectionConfig(seed=0, schedule="round-robin"), first_episode=5) as collector:
-        results = [collector.run_cycle() for _ in range(2)]
+    with SimBundle(CollectionConfig(seed=0, schedule="round-robin")) as bundle:
+        cycles = PvPCycle(bundle, first_episode=5)
+        results = [cycles.run_cycle() for _ in range(2)]
         assert [r.outcome for r in results] == ["miss", "miss"]  # nothing was disturbed
-        assert collector.episodes == 5  # no episode: the turn stays
-        collector.episodes = 6
-        collector.run_cycle()
+        assert cycles.episodes == 5  # no episode: the turn stays
+        cycles.episodes = 6
+        cycles.run_cycle()
     assert asked == ["blue_plate", "blue_plate", "red_plate"]  # episodes 5, 5, 6 of the turn
 
 
@@ -117,11 +119,12 @@ def test_a_person_steps_in_after_misses_in_a_row_and_the_count_starts_again(
     # a place, and every rescan is the same) stopped the run after 20 misses in a row.
     resets = []
     monkeypatch.setattr(cycle, "pick_up", lambda c, q, r: Unretrieved("", "no grasp: edge-on"))
-    reset = Collector.reset_scene
-    monkeypatch.setattr(Collector, "reset_scene", lambda self: resets.append(1) or reset(self))
-    with Collector(CollectionConfig(seed=0, misses_before_help=limit)) as collector:
+    reset = SimBundle.reset_scene
+    monkeypatch.setattr(SimBundle, "reset_scene", lambda self: resets.append(1) or reset(self))
+    with SimBundle(CollectionConfig(seed=0, misses_before_help=limit)) as bundle:
         resets.clear()
-        results = [collector.run_cycle() for _ in range(4)]
+        cycles = PvPCycle(bundle)
+        results = [cycles.run_cycle() for _ in range(4)]
     if limit:
         assert [r.outcome for r in results] == ["miss", "miss", "intervention", "miss"]
         assert "3 misses in a row, a person stepped in" in results[2].reason

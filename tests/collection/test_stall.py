@@ -10,8 +10,9 @@ import dataclasses
 
 import pytest
 
+from pvp.collection.bundle import SimBundle
 from pvp.collection.config import CollectionConfig
-from pvp.collection.cycle import Collector
+from pvp.collection.cycle import PvPCycle
 from pvp.collection.result import CycleResult
 from pvp.collection.run import MAX_FAILED_IN_A_ROW, collect
 from pvp.dataset import DatasetWriter, open_dataset
@@ -43,8 +44,8 @@ def test_a_run_on_workers_that_can_never_grasp_stops_too(tmp_path) -> None:
 
 
 def _fail_after(successes: int, monkeypatch) -> list[int]:
-    """Collector cycles: real until ``successes`` succeeded, then failures that never end."""
-    real = Collector.run_cycle
+    """PvP cycles: real until ``successes`` succeeded, then failures that never end."""
+    real = PvPCycle.run_cycle
     calls = [0, 0]  # successes, cycles
 
     def run_cycle(self) -> CycleResult:
@@ -56,7 +57,7 @@ def _fail_after(successes: int, monkeypatch) -> list[int]:
             return result
         return CycleResult("intervention", "plate tilted 90 deg from upright", calls[1])
 
-    monkeypatch.setattr(Collector, "run_cycle", run_cycle)
+    monkeypatch.setattr(PvPCycle, "run_cycle", run_cycle)
     return calls
 
 
@@ -88,7 +89,7 @@ def test_ablate_stops_and_writes_nothing(tmp_path, capsys, monkeypatch) -> None:
 
 
 def test_a_variant_that_stalls_keeps_its_row_and_the_others_finish(tmp_path, capsys, monkeypatch):
-    real = Collector.run_cycle
+    real = PvPCycle.run_cycle
     tries = [0]
 
     def run_cycle(self) -> CycleResult:
@@ -98,7 +99,7 @@ def test_a_variant_that_stalls_keeps_its_row_and_the_others_finish(tmp_path, cap
         assert tries[0] < NEVER_STOPS, "the run did not stop"
         return CycleResult("intervention", "plate tilted 90 deg from upright", tries[0])
 
-    monkeypatch.setattr(Collector, "run_cycle", run_cycle)
+    monkeypatch.setattr(PvPCycle, "run_cycle", run_cycle)
     out = tmp_path / "abl"
     args = ["ablate", "robustness", "--episodes", "2", "--workers", "1", "--out", str(out)]
     assert main(args) == 0
@@ -113,7 +114,7 @@ def test_a_variant_that_stalls_keeps_its_row_and_the_others_finish(tmp_path, cap
 def test_a_scan_without_a_grasp_names_the_object_it_was_for() -> None:
     # The interventions list showed an empty object for such cycles.
     blind = dataclasses.replace(PlannerConfig(), min_height=5.0)
-    with Collector(CollectionConfig(planner=blind)) as collector:
-        result = collector.run_cycle()  # round-robin: the first plate's turn
+    with SimBundle(CollectionConfig(planner=blind)) as bundle:
+        result = PvPCycle(bundle).run_cycle()  # round-robin: the first plate's turn
     assert result.outcome == "miss" and result.reason.startswith("no grasp")
     assert result.object_name == "green_plate"

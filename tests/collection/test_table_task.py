@@ -6,8 +6,9 @@ import mujoco
 import numpy as np
 import pytest
 
+from pvp.collection.bundle import SimBundle
 from pvp.collection.config import CollectionConfig
-from pvp.collection.cycle import Collector
+from pvp.collection.cycle import PvPCycle
 from pvp.grasping.planner import PlannerConfig, plan_grasp
 from pvp.placement import placement_status
 from pvp.sim.config import SceneConfig
@@ -52,9 +53,9 @@ def test_vessels_rest_on_their_bottoms_with_walls_flaring_outward() -> None:
 
 def test_objects_query_plans_grasps_on_both_vessels() -> None:
     cfg = CollectionConfig(task="table")
-    with Collector(cfg) as collector:
-        frame = collector.camera.capture()
-        objects = list(collector.scene.objects.values())
+    with SimBundle(cfg) as bundle:
+        frame = bundle.camera.capture()
+        objects = list(bundle.scene.objects.values())
         names = set()
         for seed in range(8):
             plan = plan_grasp(frame, objects, "objects", np.random.default_rng(seed), cfg.planner)
@@ -70,13 +71,13 @@ def test_objects_query_plans_grasps_on_both_vessels() -> None:
 def test_table_cycle_collects_and_places_back(query: str) -> None:
     # Nobody steps in: the cycles retry until the first placement.
     cfg = CollectionConfig(task="table", query=query, seed=0, misses_before_help=0)
-    with Collector(cfg) as collector:
-        scene = collector.scene
+    with SimBundle(cfg) as bundle:
+        scene, cycle = bundle.scene, PvPCycle(bundle)
         name = query
         outcomes = []
         for _ in range(MAX_CYCLES):
             start = scene.object_pose(name)  # a miss can nudge it: back where it was picked
-            result = collector.run_cycle()
+            result = cycle.run_cycle()
             outcomes.append((result.outcome, result.reason))
             if result.outcome != "miss":
                 break

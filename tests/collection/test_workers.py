@@ -50,10 +50,10 @@ def test_a_runner_that_ran_a_chunk_before_collects_the_next_as_a_fresh_one_does(
     used, fresh = ChunkRunner(cfg), ChunkRunner(cfg)
     try:
         list(used.cycles(first))
-        camera = used.collector.camera
+        camera = used.bundle.camera
         again = list(used.cycles(second))
         assert _summary(again) == _summary(fresh.cycles(second))
-        assert used.collector.camera is camera  # the renderer is kept, its errors redrawn
+        assert used.bundle.camera is camera  # the renderer is kept, its errors redrawn
     finally:
         used.close()
         fresh.close()

@@ -10,8 +10,8 @@ import mujoco
 import numpy as np
 import pytest
 
+from pvp.collection.bundle import SimBundle
 from pvp.collection.config import CollectionConfig
-from pvp.collection.cycle import Collector
 from pvp.collection.start import fixed_clearance_position
 from pvp.errors import ConfigError
 from pvp.evaluation.evaluate import evaluate
@@ -120,13 +120,13 @@ def test_the_stand_hides_no_part_of_the_rack_from_the_wrist_camera(table_starts)
             assert np.array_equal(_rack_pixels(scene, renderer, shown=True), hidden)
 
 
-def test_rack_starts_come_from_one_collector_of_the_default_scene_plate_by_plate():
-    # Rack starts are drawn by one collector of the default scene on the evaluation streams,
+def test_rack_starts_come_from_one_bundle_of_the_default_scene_plate_by_plate():
+    # Rack starts are drawn by one bundle of the default scene on the evaluation streams,
     # start i asking the planner for plate i alone, down to the last bit.
     starts = make_starts("dishrack", 2, seed=SEED)
     cfg = CollectionConfig(task="dishrack")
-    with Collector(cfg, SeedTree(SEED).evaluation_streams(cfg.seed)) as collector:
-        reference = [draw_start(collector, i, SEED, query=PLATES[i]) for i in range(2)]
+    with SimBundle(cfg, SeedTree(SEED).evaluation_streams(cfg.seed)) as bundle:
+        reference = [draw_start(bundle, i, SEED, query=PLATES[i]) for i in range(2)]
     for s, ref in zip(starts, reference, strict=True):
         assert s.kind == "rack" and s.scene == SceneConfig() and s.home.startswith("slot_")
         assert np.array_equal(s.state, ref.state) and np.array_equal(s.target, ref.target)

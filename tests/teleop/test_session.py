@@ -99,14 +99,14 @@ def test_stop_without_record_is_an_error(robot) -> None:
         session.close()
 
 
-def _successful_demo(collector, session):
+def _successful_demo(bundle, session):
     """A simulated demo that placed the plate (most do; try a few seeds)."""
-    robot = collector.robot
+    robot = bundle.robot
     for seed in range(8):
         session.release_arm()
-        collector.reset_scene()
+        bundle.reset_scene()
         rng = np.random.default_rng(seed)
-        start = pick_up(collector, "green_plate", rng)
+        start = pick_up(bundle, "green_plate", rng)
         if isinstance(start, Unretrieved):  # the start's pick-up failed: not a demo
             continue
         session.sync_to_arm()
@@ -118,13 +118,13 @@ def _successful_demo(collector, session):
 
 
 @pytest.fixture(scope="module")
-def saved_demo(collector, tmp_path_factory):
+def saved_demo(bundle, tmp_path_factory):
     """One simulated demo that placed the plate, saved to a dataset."""
-    robot = collector.robot
-    collector.reset_scene()
+    robot = bundle.robot
+    bundle.reset_scene()
     session = TeachingSession(robot)
     try:
-        rec, placed = _successful_demo(collector, session)
+        rec, placed = _successful_demo(bundle, session)
         final_bottom = plate_bottom(robot.scene, "green_plate")
         path = tmp_path_factory.mktemp("kin") / "kin.hdf5"
         meta = DatasetMeta("kinesthetic", "simulated", "dishrack", False, 3, {})

@@ -22,15 +22,13 @@ def test_params_validate() -> None:
         TeacherParams(early_release_prob=1.5)
 
 
-def test_collection_lengths_vary_and_failures_are_counted(collector, tmp_path, monkeypatch):
-    monkeypatch.setattr(
-        collector, "cfg", dataclasses.replace(collector.cfg, schedule="round-robin")
-    )
+def test_collection_lengths_vary_and_failures_are_counted(bundle, tmp_path, monkeypatch):
+    monkeypatch.setattr(bundle, "cfg", dataclasses.replace(bundle.cfg, schedule="round-robin"))
     path = tmp_path / "kin.hdf5"
     meta = DatasetMeta("kinesthetic", "simulated", "dishrack", False, 7, {})
     writer = DatasetWriter(path, meta)
     teacher = SeedTree(7).teaching().teacher
-    stats = collect_simulated(collector, writer, 2, teacher)
+    stats = collect_simulated(bundle, writer, 2, teacher)
     assert stats.saved == 2
     summary = summarize(path)
     assert summary.teacher == "simulated" and summary.episodes == 2
@@ -53,7 +51,7 @@ def test_collection_lengths_vary_and_failures_are_counted(collector, tmp_path, m
 
 
 def test_failed_placements_in_a_row_stop_the_teacher_with_its_demos_kept(
-    collector, tmp_path, monkeypatch
+    bundle, tmp_path, monkeypatch
 ) -> None:
     def never_lets_go(self, session, start):  # carries the plate off the rack, still held
         session.start_recording()
@@ -68,13 +66,13 @@ def test_failed_placements_in_a_row_stop_the_teacher_with_its_demos_kept(
     writer = DatasetWriter(path, DatasetMeta("kinesthetic", "simulated", "dishrack", False, 0, {}))
     teacher = SeedTree(0).teaching().teacher
     with pytest.raises(TeachingError, match="stopped after 2 failed attempts in a row") as info:
-        collect_simulated(collector, writer, 3, teacher, max_failed_in_a_row=2)
+        collect_simulated(bundle, writer, 3, teacher, max_failed_in_a_row=2)
     assert "placement: " in str(info.value) and f"{path} keeps 0 demos" in str(info.value)
     assert open_dataset(path).interventions == 2
 
 
 def test_a_demonstration_the_physics_cannot_step_is_discarded_and_teaching_goes_on(
-    collector, tmp_path, monkeypatch
+    bundle, tmp_path, monkeypatch
 ) -> None:
     calls = []
 
@@ -88,6 +86,6 @@ def test_a_demonstration_the_physics_cannot_step_is_discarded_and_teaching_goes_
     monkeypatch.setattr(SimulatedTeacher, "demonstrate", overflows_once)
     path = tmp_path / "kin.hdf5"
     writer = DatasetWriter(path, DatasetMeta("kinesthetic", "simulated", "dishrack", False, 3, {}))
-    stats = collect_simulated(collector, writer, 1, SeedTree(3).teaching().teacher)
+    stats = collect_simulated(bundle, writer, 1, SeedTree(3).teaching().teacher)
     assert stats.saved == 1 and stats.failed >= 1 and len(calls) == stats.saved + stats.failed
     assert open_dataset(path).interventions == stats.failed

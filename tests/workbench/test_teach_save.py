@@ -129,12 +129,12 @@ def test_a_reset_picks_the_plate_up_afresh_after_a_miss(server, tmp_path, monkey
     # A stand-in miss first, then the real pick-ups: the reset ends holding the plate.
     real, calls = workbench.teach_app.pick_up, []
 
-    def pick_up(collector, plate, rng):
+    def pick_up(bundle, plate, rng):
         calls.append(plate)
         if len(calls) == 1:
-            collector.robot.wait(0.1)  # a miss leaves the plate where the cycle left it
+            bundle.robot.wait(0.1)  # a miss leaves the plate where the cycle left it
             return Unretrieved(plate, "TR gave up after 3 regrasps (stand-in)")
-        return real(collector, plate, rng)
+        return real(bundle, plate, rng)
 
     monkeypatch.setattr(workbench.teach_app, "pick_up", pick_up)
     with _running_app(server, tmp_path, ready_s=120) as teach:

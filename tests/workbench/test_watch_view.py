@@ -1,4 +1,4 @@
-"""Watching PvP collection: the view follows the collector's simulation thread."""
+"""Watching PvP collection: the view follows the bundle's simulation thread."""
 
 import os
 import signal
@@ -10,17 +10,17 @@ from pathlib import Path
 
 import numpy as np
 
+from pvp.collection.bundle import SimBundle
 from pvp.collection.config import CollectionConfig
-from pvp.collection.cycle import Collector
 from tests.processes import spawn
 from tests.workbench.conftest import free_port
 from workbench.server import port_is_free
 from workbench.watch_view import MIRROR_HZ, WatchView, attach
 
 
-def test_view_mirrors_the_collectors_bodies_at_its_rate(server):
-    with Collector(CollectionConfig()) as collector:
-        view = WatchView(server, collector.scene.model)
+def test_view_mirrors_the_bundles_bodies_at_its_rate(server):
+    with SimBundle(CollectionConfig()) as bundle:
+        view = WatchView(server, bundle.scene.model)
         sent = []
         original = view.update_scene
 
@@ -29,14 +29,14 @@ def test_view_mirrors_the_collectors_bodies_at_its_rate(server):
             original(xpos, xquat)
 
         view.update_scene = spy
-        attach(view, collector)
-        robot = collector.robot
-        target = collector.scene.tcp_pose()
+        attach(view, bundle)
+        robot = bundle.robot
+        target = bundle.scene.tcp_pose()
         target[2, 3] += 0.05
         robot.move_to(target, settle=0.0)  # about 0.35 s of sim time
         seconds = robot.time
         assert len(sent) >= int(seconds * MIRROR_HZ) - 1
-        hand = collector.scene.model.body("hand").id
+        hand = bundle.scene.model.body("hand").id
         frame = view.mirror.body_frames[hand]
         np.testing.assert_allclose(frame.position, sent[-1][hand], atol=1e-9)
         assert sent[-1][hand][2] - sent[0][hand][2] > 0.02  # the hand rose in the view too

@@ -201,13 +201,13 @@ def _collect_on(args: argparse.Namespace, cfg, server, executor) -> int:
             if view is not None:
                 view.set_status(f"{stats.episodes}/{args.episodes} episodes; {info}")
 
-        def on_start(collector) -> None:
+        def on_start(bundle) -> None:
             nonlocal view
             if server is not None:
                 from workbench.watch_view import WatchView, attach
 
-                view = WatchView(server, collector.scene.model)
-                attach(view, collector)
+                view = WatchView(server, bundle.scene.model)
+                attach(view, bundle)
 
         try:
             stats = collect(

@@ -73,13 +73,13 @@ def run_collection(job: Job, settings: CollectSettings) -> CollectProgress:
     view = None
     t0 = time.perf_counter()
 
-    def on_start(collector) -> None:
+    def on_start(bundle) -> None:
         nonlocal view
         if server is not None:
             from workbench.watch_view import WatchView, attach
 
-            view = WatchView(server, collector.scene.model)
-            attach(view, collector)
+            view = WatchView(server, bundle.scene.model)
+            attach(view, bundle)
 
     def on_cycle(_result, stats) -> None:
         if view is not None:
