@@ -10,10 +10,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Literal
 
-import mujoco
 import numpy as np
 
 from pvp.se3 import pregrasp_of
+from pvp.sim.contact import bodies_within, body_velocity
 from pvp.sim.panda import FINGER_OPEN_TARGET
 from pvp.sim.robot import SimRobot
 from pvp.sim.scene import Scene
@@ -129,17 +129,7 @@ def bodies_touch(scene: Scene, a: str, b: str, within: float = TOUCH_GAP) -> boo
     Measured between the geoms, not read from the contacts: two bodies at rest against each
     other sleep, and a sleeping body has no contacts.
     """
-    m, d = scene.model, scene.data
-    ga, gb = (_colliding_geoms(m, m.body(name).id) for name in (a, b))
-    return any(mujoco.mj_geomDistance(m, d, i, j, within, None) < within for i in ga for j in gb)
-
-
-def _colliding_geoms(m: mujoco.MjModel, body: int) -> list[int]:
-    return [
-        g
-        for g in range(m.ngeom)
-        if m.geom_bodyid[g] == body and (m.geom_contype[g] or m.geom_conaffinity[g])
-    ]
+    return bodies_within(scene, a, b, within)
 
 
 def _on_top(scene: Scene, name: str, support: str) -> PlacementResult:
@@ -208,10 +198,7 @@ def placement_now(scene: Scene, name: str) -> PlacementResult:
     """
     if touches_fingers(scene, name):
         return PlacementResult(False, None, "the fingers still hold the object", "not resting")
-    vel = np.zeros(6)
-    body = scene.model.body(name).id
-    mujoco.mj_objectVelocity(scene.model, scene.data, mujoco.mjtObj.mjOBJ_BODY, body, vel, 0)
-    speed = float(np.linalg.norm(vel[3:]))
+    speed = float(np.linalg.norm(body_velocity(scene, name)[3:]))
     if speed > MAX_REST_SPEED:
         return PlacementResult(
             False, None, f"{name} still moving at {speed:.2f} m/s", "not resting"

@@ -12,11 +12,9 @@ from __future__ import annotations
 
 from typing import Protocol
 
-import mujoco
 import numpy as np
 
 from pvp.actions import apply_action, controller_target
-from pvp.errors import PhysicsFailure
 from pvp.placement import (
     PlacementResult,
     check_placement,
@@ -28,7 +26,7 @@ from pvp.sim.config import SceneConfig
 from pvp.sim.controller import STIFF
 from pvp.sim.panda import FINGER_CLOSED_TARGET, FINGER_OPEN_TARGET
 from pvp.sim.robot import SimRobot
-from pvp.sim.scene import physics_failure_reason
+from pvp.sim.scene import physics_guard
 from pvp.sim.sensors import WristCamera
 
 
@@ -158,10 +156,8 @@ class SimWorld:
     @staticmethod
     def _guarded(fn, *args):
         """Run ``fn``; MuJoCo's fatal error becomes the project's (the next reset recovers)."""
-        try:
+        with physics_guard():
             return fn(*args)
-        except mujoco.FatalError as exc:
-            raise PhysicsFailure(physics_failure_reason(exc)) from None
 
     def close(self) -> None:
         """Free the camera's renderer if this world made it."""

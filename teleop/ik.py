@@ -1,9 +1,9 @@
 """Inverse kinematics of the Panda's TCP with mink, on an arm-only model.
 
 The scene model carries the plates' free joints; solving on it would put every free DOF into
-the QP. :class:`ArmIK` therefore compiles its own model holding only the
-arm and hand, built by the same :func:`pvp.sim.panda.add_panda` at the same base position, so
-its ``tcp`` site matches the scene's exactly.
+the QP. :class:`ArmIK` therefore solves on its own model holding only the arm and hand
+(:func:`pvp.sim.panda.arm_model`, built by the same ``add_panda`` at the same base position),
+so its ``tcp`` site matches the scene's exactly.
 
 Each :meth:`ArmIK.solve` starts from the given joints and iterates differential IK (FrameTask on
 the TCP, PostureTask, ConfigurationLimit, VelocityLimit, daqp) until the TCP is within the
@@ -15,12 +15,11 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import mink
-import mujoco
 import numpy as np
 
 from pvp.errors import ConfigError
 from pvp.se3 import angle_between
-from pvp.sim.panda import HOME_Q, JOINT_LIMITS, add_panda
+from pvp.sim.panda import HOME_Q, JOINT_LIMITS, arm_model
 
 # Franka's published maximum joint speeds, rad/s.
 PANDA_MAX_JOINT_SPEED: tuple[float, ...] = (2.175, 2.175, 2.175, 2.175, 2.61, 2.61, 2.61)
@@ -84,15 +83,6 @@ class IKResult:
     position_error: float
     rotation_error: float
     iterations: int
-
-
-def arm_model(base_pos: tuple[float, float, float] = (0.0, 0.0, 0.0)) -> mujoco.MjModel:
-    """Compile the Panda alone (arm, hand, ``tcp`` site), its base at ``base_pos``."""
-    spec = mujoco.MjSpec()
-    spec.modelname = "panda_ik"
-    spec.compiler.degree = False
-    add_panda(spec, base_pos=base_pos)
-    return spec.compile()
 
 
 class ArmIK:

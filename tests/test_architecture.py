@@ -5,7 +5,8 @@ its own part). ``pvp/policy`` is the learning half: it reads datasets and action
 simulator. Between the top-level packages: ``workbench -> analysis -> teleop -> pvp``; within
 ``workbench``, ``cli -> tui -> workbench``'s own modules (the CLI opens the app; the app and
 the CLI share what lives beside them). Inside a part, module-level imports form no cycle.
-Imports by name (``importlib.import_module("...")``, ``__import__("...")``) count too.
+Imports by name (``importlib.import_module("...")``, ``__import__("...")``) count too. Outside
+``pvp.sim`` no module imports MuJoCo but those :data:`MAY_IMPORT_MUJOCO` names.
 """
 
 from __future__ import annotations
@@ -49,6 +50,9 @@ PVP_RANK = {
     "pvp.envs": 9,
     "pvp.export": 8,
 }
+# Modules outside pvp.sim that may import MuJoCo: the rest ask pvp.sim (its scene, robot,
+# contact and visual helpers) and name the project's errors, so the simulator stays behind it.
+MAY_IMPORT_MUJOCO: frozenset[str] = frozenset()
 # Parts of workbench: the command line may open the app, the app may not call into the CLI.
 WORKBENCH_RANK = {"workbench": 0, "workbench.tui": 1, "workbench.cli": 2}
 # The learning half may use these and nothing else of pvp.
@@ -197,6 +201,35 @@ def layer_violations(root: Path) -> list[str]:
 
 def test_imports_only_run_down() -> None:
     assert layer_violations(ROOT) == []
+
+
+def mujoco_importers(root: Path) -> list[str]:
+    """Every module outside ``pvp.sim`` and :data:`MAY_IMPORT_MUJOCO` that imports MuJoCo."""
+    out = []
+    for package in PACKAGES:
+        for path in sorted((root / package).rglob("*.py")) if (root / package).is_dir() else ():
+            for imp in imports_of(root, path):
+                inside = part_of(imp.module) == "pvp.sim" or imp.module in MAY_IMPORT_MUJOCO
+                if imp.target.split(".")[0] == "mujoco" and not inside:
+                    out.append(f"{imp.module} (line {imp.line}) imports {imp.target}")
+    return out
+
+
+def test_only_pvp_sim_imports_mujoco() -> None:
+    assert mujoco_importers(ROOT) == []
+
+
+def test_a_new_module_importing_mujoco_is_caught(tmp_path: Path) -> None:
+    files = {
+        "pvp/sim/s.py": "import mujoco\n",
+        "pvp/placement.py": "import mujoco.viewer\n",
+        "teleop/t.py": "def f():\n    from mujoco import MjData\n",
+        "workbench/w.py": "import numpy\n",
+    }
+    assert mujoco_importers(_tree(tmp_path, files)) == [
+        "pvp.placement (line 1) imports mujoco.viewer",
+        "teleop.t (line 2) imports mujoco",
+    ]
 
 
 def _module_graph(root: Path) -> dict[str, set[str]]:

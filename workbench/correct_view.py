@@ -13,10 +13,10 @@ from __future__ import annotations
 from collections.abc import Collection, Sequence
 from typing import Literal
 
-import mujoco
 import numpy as np
 import viser
 
+from pvp.sim.visual import MjModel
 from workbench.commands import DiscardCmd, StopSaveCmd, TakeOverCmd
 from workbench.scene_mirror import DEFAULT_GROUPS
 from workbench.teach_view import TeachView, gripper_label
@@ -44,7 +44,7 @@ class CorrectView(TeachView):
     def __init__(
         self,
         server: viser.ViserServer,
-        model: mujoco.MjModel,
+        model: MjModel,
         *,
         tcp_position: Sequence[float] = (0.4, 0.0, 0.4),
         tcp_wxyz: Sequence[float] = (0.0, 1.0, 0.0, 0.0),

@@ -22,11 +22,11 @@ import time
 from collections.abc import Callable, Collection, Coroutine, Sequence
 from typing import Any
 
-import mujoco
 import numpy as np
 import viser
 
 from pvp.errors import ArrayError, ConfigError
+from pvp.sim.visual import MjModel
 from workbench.commands import (
     DiscardCmd,
     GripperCmd,
@@ -87,7 +87,7 @@ class TeachView:
     def __init__(
         self,
         server: viser.ViserServer,
-        model: mujoco.MjModel,
+        model: MjModel,
         plates: Sequence[str],
         slots: Sequence[str],
         *,
@@ -125,7 +125,7 @@ class TeachView:
     def _build(
         self,
         server: viser.ViserServer,
-        model: mujoco.MjModel,
+        model: MjModel,
         tcp_position: Sequence[float],
         tcp_wxyz: Sequence[float],
         groups: Collection[int],

@@ -8,10 +8,10 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
-import mujoco
 import numpy as np
 import viser
 
+from pvp.sim.visual import MjModel
 from workbench.scene_mirror import SceneMirror
 
 MIRROR_HZ = 20.0  # body poses sent to the browser, in sim time
@@ -24,7 +24,7 @@ class WatchView:
     def __init__(
         self,
         server: viser.ViserServer,
-        model: mujoco.MjModel,
+        model: MjModel,
         camera_position: Sequence[float] = (1.4, -1.2, 1.0),
         look_at: Sequence[float] = (0.5, 0.0, 0.2),
     ) -> None:

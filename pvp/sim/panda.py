@@ -253,6 +253,16 @@ def add_panda(
     return body
 
 
+def arm_model(base_pos: tuple[float, float, float] = (0.0, 0.0, 0.0)) -> mujoco.MjModel:
+    """Compile the Panda alone (arm, hand, ``tcp`` site), its base at ``base_pos``: the model
+    inverse kinematics solves on, free of the scene's objects and their free joints."""
+    spec = mujoco.MjSpec()
+    spec.modelname = "panda_ik"
+    spec.compiler.degree = False
+    add_panda(spec, base_pos=base_pos)
+    return spec.compile()
+
+
 def _add_links(spec: mujoco.MjSpec, base_pos: tuple[float, float, float]) -> None:
     """The base and the seven links from the DH table, with inertials and joints."""
     base = spec.worldbody.add_body(name="link0", pos=list(base_pos))

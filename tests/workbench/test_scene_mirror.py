@@ -7,8 +7,9 @@ import numpy as np
 import pytest
 import trimesh
 
+from pvp.sim.visual import geom_rgba, geom_trimesh
 from tests.workbench.conftest import TOY_VISIBLE
-from workbench.scene_mirror import SceneMirror, geom_rgba, geom_trimesh
+from workbench.scene_mirror import SceneMirror
 
 
 def _geom_id(model: mujoco.MjModel, name: str) -> int:
