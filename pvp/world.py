@@ -2,7 +2,8 @@
 
 :class:`World` names what a rollout, a takeover and an environment wrapper need of a world:
 reset to a start, act and wait, the wrist camera, the TCP pose and the controller's target,
-the gripper command, whether the hand still holds the object, and the placement judgement.
+the gripper command and the fingers' opening, whether the hand still holds the object, and
+the placement judgement.
 :class:`SimWorld` is that world in simulation: a :class:`~pvp.sim.robot.SimRobot` and its
 wrist camera. Code written against :class:`World` does not import MuJoCo; a step MuJoCo cannot
 take comes out as :class:`~pvp.errors.PhysicsFailure`, never as MuJoCo's own error.
@@ -26,7 +27,7 @@ from pvp.sim.config import SceneConfig
 from pvp.sim.controller import STIFF
 from pvp.sim.panda import FINGER_CLOSED_TARGET, FINGER_OPEN_TARGET
 from pvp.sim.robot import SimRobot
-from pvp.sim.scene import physics_guard
+from pvp.sim.scene import build_scene, physics_guard
 from pvp.sim.sensors import WristCamera
 
 
@@ -62,6 +63,15 @@ class World(Protocol):
     def gripper_closed(self) -> bool:
         """Whether the gripper is commanded closed."""
 
+    def set_gripper(self, closed: bool) -> None:
+        """Command the gripper closed or open (it moves as the next steps run)."""
+
+    def hold_posture(self) -> None:
+        """Keep the arm's joints now as the posture the controller holds in its null space."""
+
+    def finger_opening(self) -> float:
+        """The fingers' measured opening, m (what a recorded step stores beside the command)."""
+
     def state(self) -> np.ndarray:
         """The full state, storable and restorable with :meth:`reset_to`."""
 
@@ -88,6 +98,11 @@ class SimWorld:
         self.robot = robot
         self._wrist = wrist
         self._own_wrist = False
+
+    @classmethod
+    def build(cls, config: SceneConfig) -> SimWorld:
+        """A world on a scene freshly built from ``config`` (its wrist camera made on first use)."""
+        return cls(SimRobot(build_scene(config)))
 
     @property
     def wrist(self) -> WristCamera:
@@ -128,6 +143,16 @@ class SimWorld:
 
     def target_pose(self) -> np.ndarray:
         return controller_target(self.robot)
+
+    def finger_opening(self) -> float:
+        return self.robot.scene.finger_opening()
+
+    def set_gripper(self, closed: bool) -> None:
+        self.robot.set_gripper(closed)
+
+    def hold_posture(self) -> None:
+        scene = self.robot.scene
+        self.robot.controller.posture[:] = scene.data.qpos[scene.arm_qpos_adr]
 
     def gripper_closed(self) -> bool:
         # After a reset the set point is the restored drive's, near (not at) either end.

@@ -22,8 +22,6 @@ from pvp.evaluation.starts import StartSource
 from pvp.policy.runner import PlacePolicy
 from pvp.seeding import SeedTree
 from pvp.sim.config import SceneConfig
-from pvp.sim.robot import SimRobot
-from pvp.sim.scene import build_scene
 from pvp.tasks import DEFAULT_TASK, task_named
 from pvp.timing import POLICY_RATE_HZ
 from pvp.world import SimWorld
@@ -113,10 +111,9 @@ def collect_corrections(
         )
     outcomes = []
     streams = SeedTree(settings.seed).starts("correction")
-    robot = SimRobot(build_scene(SceneConfig(task=settings.task)))
     with (
         StartSource(settings.task, settings.seed, branch="correction") as source,
-        SimWorld(robot) as world,
+        SimWorld.build(SceneConfig(task=settings.task)) as world,
     ):
         for index in range(writer.episodes, settings.rollouts):
             start = source.draw(index)

@@ -28,14 +28,13 @@ from pvp.evaluation.rollout import EvalStart, Rollout, RolloutConfig, StepHook, 
 from pvp.placement import (
     PLATE_MAX_TILT_DEG,
     PlacementResult,
-    check_placement,
     plate_tilt_deg,
     slot_between_tines,
 )
 from pvp.policy.runner import PlacePolicy
 from pvp.reversal import GRIPPER_CLOSED, GRIPPER_OPEN
 from pvp.se3 import pose_vector
-from pvp.world import SimWorld
+from pvp.world import SimWorld, World
 from teleop.session import Recording, TeachingSession, recording_to_episode
 from teleop.simulated_teacher import SimulatedTeacher
 
@@ -147,11 +146,11 @@ class PolicySteps:
     states: list[np.ndarray] = field(default_factory=list)
     actions: list[np.ndarray] = field(default_factory=list)
 
-    def log(self, world: SimWorld, frame: np.ndarray, action: np.ndarray) -> None:
+    def log(self, world: World, frame: np.ndarray, action: np.ndarray) -> None:
         self.frames.append(frame)
         self.poses.append(pose_vector(world.tcp_pose()))
         self.gripper.append(GRIPPER_CLOSED if world.gripper_closed() else GRIPPER_OPEN)
-        self.fingers.append(world.scene.finger_opening())
+        self.fingers.append(world.finger_opening())
         self.states.append(world.state())
         self.actions.append(np.asarray(action, dtype=np.float64))
 
@@ -271,7 +270,7 @@ def _finished_by(
     session = TeachingSession(world.robot, wrist=world.wrist)
     try:
         recording = teacher.finish(session, held)
-        result: PlacementResult = check_placement(world.robot, start.object_name)
+        result: PlacementResult = world.judge(start.object_name)
     finally:
         session.release_arm()  # the arm's posture back to the one rollouts start with
         session.close()

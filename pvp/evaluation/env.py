@@ -39,9 +39,6 @@ from pvp.evaluation.starts import StartSource
 from pvp.reversal import ACTION_DIM, GRIPPER_CLOSED, GRIPPER_OPEN
 from pvp.se3 import pose_vector
 from pvp.sim.config import SceneConfig
-from pvp.sim.robot import SimRobot
-from pvp.sim.scene import build_scene
-from pvp.sim.sensors import WristCamera
 from pvp.tasks import DEFAULT_TASK
 from pvp.world import SimWorld
 
@@ -80,9 +77,7 @@ class _Worlds:
 
     def of(self, scene: SceneConfig) -> SimWorld:
         if scene not in self._built:
-            robot = SimRobot(build_scene(scene))
-            wrist = self._stack.enter_context(WristCamera(robot.scene))
-            self._built[scene] = SimWorld(robot, wrist)
+            self._built[scene] = self._stack.enter_context(SimWorld.build(scene))
         return self._built[scene]
 
     def close(self) -> None:

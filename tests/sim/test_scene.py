@@ -4,13 +4,13 @@ import mujoco
 import numpy as np
 import pytest
 
-from pvp.errors import ConfigError, UnknownObjectError
+from pvp.errors import ConfigError, PhysicsFailure, UnknownObjectError
 from pvp.placement import placement_status
 from pvp.sim import scene as scene_module
 from pvp.sim.arrangement import shift_plates
 from pvp.sim.config import DEFAULT_PLATES, DishRackConfig, PhysicsConfig, PlateSpec, SceneConfig
 from pvp.sim.robot import SimRobot
-from pvp.sim.scene import build_scene, physics_failure_reason
+from pvp.sim.scene import build_scene, physics_failure_reason, physics_guard
 from pvp.sim.tableware import PLATE_BAND_WIDTH
 from tests.awake import awake_data
 
@@ -235,3 +235,11 @@ def test_a_scene_that_overflowed_its_arena_steps_on_as_new_after_a_reset(monkeyp
         for _ in range(300):
             mujoco.mj_step(s.model, s.data)
     np.testing.assert_array_equal(scene.data.qpos, fresh.data.qpos)
+
+
+def test_physics_guard_names_the_projects_error_with_its_one_line_reason() -> None:
+    failure = r"^physics failure: mj_stackAlloc: out of memory$"
+    with pytest.raises(PhysicsFailure, match=failure), physics_guard():
+        raise mujoco.FatalError("mj_stackAlloc: out of memory\n nefc = 9")
+    with physics_guard():  # a block MuJoCo finishes passes through untouched
+        pass

@@ -10,6 +10,7 @@ from pvp.dataset import DatasetMeta, DatasetWriter, open_dataset
 from pvp.placement import check_placement, plate_bottom
 from pvp.reversal import compose_actions
 from pvp.se3 import angle_between, rotvec_to_matrix
+from pvp.world import SimWorld
 from teleop.errors import TeachingError
 from teleop.ik import ArmIK
 from teleop.replay import replay_episode
@@ -154,7 +155,7 @@ def test_recorded_demo_composes_back_to_its_poses_and_round_trips(saved_demo) ->
 
 def test_recorded_demo_replays_to_the_same_placement(robot, saved_demo) -> None:
     _, placed, final_bottom, path = saved_demo
-    result = replay_episode(robot, open_dataset(path).episode(0), "green_plate")
+    result = replay_episode(SimWorld(robot), open_dataset(path).episode(0), "green_plate")
     assert result.placement.success, result.placement.reason
     assert result.placement.target == placed.target
     # Replay tolerance: the plate's lowest rim point (what the slot holds; the plate may lean
