@@ -20,7 +20,7 @@ that position in its key::
     |     |-- 0 starts, at (index, attempt): the pick-up's grasp choice and clearance noise
     |     |-- 1 policy seeds, at (index): the policy's own draws in that rollout
     |     |-- 2 depth noise: the scene camera's noise while the starts are drawn
-    |     `-- 3 the collector's own cycles (drawing starts does not use them)
+    |     `-- 3 the bundle's own cycles (drawing starts does not use them)
     |-- 5 rack arrangement, at (index): the slots the plates are re-stood in, the index-th
     |     time a run shuffles them (the same for a resumed or a split run)
     `-- 6 corrections: as evaluation (0-3), for the starts a policy is corrected from
@@ -84,7 +84,7 @@ def _check_count(name: str, value: int) -> int:
 
 @dataclass(frozen=True)
 class CollectionStreams:
-    """The generators a PvP collector draws from.
+    """The generators a :class:`~pvp.collection.bundle.SimBundle` and its PvP cycles draw from.
 
     Attributes:
         cycles: Grasp choice, clearance noise and place-pose noise, cycle after cycle.
@@ -102,7 +102,7 @@ class TeachingStreams:
     """The generators a teaching run draws from.
 
     Attributes:
-        pick_up: The collector's streams for the starts (the same pick-up PvP collects with).
+        pick_up: The bundle's streams for the starts (the same pick-up PvP collects with).
         teacher: The simulated teacher's own choices.
     """
 
@@ -202,9 +202,9 @@ class SeedTree:
         return self.starts().policy_seed(index)
 
     def evaluation_streams(self, camera_seed: int) -> CollectionStreams:
-        """The collector's streams while evaluation starts are drawn: its own depth noise and
+        """The bundle's streams while evaluation starts are drawn: its own depth noise and
         cycles, and the calibration of the camera collections with ``camera_seed`` see."""
-        return self.starts().collector(camera_seed)
+        return self.starts().bundle(camera_seed)
 
 
 class StartStreams:
@@ -221,8 +221,8 @@ class StartStreams:
         """The seed a policy's own draws take at start ``index``."""
         return int(self.tree.sequence(self.branch, _POLICY_SEEDS, index).generate_state(1)[0])
 
-    def collector(self, camera_seed: int) -> CollectionStreams:
-        """The collector's streams while the starts are drawn: its own depth noise and
+    def bundle(self, camera_seed: int) -> CollectionStreams:
+        """The bundle's streams while the starts are drawn: its own depth noise and
         cycles, and the calibration of the camera collections with ``camera_seed`` see."""
         return CollectionStreams(
             cycles=self.tree._generator(self.branch, _EVAL_CYCLES),

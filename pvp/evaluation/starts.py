@@ -121,14 +121,14 @@ class _TableBundles:
 
     def __init__(self, cfg: CollectionConfig, seed: int, branch: str) -> None:
         self.cfg, self._seed, self._branch = cfg, seed, branch
-        self._streams = SeedTree(seed).starts(branch).collector(cfg.seed)
+        self._streams = SeedTree(seed).starts(branch).bundle(cfg.seed)
         self._built: dict[str, SimBundle] = {}
         self._stack = ExitStack()
 
     def for_plate(self, name: str) -> SimBundle:
         """The bundle of the scene where ``name`` starts on the stand."""
         if name not in self._built:
-            calibration = SeedTree(self._seed).starts(self._branch).collector(self.cfg.seed)
+            calibration = SeedTree(self._seed).starts(self._branch).bundle(self.cfg.seed)
             calibration = calibration.calibration
             streams = dataclasses.replace(self._streams, calibration=calibration)
             rack = dataclasses.replace(self.cfg.scene.rack, table_plate=name)
@@ -193,7 +193,7 @@ class StartSource:
             bundle = self._table.for_plate(plate)
             return draw_start(bundle, index, self.seed, plate, self.branch)
         if self._rack is None:
-            streams = self.streams.collector(self.cfg.seed)
+            streams = self.streams.bundle(self.cfg.seed)
             self._rack = self._stack.enter_context(SimBundle(self.cfg, streams))
         objects = list(self._rack.scene.objects.values())
         name = scheduled_query("round-robin", self.cfg.query, objects, index)
