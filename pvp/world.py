@@ -2,7 +2,8 @@
 
 :class:`World` names what a rollout, a takeover and an environment wrapper need of a world:
 reset to a start, act and wait, the wrist camera, the TCP pose and the controller's target,
-the gripper command, whether the hand still holds the object, and the placement judgement.
+the gripper command and the fingers' opening, whether the hand still holds the object, and
+the placement judgement.
 :class:`SimWorld` is that world in simulation: a :class:`~pvp.sim.robot.SimRobot` and its
 wrist camera. Code written against :class:`World` does not import MuJoCo; a step MuJoCo cannot
 take comes out as :class:`~pvp.errors.PhysicsFailure`, never as MuJoCo's own error.
@@ -12,11 +13,9 @@ from __future__ import annotations
 
 from typing import Protocol
 
-import mujoco
 import numpy as np
 
 from pvp.actions import apply_action, controller_target
-from pvp.errors import PhysicsFailure
 from pvp.placement import (
     PlacementResult,
     check_placement,
@@ -28,7 +27,7 @@ from pvp.sim.config import SceneConfig
 from pvp.sim.controller import STIFF
 from pvp.sim.panda import FINGER_CLOSED_TARGET, FINGER_OPEN_TARGET
 from pvp.sim.robot import SimRobot
-from pvp.sim.scene import physics_failure_reason
+from pvp.sim.scene import build_scene, physics_guard
 from pvp.sim.sensors import WristCamera
 
 
@@ -64,6 +63,15 @@ class World(Protocol):
     def gripper_closed(self) -> bool:
         """Whether the gripper is commanded closed."""
 
+    def set_gripper(self, closed: bool) -> None:
+        """Command the gripper closed or open (it moves as the next steps run)."""
+
+    def hold_posture(self) -> None:
+        """Keep the arm's joints now as the posture the controller holds in its null space."""
+
+    def finger_opening(self) -> float:
+        """The fingers' measured opening, m (what a recorded step stores beside the command)."""
+
     def state(self) -> np.ndarray:
         """The full state, storable and restorable with :meth:`reset_to`."""
 
@@ -90,6 +98,11 @@ class SimWorld:
         self.robot = robot
         self._wrist = wrist
         self._own_wrist = False
+
+    @classmethod
+    def build(cls, config: SceneConfig) -> SimWorld:
+        """A world on a scene freshly built from ``config`` (its wrist camera made on first use)."""
+        return cls(SimRobot(build_scene(config)))
 
     @property
     def wrist(self) -> WristCamera:
@@ -131,6 +144,16 @@ class SimWorld:
     def target_pose(self) -> np.ndarray:
         return controller_target(self.robot)
 
+    def finger_opening(self) -> float:
+        return self.robot.scene.finger_opening()
+
+    def set_gripper(self, closed: bool) -> None:
+        self.robot.set_gripper(closed)
+
+    def hold_posture(self) -> None:
+        scene = self.robot.scene
+        self.robot.controller.posture[:] = scene.data.qpos[scene.arm_qpos_adr]
+
     def gripper_closed(self) -> bool:
         # After a reset the set point is the restored drive's, near (not at) either end.
         target = self.robot.gripper_target
@@ -158,10 +181,8 @@ class SimWorld:
     @staticmethod
     def _guarded(fn, *args):
         """Run ``fn``; MuJoCo's fatal error becomes the project's (the next reset recovers)."""
-        try:
+        with physics_guard():
             return fn(*args)
-        except mujoco.FatalError as exc:
-            raise PhysicsFailure(physics_failure_reason(exc)) from None
 
     def close(self) -> None:
         """Free the camera's renderer if this world made it."""

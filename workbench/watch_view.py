@@ -8,10 +8,10 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
-import mujoco
 import numpy as np
 import viser
 
+from pvp.sim.visual import MjModel
 from workbench.scene_mirror import SceneMirror
 
 MIRROR_HZ = 20.0  # body poses sent to the browser, in sim time
@@ -24,7 +24,7 @@ class WatchView:
     def __init__(
         self,
         server: viser.ViserServer,
-        model: mujoco.MjModel,
+        model: MjModel,
         camera_position: Sequence[float] = (1.4, -1.2, 1.0),
         look_at: Sequence[float] = (0.5, 0.0, 0.2),
     ) -> None:
@@ -48,15 +48,15 @@ class WatchView:
         self._wrist.image = image
 
 
-def attach(view: WatchView, collector) -> None:
-    """Feed ``view`` from a :class:`~pvp.collection.cycle.Collector`'s simulation thread."""
-    data = collector.robot.data
+def attach(view: WatchView, bundle) -> None:
+    """Feed ``view`` from a :class:`~pvp.collection.bundle.SimBundle`'s simulation thread."""
+    data = bundle.robot.data
 
     def mirror(_t: float) -> None:
         view.update_scene(data.xpos.copy(), data.xquat.copy())
 
     def wrist(_t: float) -> None:
-        view.set_wrist_image(collector.wrist.rgb())
+        view.set_wrist_image(bundle.wrist.rgb())
 
-    collector.robot.add_periodic(MIRROR_HZ, mirror)
-    collector.robot.add_periodic(WRIST_HZ, wrist)
+    bundle.robot.add_periodic(MIRROR_HZ, mirror)
+    bundle.robot.add_periodic(WRIST_HZ, wrist)

@@ -10,6 +10,7 @@ from pvp.dataset import DatasetMeta, DatasetWriter, open_dataset
 from pvp.placement import check_placement, plate_bottom
 from pvp.reversal import compose_actions
 from pvp.se3 import angle_between, rotvec_to_matrix
+from pvp.world import SimWorld
 from teleop.errors import TeachingError
 from teleop.ik import ArmIK
 from teleop.replay import replay_episode
@@ -99,14 +100,14 @@ def test_stop_without_record_is_an_error(robot) -> None:
         session.close()
 
 
-def _successful_demo(collector, session):
+def _successful_demo(bundle, session):
     """A simulated demo that placed the plate (most do; try a few seeds)."""
-    robot = collector.robot
+    robot = bundle.robot
     for seed in range(8):
         session.release_arm()
-        collector.reset_scene()
+        bundle.reset_scene()
         rng = np.random.default_rng(seed)
-        start = pick_up(collector, "green_plate", rng)
+        start = pick_up(bundle, "green_plate", rng)
         if isinstance(start, Unretrieved):  # the start's pick-up failed: not a demo
             continue
         session.sync_to_arm()
@@ -118,13 +119,13 @@ def _successful_demo(collector, session):
 
 
 @pytest.fixture(scope="module")
-def saved_demo(collector, tmp_path_factory):
+def saved_demo(bundle, tmp_path_factory):
     """One simulated demo that placed the plate, saved to a dataset."""
-    robot = collector.robot
-    collector.reset_scene()
+    robot = bundle.robot
+    bundle.reset_scene()
     session = TeachingSession(robot)
     try:
-        rec, placed = _successful_demo(collector, session)
+        rec, placed = _successful_demo(bundle, session)
         final_bottom = plate_bottom(robot.scene, "green_plate")
         path = tmp_path_factory.mktemp("kin") / "kin.hdf5"
         meta = DatasetMeta("kinesthetic", "simulated", "dishrack", False, 3, {})
@@ -154,7 +155,7 @@ def test_recorded_demo_composes_back_to_its_poses_and_round_trips(saved_demo) ->
 
 def test_recorded_demo_replays_to_the_same_placement(robot, saved_demo) -> None:
     _, placed, final_bottom, path = saved_demo
-    result = replay_episode(robot, open_dataset(path).episode(0), "green_plate")
+    result = replay_episode(SimWorld(robot), open_dataset(path).episode(0), "green_plate")
     assert result.placement.success, result.placement.reason
     assert result.placement.target == placed.target
     # Replay tolerance: the plate's lowest rim point (what the slot holds; the plate may lean
