@@ -17,6 +17,7 @@ import numpy as np
 import pvp  # noqa: F401  (MUJOCO_GL before mujoco)
 from pvp.sim.robot import SimRobot
 from pvp.sim.scene import build_scene
+from pvp.world import SimWorld
 from teleop.session import TeachingSession
 
 STEP = 0.05
@@ -62,10 +63,11 @@ def main() -> None:
     robot = SimRobot(build_scene())
     robot.wait(0.1)  # compiled code loads at its first call: keep that out of the baseline
     baseline = realtime_factor(robot, None, 3.0)
-    session = TeachingSession(robot)
+    session = TeachingSession(SimWorld(robot))
     lat = latency(session, robot)
     rtf = realtime_factor(robot, session, 5.0)
     session.close()
+    session.world.close()
     print(
         f"latency (5 cm step -> TCP within 5 mm), sim time: mean {np.mean(lat) * 1e3:.0f} ms, "
         f"max {np.max(lat) * 1e3:.0f} ms over {len(lat)} steps"

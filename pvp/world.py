@@ -1,9 +1,10 @@
 """The running world a placing episode acts in, and its one implementation on MuJoCo.
 
-:class:`World` names what a rollout, a takeover and an environment wrapper need of a world:
-reset to a start, act and wait, the wrist camera, the TCP pose and the controller's target,
-the gripper command and the fingers' opening, whether the hand still holds the object, and
-the placement judgement.
+:class:`World` names what a rollout, a takeover, a teaching session and an environment
+wrapper need of a world: reset to a start, act and wait, the wrist camera, the TCP pose and
+the controller's target, the arm's joints, base and impedance, calls at a fixed rate of world
+time (a teaching session's IK and recorder), the gripper command and the fingers' opening,
+whether the hand still holds the object, and the placement judgement.
 :class:`SimWorld` is that world in simulation: a :class:`~pvp.sim.robot.SimRobot` and its
 wrist camera. Code written against :class:`World` does not import MuJoCo; a step MuJoCo cannot
 take comes out as :class:`~pvp.errors.PhysicsFailure`, never as MuJoCo's own error.
@@ -11,7 +12,8 @@ take comes out as :class:`~pvp.errors.PhysicsFailure`, never as MuJoCo's own err
 
 from __future__ import annotations
 
-from typing import Protocol
+from collections.abc import Callable
+from typing import Any, Protocol
 
 import numpy as np
 
@@ -24,7 +26,7 @@ from pvp.placement import (
     touches_fingers,
 )
 from pvp.sim.config import SceneConfig
-from pvp.sim.controller import STIFF
+from pvp.sim.controller import STIFF, Stiffness
 from pvp.sim.panda import FINGER_CLOSED_TARGET, FINGER_OPEN_TARGET
 from pvp.sim.robot import SimRobot
 from pvp.sim.scene import build_scene, physics_guard
@@ -74,6 +76,24 @@ class World(Protocol):
 
     def state(self) -> np.ndarray:
         """The full state, storable and restorable with :meth:`reset_to`."""
+
+    def arm_joints(self) -> np.ndarray:
+        """The arm's measured joint angles (7,), rad."""
+
+    def arm_base(self) -> np.ndarray:
+        """Where the arm's base stands in the world frame (3,), m."""
+
+    def steer(self, pose: np.ndarray | None, posture: np.ndarray | None = None) -> None:
+        """Set the TCP target ``pose`` (4, 4) and null-space ``posture`` (7,); None keeps one."""
+
+    def set_stiffness(self, stiffness: Stiffness) -> None:
+        """Switch the arm's impedance."""
+
+    def every(self, rate_hz: float, fn: Callable[[float], None], first: float | None = None) -> Any:
+        """Call ``fn(time)`` every ``1 / rate_hz`` s of world time from ``first`` (None: now)."""
+
+    def cancel(self, handle: Any) -> None:
+        """Stop a call made by :meth:`every` (a no-op once stopped)."""
 
     def holds(self, name: str) -> bool:
         """Whether the fingers touch the object."""
@@ -161,6 +181,31 @@ class SimWorld:
 
     def state(self) -> np.ndarray:
         return self.robot.scene.get_state()
+
+    def arm_joints(self) -> np.ndarray:
+        scene = self.robot.scene
+        return scene.data.qpos[scene.arm_qpos_adr].copy()
+
+    def arm_base(self) -> np.ndarray:
+        return np.array(self.robot.scene.model.body("link0").pos, dtype=float)
+
+    def steer(self, pose: np.ndarray | None, posture: np.ndarray | None = None) -> None:
+        if pose is not None:
+            self.robot.set_target(np.asarray(pose))
+        if posture is not None:
+            self.robot.controller.posture[:] = posture
+
+    def set_stiffness(self, stiffness: Stiffness) -> None:
+        self.robot.set_stiffness(stiffness)
+
+    def every(self, rate_hz: float, fn: Callable[[float], None], first: float | None = None) -> Any:
+        hook = self.robot.add_periodic(rate_hz, fn)
+        if first is not None:
+            hook.next_time = first
+        return hook
+
+    def cancel(self, handle: Any) -> None:
+        self.robot.remove_periodic(handle)
 
     def holds(self, name: str) -> bool:
         return touches_fingers(self.robot.scene, name)

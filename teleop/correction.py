@@ -267,7 +267,7 @@ def _finished_by(
 ) -> CorrectionOutcome:
     """The simulated teacher's part from step ``at``, judged, joined to the policy's part."""
     held = _Held(start.object_name, goal_of(start))
-    session = TeachingSession(world.robot, wrist=world.wrist)
+    session = TeachingSession(world)
     try:
         recording = teacher.finish(session, held)
         result: PlacementResult = world.judge(start.object_name)

@@ -35,8 +35,8 @@ from pvp.reversal import (
 from pvp.se3 import angle_between, interpolate, pose_vector
 from pvp.sim.controller import STIFF, Stiffness
 from pvp.sim.panda import HOME_Q
-from pvp.sim.robot import SimRobot
 from pvp.timing import POLICY_RATE_HZ
+from pvp.world import World
 from teleop.errors import TeachingError
 from teleop.ik import ArmIK, IKConfig, IKResult
 
@@ -139,55 +139,46 @@ def recording_to_episode(
 
 
 class TeachingSession:
-    """Guides a :class:`SimRobot` toward target poses by IK and records demonstrations."""
+    """Guides a :class:`~pvp.world.World`'s arm toward target poses by IK and records
+    demonstrations."""
 
-    def __init__(
-        self,
-        robot: SimRobot,
-        config: SessionConfig | None = None,
-        wrist=None,
-    ) -> None:
-        """Attach to a robot (adds a periodic control hook).
+    def __init__(self, world: World, config: SessionConfig | None = None) -> None:
+        """Attach to a world (adds a control call at the session's rate).
 
         Args:
-            robot: The running simulation; the session owns its controller target from now.
+            world: The running world; the session owns its controller target from now. Its
+                wrist frames are what a recording stores (a simulated world makes its camera
+                on first use, on the thread that records: EGL contexts are per thread). The
+                caller keeps the world and closes it.
             config: Session settings.
-            wrist: Something with ``.rgb()`` returning (128, 128, 3) uint8, e.g. a
-                :class:`pvp.sim.sensors.WristCamera`. Created on first use if None, on the
-                thread that records (EGL contexts are per thread).
         """
-        self.robot = robot
-        self.scene = robot.scene
+        self.world = world
         self.config = config or SessionConfig()
-        base = tuple(float(v) for v in self.scene.model.body("link0").pos)
-        self.ik = ArmIK(base, self.config.ik)
-        self._wrist = wrist
-        self._own_wrist = False
+        self.ik = ArmIK(tuple(float(v) for v in world.arm_base()), self.config.ik)
         self._target: np.ndarray | None = None
         self._last_good: np.ndarray | None = None
         self._ik_pose: np.ndarray | None = None
         self._last_result: IKResult | None = None
         self._reachable = True
-        self._gripper_closed = robot.gripper_target <= 0.0
+        self._gripper_closed = world.gripper_closed()
         self._samples: dict[str, list] | None = None
         self._record_hook = None
-        self.robot.set_stiffness(self.config.stiffness)
+        self.world.set_stiffness(self.config.stiffness)
         self.sync_to_arm()
-        self._control_hook = robot.add_periodic(self.config.control_rate_hz, self._tick)
+        self._control_hook = world.every(self.config.control_rate_hz, self._tick)
 
     # ----- commands ------------------------------------------------------------------------------
     def sync_to_arm(self) -> None:
         """Take the arm's current pose as the target, at the session's stiffness (after a
         reset or a scripted motion such as a start's pick-up)."""
-        self.robot.set_stiffness(self.config.stiffness)
-        pose = self.scene.tcp_pose()
+        self.world.set_stiffness(self.config.stiffness)
+        pose = self.world.tcp_pose()
         self._target = pose.copy()
         self._last_good = pose.copy()
         self._ik_pose = pose.copy()
         self._reachable = True
-        self.robot.controller.set_target(pose)
-        self.robot.controller.posture[:] = self.scene.data.qpos[self.scene.arm_qpos_adr]
-        self._gripper_closed = self.robot.gripper_target <= 0.0
+        self.world.steer(pose, self.world.arm_joints())
+        self._gripper_closed = self.world.gripper_closed()
 
     def release_arm(self) -> None:
         """Stop steering the controller (for scripted motions such as a reset's grasp).
@@ -195,7 +186,7 @@ class TeachingSession:
         :meth:`sync_to_arm` or :meth:`set_target` takes over again.
         """
         self._target = None
-        self.robot.controller.posture[:] = HOME_Q
+        self.world.steer(None, HOME_Q)
 
     def set_target(self, pose: np.ndarray) -> None:
         """Set the desired TCP pose (4, 4); the next control tick solves IK for it."""
@@ -207,11 +198,11 @@ class TeachingSession:
     def set_gripper(self, closed: bool) -> None:
         """Command the gripper closed or open (it moves at the gripper's own speed)."""
         self._gripper_closed = bool(closed)
-        self.robot.set_gripper(self._gripper_closed)
+        self.world.set_gripper(self._gripper_closed)
 
     def advance(self, seconds: float) -> None:
         """Let simulated time pass (physics, controller, IK ticks, recorder)."""
-        self.robot.wait(seconds)
+        self.world.wait(seconds)
 
     # ----- state ---------------------------------------------------------------------------------
     @property
@@ -251,8 +242,7 @@ class TeachingSession:
     def _tick(self, _t: float) -> None:
         if self._target is None:
             return
-        q = self.scene.data.qpos[self.scene.arm_qpos_adr]
-        result = self.ik.solve(self._target, q)
+        result = self.ik.solve(self._target, self.world.arm_joints())
         self._last_result = result
         if not result.converged:
             if self._reachable:
@@ -262,9 +252,7 @@ class TeachingSession:
         self._reachable = True
         self._last_good = self._target.copy()
         # Rate-limit the controller target toward the IK pose.
-        c = self.robot.controller
-        current = np.eye(4)
-        current[:3, :3], current[:3, 3] = c.target_rot, c.target_pos
+        current = self.world.target_pose()
         period = 1.0 / self.config.control_rate_hz
         dist = float(np.linalg.norm(result.tcp_pose[:3, 3] - current[:3, 3]))
         angle = angle_between(result.tcp_pose[:3, :3], current[:3, :3])
@@ -273,8 +261,8 @@ class TeachingSession:
             self.config.max_speed * period / max(dist, 1e-12),
             self.config.max_angular_speed * period / max(angle, 1e-12),
         )
-        c.set_target(result.tcp_pose if s >= 1.0 else interpolate(current, result.tcp_pose, s))
-        c.posture[:] = result.q
+        step = result.tcp_pose if s >= 1.0 else interpolate(current, result.tcp_pose, s)
+        self.world.steer(step, result.q)
         self._ik_pose = result.tcp_pose
 
     # ----- recording -----------------------------------------------------------------------------
@@ -288,27 +276,19 @@ class TeachingSession:
         """Steps (actions) recorded so far in the current demonstration."""
         return 0 if self._samples is None else max(0, len(self._samples["times"]) - 1)
 
-    def _frame(self) -> np.ndarray:
-        if self._wrist is None:
-            from pvp.sim.sensors import WristCamera
-
-            self._wrist = WristCamera(self.scene)
-            self._own_wrist = True
-        return self._wrist.rgb()
-
     def wrist_image(self) -> np.ndarray:
         """A wrist-camera frame now (128, 128, 3) uint8 (for the view's side panel)."""
-        return self._frame()
+        return self.world.wrist_frame()
 
     def _sample(self, t: float) -> None:
         s = self._samples
         assert s is not None
         s["times"].append(t)
-        s["poses"].append(self.scene.tcp_pose())
+        s["poses"].append(self.world.tcp_pose())
         s["gripper"].append(GRIPPER_CLOSED if self._gripper_closed else GRIPPER_OPEN)
-        s["frames"].append(self._frame())
-        s["states"].append(self.scene.get_state())
-        s["finger_opening"].append(self.scene.finger_opening())
+        s["frames"].append(self.world.wrist_frame())
+        s["states"].append(self.world.state())
+        s["finger_opening"].append(self.world.finger_opening())
 
     def start_recording(self) -> None:
         """Start a demonstration with a first sample now; then every 1/record_rate_hz s.
@@ -320,16 +300,16 @@ class TeachingSession:
             raise TeachingError("already recording; stop and save or discard first")
         keys = ("times", "poses", "gripper", "frames", "states", "finger_opening")
         self._samples = {k: [] for k in keys}
-        self._sample(self.robot.time)
-        hook = self.robot.add_periodic(self.config.record_rate_hz, self._sample)
-        hook.next_time = self.robot.time + 1.0 / self.config.record_rate_hz
-        self._record_hook = hook
+        now = self.world.time
+        self._sample(now)
+        rate = self.config.record_rate_hz
+        self._record_hook = self.world.every(rate, self._sample, first=now + 1.0 / rate)
 
     def _end(self) -> dict[str, list]:
         if self._samples is None:
             raise TeachingError("not recording; press Record first")
         if self._record_hook is not None:
-            self.robot.remove_periodic(self._record_hook)
+            self.world.cancel(self._record_hook)
             self._record_hook = None
         samples, self._samples = self._samples, None
         return samples
@@ -376,9 +356,6 @@ class TeachingSession:
         return writer.add_episode(recording_to_episode(rec, attrs))
 
     def close(self) -> None:
-        """Detach from the robot (removes hooks, closes a camera the session made)."""
+        """Detach from the world (stops the session's calls; the world stays open)."""
         self.discard()
-        self.robot.remove_periodic(self._control_hook)
-        if self._own_wrist and self._wrist is not None:
-            self._wrist.close()
-            self._wrist = None
+        self.world.cancel(self._control_hook)

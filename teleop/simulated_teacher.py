@@ -39,6 +39,7 @@ from pvp.placement import check_placement, plate_bottom
 from pvp.se3 import interpolate, pregrasp_of
 from pvp.sim.scene import Scene, physics_guard
 from pvp.words import counted
+from pvp.world import SimWorld
 from teleop.errors import TeachingStalled
 from teleop.session import Recording, TeachingSession
 from teleop.start import HeldObject, place_pose_now
@@ -195,7 +196,7 @@ class SimulatedTeacher:
     # ----- one demonstration --------------------------------------------------------------------
     def demonstrate(self, session: TeachingSession, start: HeldObject) -> Recording:
         """Record one placing demonstration from the held start; returns the samples."""
-        scene = session.scene
+        scene = _scene_of(session)
         place = place_pose_now(start, scene.tcp_pose(), scene.object_pose(start.object_name))
         here = scene.tcp_pose()
         session.start_recording()
@@ -210,7 +211,7 @@ class SimulatedTeacher:
         it is down among the tines (dragging it sideways there would knock it on them), then
         places it as in a demonstration.
         """
-        scene = session.scene
+        scene = _scene_of(session)
         session.start_recording()
         self._wait(session, self._u(self.params.start_pause))
         here = self._lift_clear(session, held.object_name)
@@ -220,7 +221,7 @@ class SimulatedTeacher:
 
     def _lift_clear(self, session: TeachingSession, plate: str) -> np.ndarray:
         """Raise the hand until the plate's lowest point clears the tine tops; where it is."""
-        scene = session.scene
+        scene = _scene_of(session)
         here = scene.tcp_pose()
         depth = scene.rack.tine_top - plate_bottom(scene, plate)[2]
         if depth <= 0.0:
@@ -251,7 +252,7 @@ class SimulatedTeacher:
         tine tops that lines the plate up with the slot, and where the hand is aimed instead.
         """
         p, rng = self.params, self.rng
-        above = pregrasp_of(place, _tine_height(session.scene) + p.approach_height)
+        above = pregrasp_of(place, _tine_height(_scene_of(session)) + p.approach_height)
         over = above.copy()
         over[2, 3] = max(above[2, 3], here[2, 3])
         travel = over[:3, 3] - here[:3, 3]
@@ -285,7 +286,7 @@ class SimulatedTeacher:
         Returns the place pose as re-aimed (for the plate as it sits in the hand now) and the
         pose a little above it where the last, slow descent starts.
         """
-        p, scene = self.params, session.scene
+        p, scene = self.params, _scene_of(session)
         gap = pregrasp_of(place, _tine_height(scene) + self._u(p.contact_height))
         gap_off = gap.copy()
         gap_off[:3, 3] += (aim[:3, 3] - above[:3, 3]) * self.rng.uniform(0.3, 0.7)
@@ -317,6 +318,14 @@ class SimulatedTeacher:
             last = final
         self._wait(session, self._u(p.release_wait))
         return last
+
+
+def _scene_of(session: TeachingSession) -> Scene:
+    """The simulated scene the session steers: the teacher reads the simulation's truth (where
+    the plate and its slot are), which only a simulated world has."""
+    if not isinstance(session.world, SimWorld):
+        raise ConfigError("the simulated teacher steers a simulated world only")
+    return session.world.scene
 
 
 def _tine_height(scene: Scene) -> float:
@@ -398,6 +407,7 @@ def collect_simulated(
                 on_attempt(run.saved, run.failed, episodes)
     finally:
         run.session.close()
+        run.world.close()
     return CollectionStats(run.saved, run.failed, run.setup_failures, tuple(run.lengths))
 
 
@@ -417,7 +427,8 @@ class _TeachingRun:
         self.writer = writer
         self.teacher = teacher
         self.query = query
-        self.session = TeachingSession(bundle.robot)
+        self.world = SimWorld(bundle.robot)
+        self.session = TeachingSession(self.world)
         self.saved = self.failed = self.setup_failures = self.attempts = 0
         self.first_episode = first_episode  # where the schedule stands
         self.lengths: list[int] = []

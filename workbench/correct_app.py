@@ -232,7 +232,7 @@ class CorrectApp:
     ) -> CorrectionOutcome | Discarded | None:
         """The person guides the arm from step ``at`` until Stop and save or Discard (None:
         stopped)."""
-        session = TeachingSession(world.robot, wrist=world.wrist)  # targets the hand: no jump
+        session = TeachingSession(world)  # targets the hand: no jump
         self.phase, self.confirming = "correcting", False
         try:
             tcp = self.scene.tcp_pose()

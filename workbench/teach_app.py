@@ -37,6 +37,7 @@ from pvp.seeding import SeedTree, TeachingStreams
 from pvp.sim.robot import SimRobot
 from pvp.sim.scene import Scene
 from pvp.words import counted
+from pvp.world import SimWorld
 from teleop.session import Recording, TeachingSession
 from teleop.start import stand_in_slot
 from workbench.commands import (
@@ -282,7 +283,7 @@ class TeachApp:
         cfg = CollectionConfig(task=self.scene.config.task, scene=self.scene.config)
         self.bundle = SimBundle(cfg, self.streams.pick_up, self.scene)
         wrist = self.bundle.wrist
-        self.session = TeachingSession(self.robot, wrist=wrist)
+        self.session = TeachingSession(SimWorld(self.robot, wrist))
         try:
             self._reset(str(self.view.plate_dropdown.value), str(self.view.slot_dropdown.value))
             self.ready.set()

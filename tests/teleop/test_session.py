@@ -34,7 +34,7 @@ def test_ik_matches_scene_forward_kinematics(robot) -> None:
 )
 def test_moving_target_moves_tcp(robot, offset, rotvec) -> None:
     robot.reset()
-    session = TeachingSession(robot)
+    session = TeachingSession(SimWorld(robot))
     try:
         target = robot.scene.tcp_pose()
         target[:3, 3] += offset
@@ -47,11 +47,12 @@ def test_moving_target_moves_tcp(robot, offset, rotvec) -> None:
         assert session.reachable
     finally:
         session.close()
+        session.world.close()
 
 
 def test_out_of_reach_target_keeps_last_good_pose(robot) -> None:
     robot.reset()
-    session = TeachingSession(robot)
+    session = TeachingSession(SimWorld(robot))
     try:
         good = robot.scene.tcp_pose()
         good[:3, 3] += [0.0, 0.05, 0.0]
@@ -70,12 +71,13 @@ def test_out_of_reach_target_keeps_last_good_pose(robot) -> None:
         assert session.reachable and "out of reach" not in session.status
     finally:
         session.close()
+        session.world.close()
 
 
 def test_session_keeps_steering_after_the_clock_is_reset(robot) -> None:
     # A reset puts sim time back; the IK tick must not wait for the old clock to come round.
     robot.reset()
-    session = TeachingSession(robot)
+    session = TeachingSession(SimWorld(robot))
     try:
         session.advance(2.0)
         session.release_arm()
@@ -88,16 +90,18 @@ def test_session_keeps_steering_after_the_clock_is_reset(robot) -> None:
         assert np.linalg.norm(robot.scene.tcp_pose()[:3, 3] - target[:3, 3]) < 0.005
     finally:
         session.close()
+        session.world.close()
 
 
 def test_stop_without_record_is_an_error(robot) -> None:
     robot.reset()
-    session = TeachingSession(robot)
+    session = TeachingSession(SimWorld(robot))
     try:
         with pytest.raises(TeachingError):
             session.stop_recording()
     finally:
         session.close()
+        session.world.close()
 
 
 def _successful_demo(bundle, session):
@@ -123,7 +127,7 @@ def saved_demo(bundle, tmp_path_factory):
     """One simulated demo that placed the plate, saved to a dataset."""
     robot = bundle.robot
     bundle.reset_scene()
-    session = TeachingSession(robot)
+    session = TeachingSession(SimWorld(robot))
     try:
         rec, placed = _successful_demo(bundle, session)
         final_bottom = plate_bottom(robot.scene, "green_plate")
@@ -132,6 +136,7 @@ def saved_demo(bundle, tmp_path_factory):
         session.save(DatasetWriter(path, meta), rec, {"plate": "green_plate"})
     finally:
         session.close()
+        session.world.close()
     return rec, placed, final_bottom, path
 
 
