@@ -126,6 +126,7 @@ class CorrectApp:
         self.index = -1  # the rollout (start) in play
         self.step = 0  # the policy steps executed in it so far
         self.message = ""
+        self.last_saved = ""  # what the last write said: shown on through the next rollout
         self.session: TeachingSession | None = None  # while correcting
         self.confirming = False  # True while an unplaced correction waits for a second save
         self.clock = WallClock()
@@ -195,7 +196,9 @@ class CorrectApp:
         # A press made while the last rollout ended or this start was drawn is not for this one.
         late = any(isinstance(c, TakeOverCmd) for c in drain(self.view.commands))
         self.message = (
-            f"Take over came between rollouts; watch rollout {self.index + 1}" if late else note
+            f"Take over came between rollouts; watch rollout {self.index + 1}"
+            if late
+            else note or self.last_saved
         )
         self._taken, self.phase = False, "watching"
         self.clock.restart()
@@ -317,7 +320,7 @@ class CorrectApp:
                     return False
                 continue
             self.outcomes.append(outcome)
-            self.message = _saved_words(index, outcome)
+            self.message = self.last_saved = _saved_words(index, outcome)
             return True
 
     def _wait_for_retry(self) -> bool:

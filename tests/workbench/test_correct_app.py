@@ -97,6 +97,9 @@ def test_a_takeover_a_save_then_a_rollout_the_policy_ends_alone(app: CorrectApp)
     app.view.commands.put(StopSaveCmd())
     _wait(lambda: len(app.outcomes) == 1, "the save")
     assert "taken over at step" in app.message
+    # The page shows the saved line on while the next rollout plays, not for the draw alone.
+    _wait(lambda: app.index == 1 and app.phase == "watching" and app.step >= 2, "rollout 2")
+    assert "saved demo_0: taken over at step" in app.status_line()
     _wait(lambda: app.phase == "done", "the second rollout, to its horizon", timeout_s=120)
     first, second = app.outcomes
     assert first.takeover_step == at > 0 and first.trigger == "person" and not first.placed
