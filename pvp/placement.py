@@ -172,7 +172,7 @@ def placement_status(scene: Scene, name: str) -> PlacementResult:
     support = task.targets.get(name)
     if support is None:
         return PlacementResult(
-            False, None, f"{name} has no target on the table", FailureMode.MISPLACED
+            False, None, f"{name} has no target in the {task.name} task", FailureMode.MISPLACED
         )
     return _on_top(scene, name, support)
 

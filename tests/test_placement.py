@@ -9,7 +9,7 @@ import pytest
 from pvp.outcomes import PLACEMENT_FAULTS, FailureMode
 from pvp.placement import MAX_REST_SPEED, placement_now, placement_status
 from pvp.se3 import pregrasp_of
-from pvp.sim.config import PREGRASP_OFFSET
+from pvp.sim.config import PREGRASP_OFFSET, SceneConfig
 from pvp.sim.reference_grasps import plate_rim_grasp
 from pvp.sim.robot import SimRobot
 from pvp.sim.scene import build_scene
@@ -90,3 +90,11 @@ def test_a_plate_laid_flat_is_tilted_and_one_beside_the_rack_misplaced() -> None
     mujoco.mj_forward(m, d)
     result = placement_status(scene, "green_plate")
     assert (result.success, result.fault) == (False, FailureMode.MISPLACED)
+
+
+def test_an_object_without_a_target_is_misplaced_and_the_reason_names_its_task() -> None:
+    scene = build_scene(SceneConfig(task="table"))
+    mujoco.mj_forward(scene.model, scene.data)
+    result = placement_status(scene, "coaster")  # a fixed part of the setting: no target
+    assert not result.success and result.fault is FailureMode.MISPLACED
+    assert result.reason == "coaster has no target in the table task"
