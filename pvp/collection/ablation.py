@@ -179,10 +179,15 @@ def format_table(rows: list[AblationRow]) -> str:
         lines.append(
             f"| {r.ablation} | {r.episodes} | {r.failures} | "
             f"{r.episodes_between_interventions:.1f} | {r.misses} | {r.regrasps} | "
-            f"{r.length_mean:.2f} +- {r.length_std:.2f} |"
+            f"{_length_words(r)} |"
         )
     lines += [f"\nThe {r.ablation} variant {r.stopped}." for r in rows if r.stopped]
     return "\n".join(lines)
+
+
+def _length_words(row: AblationRow) -> str:
+    """Mean +- std of the demos' length, or a dash where the variant kept none."""
+    return f"{row.length_mean:.2f} +- {row.length_std:.2f}" if row.episodes else "-"
 
 
 def format_failures(failures: list[tuple[str, CycleResult]]) -> str:

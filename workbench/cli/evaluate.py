@@ -8,10 +8,14 @@ import dataclasses
 import logging
 import time
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from pvp.evaluation.kinds import SCENE_CHOICES, START_KINDS, check_kind
 from pvp.policy.config import CHUNKINGS, COMPONENT_CHOICES, MODE_CHOICES, ChunkExecution
 from pvp.timing import HORIZON
+
+if TYPE_CHECKING:  # the summary's module imports torch: the parser must start without it
+    from pvp.evaluation.evaluate import EvalSummary
 
 log = logging.getLogger(__name__)
 
@@ -243,6 +247,12 @@ def _print_table(records, summary, out: Path, seconds: float) -> None:
     console.print(
         f"success {100 * summary.success_rate:.1f}% ({summary.successes}/{summary.rollouts}), "
         f"{summary.own_target} back in their own slot; failures: {modes}; "
-        f"steps of successes {summary.steps_mean:.2f} +- {summary.steps_std:.2f}; "
-        f"{seconds:.0f} s; written to {out}"
+        f"{success_steps_words(summary)}; {seconds:.0f} s; written to {out}"
     )
+
+
+def success_steps_words(summary: EvalSummary) -> str:
+    """The successes' length as the summary line says it (no mean of nothing)."""
+    if not summary.successes:
+        return "no successes to measure steps on"
+    return f"steps of successes {summary.steps_mean:.2f} +- {summary.steps_std:.2f}"
