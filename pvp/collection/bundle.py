@@ -76,7 +76,7 @@ class SimBundle:
         self.rng = streams.cycles  # the pick-ups' draws: grasp choice and clearance noise
         self.scene: Scene = scene if scene is not None else collection_scene(cfg)
         self.robot = SimRobot(self.scene)
-        self.home = self.scene.tcp_pose()
+        self.scan_pose = self.scene.tcp_pose()  # the TCP pose the scene camera plans from
         self.camera = SceneCamera(self.scene, streams.calibration, streams.depth_noise)
         self.wrist = WristCamera(self.scene)
         self.tactile = TactileSensor(self.scene)

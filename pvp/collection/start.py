@@ -136,14 +136,15 @@ class Unretrieved:
     grasp: GraspOutcome | None = None
 
 
-def to_scan_pose(robot: SimRobot, home: np.ndarray, cfg: CollectionConfig) -> None:
-    """Back away along the approach and return to the pose the scene camera plans from."""
+def to_scan_pose(robot: SimRobot, scan_pose: np.ndarray, cfg: CollectionConfig) -> None:
+    """Back away along the approach and return to ``scan_pose``, the TCP pose (4, 4) the
+    scene camera plans from."""
     robot.set_stiffness(STIFF)
     tcp = robot.scene.tcp_pose()
-    if np.linalg.norm(tcp[:3, 3] - home[:3, 3]) > cfg.scan_tolerance:
+    if np.linalg.norm(tcp[:3, 3] - scan_pose[:3, 3]) > cfg.scan_tolerance:
         back = pregrasp_of(tcp, cfg.scan_backoff)
         robot.move_to(back, speed=cfg.approach_speed, settle=0.0)
-        robot.move_to(home, speed=cfg.approach_speed, settle=cfg.settle.scan)
+        robot.move_to(scan_pose, speed=cfg.approach_speed, settle=cfg.settle.scan)
 
 
 def pick_up(bundle, query: str, rng: np.random.Generator) -> PickUp | Unretrieved:
@@ -155,7 +156,7 @@ def pick_up(bundle, query: str, rng: np.random.Generator) -> PickUp | Unretrieve
         rng: Source of the planner's choices and the clearance noise.
     """
     cfg, robot, scene = bundle.cfg, bundle.robot, bundle.scene
-    to_scan_pose(robot, bundle.home, cfg)
+    to_scan_pose(robot, bundle.scan_pose, cfg)
     frame = bundle.camera.capture(rgb=False)  # the planner reads depth and masks only
     try:
         plan = plan_grasp(frame, list(scene.objects.values()), query, rng, cfg.planner)

@@ -23,10 +23,10 @@ def test_settles_on_reachable_targets_within_2mm_and_1deg(robot):
     rng = np.random.default_rng(3)
     for _ in range(4):
         robot.reset()
-        home = robot.scene.tcp_pose()
+        tcp = robot.scene.tcp_pose()
         target = make_pose(
-            home[:3, 3] + rng.uniform([-0.1, -0.15, -0.15], [0.15, 0.15, 0.05]),
-            rotvec_to_matrix(rng.normal(0, 0.25, 3)) @ home[:3, :3],
+            tcp[:3, 3] + rng.uniform([-0.1, -0.15, -0.15], [0.15, 0.15, 0.05]),
+            rotvec_to_matrix(rng.normal(0, 0.25, 3)) @ tcp[:3, :3],
         )
         result = robot.move_to(target, settle=1.0)
         assert result.position_error < 0.002
@@ -133,11 +133,11 @@ def test_torques_follow_the_textbook_law_on_random_motions(robot):
     rng = np.random.default_rng(5)
     robot.reset()
     for _ in range(20):
-        home = robot.scene.tcp_pose()
+        tcp = robot.scene.tcp_pose()
         robot.set_target(
             make_pose(
-                home[:3, 3] + rng.uniform(-0.05, 0.05, 3),
-                rotvec_to_matrix(rng.normal(0, 0.3, 3)) @ home[:3, :3],
+                tcp[:3, 3] + rng.uniform(-0.05, 0.05, 3),
+                rotvec_to_matrix(rng.normal(0, 0.3, 3)) @ tcp[:3, :3],
             )
         )
         robot.set_stiffness(

@@ -1,4 +1,4 @@
-"""One home for where the browser views are served: every command and tab takes it from there."""
+"""One source for where the browser views are served: every command and tab takes it from there."""
 
 from __future__ import annotations
 
