@@ -79,7 +79,7 @@ class CorrectionFile:
 
 
 @dataclass(frozen=True)
-class CorrectTask:
+class CorrectJob:
     """One correction run, in a worker: k rollouts of a base policy, corrected and written.
 
     Attributes:
@@ -97,28 +97,28 @@ class CorrectTask:
     segment: str
 
 
-def correction_settings(task: CorrectTask, weights_sha256: str) -> CorrectionSettings:
-    """The correction run of ``task`` on the policy whose weights have that digest."""
-    policy = (("run", Path(task.base.folder).name), ("weights_sha256", weights_sha256))
+def correction_settings(job: CorrectJob, weights_sha256: str) -> CorrectionSettings:
+    """The correction run of ``job`` on the policy whose weights have that digest."""
+    policy = (("run", Path(job.base.folder).name), ("weights_sha256", weights_sha256))
     return CorrectionSettings(
-        task=task.base.task,
-        rollouts=task.rollouts,
-        seed=task.seed,
-        rollout=RolloutConfig(horizon=task.base.rollout.horizon),
+        task=job.base.task,
+        rollouts=job.rollouts,
+        seed=job.seed,
+        rollout=RolloutConfig(horizon=job.base.rollout.horizon),
         policy=policy,
     )
 
 
-def run_correct_task(task: CorrectTask) -> CorrectionFile:
+def run_correct_job(job: CorrectJob) -> CorrectionFile:
     """Correct the rollouts the file does not hold yet (a rerun continues it); what it holds."""
-    base = task.base
+    base = job.base
     with pinned_torch(base.train.threads):
         folder = Path(base.folder) / POLICY_FOLDER
         policy, meta = LearnedPolicy.load(folder, base.mode, base.chunking)  # type: ignore[arg-type]
-        settings = correction_settings(task, meta.weights_sha256)
-        with DatasetWriter(Path(task.path), settings.meta(), resume=True) as writer:
+        settings = correction_settings(job, meta.weights_sha256)
+        with DatasetWriter(Path(job.path), settings.meta(), resume=True) as writer:
             collect_corrections(policy, writer, settings)
-    return read_corrections(Path(task.path), base, task.segment)
+    return read_corrections(Path(job.path), base, job.segment)
 
 
 def read_corrections(path: Path, base: RunConfig, segment: str) -> CorrectionFile:
@@ -161,12 +161,12 @@ def corrected_run(
     return dataclasses.replace(run, folder=str(Path(base.folder).with_name(run.name)))
 
 
-def correct_tasks(
+def correct_jobs(
     bases: Sequence[RunConfig], out: Path, settings: StudySettings
-) -> list[CorrectTask]:
+) -> list[CorrectJob]:
     """One correction run per base policy, each into a file named after its run."""
     return [
-        CorrectTask(
+        CorrectJob(
             base,
             str(Path(out) / DATA_FOLDER / f"corrections-{Path(base.folder).name}.hdf5"),
             settings.corrections,
@@ -204,12 +204,12 @@ def run_corrections_study(
     finished, cached = run_all(configs)
     small, large = settings.sizes
     bases = [cfg for cfg in configs if cfg.demos == small]
-    tasks = correct_tasks(bases, out, settings)
-    done = dict(_heard(executor.run(run_correct_task, tasks), on_corrected))  # any order
-    files_made = [done[i] for i in range(len(tasks))]
+    jobs = correct_jobs(bases, out, settings)
+    done = dict(_heard(executor.run(run_correct_job, jobs), on_corrected))  # any order
+    files_made = [done[i] for i in range(len(jobs))]
     corrected = [
-        corrected_run(base, made, Path(task.path), large, settings.segment)
-        for base, made, task in zip(bases, files_made, tasks, strict=True)
+        corrected_run(base, made, Path(job.path), large, settings.segment)
+        for base, made, job in zip(bases, files_made, jobs, strict=True)
     ]
     more, more_cached = run_all(corrected)
     return configs + corrected, finished | more, cached + more_cached, files_made

@@ -97,8 +97,8 @@ def check_collected(path: Path, spec: DataSpec, task: str, seed: int) -> None:
 
 
 @dataclass(frozen=True)
-class CollectTask:
-    """One dataset to extend to ``episodes`` demos (one task of the executor).
+class CollectJob:
+    """One dataset to extend to ``episodes`` demos (one job of the executor).
 
     Attributes:
         label: The dataset's label.
@@ -121,12 +121,12 @@ class CollectTask:
 
 @dataclass(frozen=True)
 class CollectResult:
-    """What a collection task did.
+    """What a collection job did.
 
     Attributes:
         label: The dataset's label.
         episodes: Demos the file holds now.
-        seconds: Wall time of the task.
+        seconds: Wall time of the job.
     """
 
     label: str
@@ -134,16 +134,16 @@ class CollectResult:
     seconds: float
 
 
-def run_collection(task: CollectTask) -> CollectResult:
+def run_collection(job: CollectJob) -> CollectResult:
     """Extend one dataset (in a worker process)."""
     t0 = time.perf_counter()
-    path = Path(task.path)
-    if task.source == "pvp":
-        cfg = CollectionConfig(task=task.task, noise=task.noise, seed=task.seed)
-        episodes = collect(cfg, task.episodes, path, resume=True).episodes
+    path = Path(job.path)
+    if job.source == "pvp":
+        cfg = CollectionConfig(task=job.task, noise=job.noise, seed=job.seed)
+        episodes = collect(cfg, job.episodes, path, resume=True).episodes
     else:
-        episodes = teach_simulated(path, task.episodes, task.seed, task.task)
-    return CollectResult(task.label, episodes, time.perf_counter() - t0)
+        episodes = teach_simulated(path, job.episodes, job.seed, job.task)
+    return CollectResult(job.label, episodes, time.perf_counter() - t0)
 
 
 def dataset_record(

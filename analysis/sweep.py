@@ -3,7 +3,7 @@
 :func:`check_study` refuses bad input before anything is written; :func:`run_study` then
 
 1. records the settings in ``<out>/study.json`` (a later run with other settings is refused);
-2. extends each collected dataset to the demos the study needs (one executor task each);
+2. extends each collected dataset to the demos the study needs (one executor job each);
 3. draws the starts once, in this process, into ``<out>/starts.npz``;
 4. plans one run per arm, size and seed, reuses every run whose ``result.json`` carries its
    key, and sends the rest to the executor;
@@ -31,7 +31,7 @@ from pvp.policy.train import demos_digest
 
 from . import plots, stats
 from .data import (
-    CollectTask,
+    CollectJob,
     check_given,
     collected_path,
     dataset_path,
@@ -137,8 +137,8 @@ def study_units(settings: StudySettings) -> int:
 
 def _collect(settings: StudySettings, out: Path, executor: Executor, track: _Tracker) -> float:
     needed = demos_needed(settings)
-    tasks = [
-        CollectTask(
+    jobs = [
+        CollectJob(
             spec.label,
             spec.source,
             spec.noise,
@@ -151,8 +151,8 @@ def _collect(settings: StudySettings, out: Path, executor: Executor, track: _Tra
         if spec.given is None
     ]
     seconds = 0.0
-    track.tell(f"collecting {', '.join(t.label for t in tasks)}" if tasks else "collected")
-    for _, result in executor.run(run_collection, tasks):
+    track.tell(f"collecting {', '.join(j.label for j in jobs)}" if jobs else "collected")
+    for _, result in executor.run(run_collection, jobs):
         seconds += result.seconds
         track.tell(f"collected {result.label} ({result.episodes} demos)", track.done + 1)
     return seconds

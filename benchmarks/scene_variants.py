@@ -67,10 +67,10 @@ class Counts:
         )
 
 
-def measure(task: tuple[str, int, int]) -> Counts:
+def measure(job: tuple[str, int, int]) -> Counts:
     """``(variant, seed, episodes)``: the variant's counts from that many episodes of CCG+TR
     (or from the cycles before the run stopped, when it could not finish)."""
-    name, seed, episodes = task
+    name, seed, episodes = job
     rack = VARIANTS[name]
     cfg = CollectionConfig(ablation="ccg+tr", seed=seed, scene=SceneConfig(rack=rack))
     outcomes: Counter[str] = Counter()
@@ -128,7 +128,7 @@ def main() -> None:
     except (ValueError, ConfigError) as exc:
         p.error(str(exc))
     names = [n for n in VARIANTS if not args.only or any(s in n for s in args.only)]
-    tasks = [(name, seed, args.episodes) for name in names for seed in seeds]
+    jobs = [(name, seed, args.episodes) for name in names for seed in seeds]
     print(
         "| variant | seed | episodes | interventions | misses | TR gave up | episodes per plate |"
     )
@@ -136,8 +136,8 @@ def main() -> None:
     reasons: list[str] = []
     total: Counts | None = None
     with LocalPool(args.workers) as pool:
-        results = in_order(pool.run(measure, tasks))
-        for k, ((name, seed, _), counts) in enumerate(zip(tasks, results, strict=True)):
+        results = in_order(pool.run(measure, jobs))
+        for k, ((name, seed, _), counts) in enumerate(zip(jobs, results, strict=True)):
             print(table_row(name, str(seed), counts), flush=True)
             reasons.extend(counts.reasons)
             total = counts if k % len(seeds) == 0 else total + counts

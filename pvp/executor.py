@@ -1,7 +1,7 @@
-"""Where independent tasks run (collection chunks, a study's runs): a process pool or Ray.
+"""Where independent jobs run (collection chunks, a study's runs): a process pool or Ray.
 
-Both run one task per call of a module-level function and hand each result back to the
-parent as it finishes; the parent orders them. Every task carries its own seeds, so what it
+Both run one job per call of a module-level function and hand each result back to the
+parent as it finishes; the parent orders them. Every job carries its own seeds, so what it
 returns does not depend on the executor, the number of workers or the order of completion.
 
 The pool uses the ``spawn`` start method: MuJoCo's EGL contexts and torch's thread pools do
@@ -40,7 +40,7 @@ Built = TypeVar("Built", bound=Closable)
 
 
 class WorkerCache:
-    """What a worker process builds once and reuses for task after task (a scene costs
+    """What a worker process builds once and reuses for job after job (a scene costs
     seconds): at most ``size`` objects, the oldest closed and dropped to make room."""
 
     def __init__(self, size: int) -> None:
@@ -66,40 +66,40 @@ class ClusterError(PvpError, ConnectionError):
 
 
 class WorkerError(PvpError, RuntimeError):
-    """A worker process died while running a task (killed, or out of memory)."""
+    """A worker process died while running a job (killed, or out of memory)."""
 
 
 WORKER_DIED = (
-    "a worker process died while running a task (killed, or out of memory?); what finished "
+    "a worker process died while running a job (killed, or out of memory?); what finished "
     "is kept, repeat the command to continue"
 )
 
 
 class Executor(Protocol):
-    """Runs independent tasks and yields ``(index, result)`` as each finishes."""
+    """Runs independent jobs and yields ``(index, result)`` as each finishes."""
 
     workers: int
 
-    def run(self, fn: Callable[[Any], Any], tasks: Sequence[Any]) -> Iterator[tuple[int, Any]]:
-        """Run ``fn(task)`` for every task; exceptions of a task propagate from the iterator."""
+    def run(self, fn: Callable[[Any], Any], jobs: Sequence[Any]) -> Iterator[tuple[int, Any]]:
+        """Run ``fn(job)`` for every job; exceptions of a job propagate from the iterator."""
 
     def close(self) -> None:
-        """Stop the workers once their tasks are done."""
+        """Stop the workers once their jobs are done."""
 
     def abort(self) -> None:
-        """Stop the workers now (Ctrl-C); a task cut short leaves only what it had written
+        """Stop the workers now (Ctrl-C); a job cut short leaves only what it had written
         durably (checkpoints and dataset episodes are written whole or not at all)."""
 
 
 class InOrder:
-    """Hands results on in task order as they arrive in any order."""
+    """Hands results on in job order as they arrive in any order."""
 
     def __init__(self) -> None:
         self._waiting: dict[int, Any] = {}
         self.next = 0
 
     def push(self, index: int, result: Any) -> list[Any]:
-        """Take task ``index``'s result; return every result now due, in order."""
+        """Take job ``index``'s result; return every result now due, in order."""
         self._waiting[index] = result
         due = []
         while self.next in self._waiting:
@@ -109,7 +109,7 @@ class InOrder:
 
 
 def in_order(completed: Iterator[tuple[int, Any]]) -> Iterator[Any]:
-    """The results of :meth:`Executor.run` in task order (each as soon as it is due)."""
+    """The results of :meth:`Executor.run` in job order (each as soon as it is due)."""
     order = InOrder()
     for index, result in completed:
         yield from order.push(index, result)
@@ -129,7 +129,7 @@ def _start_worker(output: str | None, parent: int) -> None:
     # Ctrl-C reaches the whole process group: the parent alone handles it and ends the workers.
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     # A parent killed (SIGKILL, SIGTERM) never ends its workers: they would go on with their
-    # task, or wait for the next for ever, and hold a `| tee` open. Linux's PR_SET_PDEATHSIG
+    # job, or wait for the next for ever, and hold a `| tee` open. Linux's PR_SET_PDEATHSIG
     # fires when the parent's *thread* that started the worker ends, and a job thread of the
     # terminal app may end while its pool lives on, so each worker watches its parent.
     threading.Thread(target=_watch_parent, args=(parent,), name="parent-watch", daemon=True).start()
@@ -151,7 +151,7 @@ class LocalPool:
     """``workers`` spawned processes on this machine.
 
     Args:
-        workers: Processes (each task uses the threads its own settings fix).
+        workers: Processes (each job uses the threads its own settings fix).
         output: A file the workers' stdout and stderr append to (None: the parent's), for a
             parent whose terminal is a full-screen app.
     """
@@ -165,13 +165,13 @@ class LocalPool:
             initargs=(output, os.getpid()),
         )
 
-    def run(self, fn: Callable[[Any], Any], tasks: Sequence[Any]) -> Iterator[tuple[int, Any]]:
-        """Run ``fn(task)`` for every task, yielding ``(index, result)`` as each finishes.
+    def run(self, fn: Callable[[Any], Any], jobs: Sequence[Any]) -> Iterator[tuple[int, Any]]:
+        """Run ``fn(job)`` for every job, yielding ``(index, result)`` as each finishes.
 
-        A task's error ends the tasks still running (cancelling the others would let them
+        A job's error ends the jobs still running (cancelling the others would let them
         finish first, and a study's collection can take hours) before it propagates.
         """
-        pending = {self._pool.submit(fn, task): i for i, task in enumerate(tasks)}
+        pending = {self._pool.submit(fn, job): i for i, job in enumerate(jobs)}
         try:
             while pending:
                 done, _ = wait(pending, return_when=FIRST_COMPLETED)
@@ -191,7 +191,7 @@ class LocalPool:
 
     def _end_running(self, pending: dict) -> None:
         if any(future.running() for future in pending):
-            log.info("a task failed: ending the tasks still running")
+            log.info("a job failed: ending the jobs still running")
             self.abort()
 
     def close(self) -> None:
@@ -252,16 +252,16 @@ def probe(address: str, seconds: float = PROBE_SECONDS) -> None:
 
 
 class RayCluster:
-    """Tasks as Ray remote functions, on a cluster at ``address`` or a local Ray instance.
+    """Jobs as Ray remote functions, on a cluster at ``address`` or a local Ray instance.
 
     Args:
         address: ``host:port`` or ``ray://host:port`` of a running cluster; None starts a
             local instance with ``workers`` CPUs.
         workers: CPUs of the local instance (a cluster's size is its own).
-        cpus_per_task: CPUs each task reserves (its torch threads).
+        cpus_per_job: CPUs each job reserves (its torch threads).
     """
 
-    def __init__(self, address: str | None, workers: int, cpus_per_task: int = 1) -> None:
+    def __init__(self, address: str | None, workers: int, cpus_per_job: int = 1) -> None:
         try:
             import ray
         except ImportError:
@@ -271,7 +271,7 @@ class RayCluster:
         if address is not None and address != "auto":
             probe(address)
         self._ray = ray
-        self.cpus_per_task = cpus_per_task
+        self.cpus_per_job = cpus_per_job
         kwargs: dict[str, Any] = {"logging_level": logging.WARNING, "log_to_driver": False}
         if address is None:
             kwargs |= {"num_cpus": workers, "include_dashboard": False}
@@ -283,10 +283,10 @@ class RayCluster:
         self._context = context
         self.workers = int(ray.cluster_resources().get("CPU", workers))
 
-    def run(self, fn: Callable[[Any], Any], tasks: Sequence[Any]) -> Iterator[tuple[int, Any]]:
+    def run(self, fn: Callable[[Any], Any], jobs: Sequence[Any]) -> Iterator[tuple[int, Any]]:
         ray = self._ray
-        remote = ray.remote(num_cpus=self.cpus_per_task, max_retries=0)(fn)
-        pending = {remote.remote(task): i for i, task in enumerate(tasks)}
+        remote = ray.remote(num_cpus=self.cpus_per_job, max_retries=0)(fn)
+        pending = {remote.remote(job): i for i, job in enumerate(jobs)}
         try:
             while pending:
                 done, _ = ray.wait(list(pending), num_returns=1)
@@ -295,7 +295,7 @@ class RayCluster:
                     try:
                         result = ray.get(ref)
                     except ray.exceptions.RayTaskError as exc:
-                        # The task's own error (a PvpError stays one line), not Ray's wrapper.
+                        # The job's own error (a PvpError stays one line), not Ray's wrapper.
                         raise exc.cause from None
                     except ray.exceptions.RayError:
                         raise WorkerError(WORKER_DIED) from None
@@ -308,7 +308,7 @@ class RayCluster:
         self._ray.shutdown()
 
     def abort(self) -> None:
-        self._ray.shutdown()  # pending tasks were cancelled when the iterator closed
+        self._ray.shutdown()  # pending jobs were cancelled when the iterator closed
 
     def __enter__(self) -> RayCluster:
         return self
@@ -317,13 +317,13 @@ class RayCluster:
         self.close()
 
 
-def default_workers(threads_per_task: int) -> int:
-    """One worker per group of cores a task's torch threads use (at least one)."""
-    return max(1, (os.cpu_count() or 1) // threads_per_task)
+def default_workers(threads_per_job: int) -> int:
+    """One worker per group of cores a job's torch threads use (at least one)."""
+    return max(1, (os.cpu_count() or 1) // threads_per_job)
 
 
-def make_executor(workers: int, ray_address: str | None, use_ray: bool, cpus_per_task: int = 1):
+def make_executor(workers: int, ray_address: str | None, use_ray: bool, cpus_per_job: int = 1):
     """The pool, or Ray when ``use_ray`` (``ray_address`` None: a local instance)."""
     if use_ray:
-        return RayCluster(ray_address, workers, cpus_per_task)
+        return RayCluster(ray_address, workers, cpus_per_job)
     return LocalPool(workers)

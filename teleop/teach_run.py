@@ -27,7 +27,7 @@ from teleop.start import teaching_bundle
 
 @dataclass(frozen=True)
 class TeachChunk:
-    """One worker task: ``episodes`` demos of the simulated teacher on chunk ``index``'s streams.
+    """One worker job: ``episodes`` demos of the simulated teacher on chunk ``index``'s streams.
 
     Attributes:
         task: The scene.
@@ -118,7 +118,7 @@ _bundles = WorkerCache(size=2)  # a teaching run has one scene; a second spares 
 
 
 def run_teach_chunk(chunk: TeachChunk) -> TeachChunkResult:
-    """The executor's task: one chunk, on this process's scene for the task and seed."""
+    """The executor's job: one chunk, on this process's scene for the task and seed."""
     key = json.dumps(chunk.pick_up.to_json_dict(), sort_keys=True)
     bundle = _bundles.get(
         key, lambda: teaching_bundle(SeedTree(chunk.seed).teaching(), cfg=chunk.pick_up)

@@ -1,4 +1,4 @@
-"""The local pool runs every task in spawned workers; a dead cluster address fails at once."""
+"""The local pool runs every job in spawned workers; a dead cluster address fails at once."""
 
 from __future__ import annotations
 
@@ -33,7 +33,7 @@ def test_pool_yields_every_result_with_its_index():
     assert got == {0: 9, 1: 1, 2: 16, 3: 1, 4: 25}
 
 
-def test_a_tasks_own_error_reaches_the_parent_unchanged():
+def test_a_jobs_own_error_reaches_the_parent_unchanged():
     with LocalPool(1) as pool, pytest.raises(DatasetError, match="three is not a dataset"):
         list(pool.run(fail_on_three, [1, 3]))
 
@@ -180,7 +180,7 @@ def _gone_within(pid: int, seconds: float) -> bool:
 
 def sleep_or_fail(pid_file: str) -> None:
     """Write this worker's pid to ``pid_file`` and work on; or, given "fail:<pid_file>", fail
-    once the other task has started."""
+    once the other job has started."""
     if pid_file.startswith("fail:"):
         started = Path(pid_file.removeprefix("fail:"))
         while not started.exists():
@@ -192,7 +192,7 @@ def sleep_or_fail(pid_file: str) -> None:
     time.sleep(600)
 
 
-def test_a_failed_task_ends_the_tasks_still_running(tmp_path):
+def test_a_failed_job_ends_the_jobs_still_running(tmp_path):
     pid_file = str(tmp_path / "sibling.pid")
     pool = LocalPool(2)
     try:

@@ -148,9 +148,9 @@ def run_robustness(
         return _unless_all_stopped([run_variant(v, episodes, hook(v.ablation)) for v in variants])
     tallies = [_Tally(v, hook(v.ablation), MAX_FAILED_IN_A_ROW) for v in variants]
     orders = [InOrder() for _ in variants]
-    tasks = [(i, chunk) for i, v in enumerate(variants) for chunk in plan_chunks(v, episodes)]
-    for index, results in executor.run(run_chunk, [chunk for _, chunk in tasks]):
-        variant, chunk = tasks[index]
+    jobs = [(i, chunk) for i, v in enumerate(variants) for chunk in plan_chunks(v, episodes)]
+    for index, results in executor.run(run_chunk, [chunk for _, chunk in jobs]):
+        variant, chunk = jobs[index]
         for due in orders[variant].push(chunk.index, results):
             for result in due:
                 tallies[variant].add(result)

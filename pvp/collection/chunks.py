@@ -32,7 +32,7 @@ _runners = WorkerCache(size=4)
 
 @dataclass(frozen=True)
 class Chunk:
-    """One worker task: collect ``episodes`` episodes with ``cfg`` on chunk ``index``'s streams.
+    """One worker job: collect ``episodes`` episodes with ``cfg`` on chunk ``index``'s streams.
 
     Attributes:
         cfg: The run's settings.
@@ -99,7 +99,7 @@ class ChunkRunner:
 
 
 def run_chunk(chunk: Chunk) -> list[CycleResult]:
-    """The executor's task: one chunk on this process's runner for its settings."""
+    """The executor's job: one chunk on this process's runner for its settings."""
     key = json.dumps(chunk.cfg.to_json_dict(), sort_keys=True)
     runner = _runners.get(key, lambda: ChunkRunner(chunk.cfg))
     return list(runner.cycles(chunk))

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from analysis.corrections import CorrectedRollout, CorrectionFile, correct_tasks, corrected_run
+from analysis.corrections import CorrectedRollout, CorrectionFile, correct_jobs, corrected_run
 from analysis.plan import plan_runs
 from analysis.settings import (
     BASE_ARM,
@@ -102,9 +102,9 @@ def test_without_usable_corrections_the_corrected_run_trains_on_the_base_demos(t
 def test_each_base_policy_is_corrected_into_its_own_file_on_the_studys_correction_seed(tmp_path):
     settings = corrections_settings(demos=4, corrections=2, seeds=2, preset="ci", seed=11)
     bases = [b for b in _bases(settings, tmp_path) if b.demos == 4]
-    tasks = correct_tasks(bases, tmp_path, settings)
-    assert [(t.rollouts, t.seed, t.segment) for t in tasks] == [(2, 11, "expert")] * 2
-    assert len({t.path for t in tasks}) == 2
-    for task, base in zip(tasks, bases, strict=True):
-        assert Path(task.path).parent == tmp_path / "data"
-        assert Path(base.folder).name in task.path
+    jobs = correct_jobs(bases, tmp_path, settings)
+    assert [(j.rollouts, j.seed, j.segment) for j in jobs] == [(2, 11, "expert")] * 2
+    assert len({j.path for j in jobs}) == 2
+    for job, base in zip(jobs, bases, strict=True):
+        assert Path(job.path).parent == tmp_path / "data"
+        assert Path(base.folder).name in job.path

@@ -27,7 +27,7 @@ def test_the_chunks_of_a_run_add_up_to_what_the_file_lacks() -> None:
     assert [c.first_episode for c in chunks] == [5, 5 + CHUNK_EPISODES, 5 + 2 * CHUNK_EPISODES]
 
 
-def test_results_are_handed_on_in_task_order_whatever_order_they_finish_in() -> None:
+def test_results_are_handed_on_in_job_order_whatever_order_they_finish_in() -> None:
     order = InOrder()
     assert order.push(2, "c") == []
     assert order.push(0, "a") == ["a"]
@@ -62,7 +62,7 @@ def test_a_runner_that_ran_a_chunk_before_collects_the_next_as_a_fresh_one_does(
 
 @pytest.mark.slow
 def test_two_workers_write_the_same_file_as_one(tmp_path, monkeypatch) -> None:
-    # Chunks of one episode, so that four episodes make four tasks for the pool to share.
+    # Chunks of one episode, so that four episodes make four jobs for the pool to share.
     monkeypatch.setattr(chunks_module, "CHUNK_EPISODES", 1)
     cfg = CollectionConfig(seed=1)
     here, pooled = tmp_path / "here.hdf5", tmp_path / "pooled.hdf5"

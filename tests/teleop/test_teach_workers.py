@@ -35,15 +35,15 @@ def test_an_episode_survives_the_trip_from_a_worker() -> None:
 
 
 class _Canned:
-    """An executor whose tasks return prepared results (a worker that gave up, here)."""
+    """An executor whose jobs return prepared results (a worker that gave up, here)."""
 
     workers = 1
 
     def __init__(self, results):
         self.results = results
 
-    def run(self, fn, tasks):
-        yield from reversed(list(enumerate(self.results[: len(tasks)])))
+    def run(self, fn, jobs):
+        yield from reversed(list(enumerate(self.results[: len(jobs)])))
 
 
 def test_a_chunk_that_gave_up_is_written_then_the_run_stops_saying_what_was_kept(tmp_path):
@@ -65,7 +65,7 @@ def test_the_chunks_of_a_teaching_run_add_up_to_what_the_file_lacks() -> None:
 
 @pytest.mark.slow
 def test_two_workers_record_the_same_demos_as_one_process(tmp_path, monkeypatch) -> None:
-    monkeypatch.setattr(teach_run, "CHUNK_EPISODES", 1)  # three demos, three tasks
+    monkeypatch.setattr(teach_run, "CHUNK_EPISODES", 1)  # three demos, three jobs
     here, pooled = tmp_path / "here.hdf5", tmp_path / "pooled.hdf5"
     teach_simulated_chunks(
         DatasetWriter(here, teaching_meta("simulated", CollectionConfig(seed=4))), 3, 4

@@ -145,10 +145,10 @@ def _teach_with_progress(args: argparse.Namespace, cfg, writer, wanted: int, exe
         TimeElapsedColumn(),
     )
     with Progress(*columns) as progress:
-        task = progress.add_task("teach", total=wanted, failed=0)
+        bar = progress.add_task("teach", total=wanted, failed=0)
 
         def on_attempt(saved: int, failed: int, _total: int) -> None:
-            progress.update(task, completed=saved, failed=failed)
+            progress.update(bar, completed=saved, failed=failed)
 
         # A resumed file continues with fresh randomness derived from where it stopped.
         return teach_simulated_chunks(

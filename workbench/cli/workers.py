@@ -1,4 +1,4 @@
-"""``--workers`` and ``--ray``: where a command's independent tasks run."""
+"""``--workers`` and ``--ray``: where a command's independent jobs run."""
 
 from __future__ import annotations
 
@@ -24,7 +24,7 @@ def add_worker_arguments(p: argparse.ArgumentParser, default: str) -> None:
 
 
 def executor_name(args: argparse.Namespace) -> str:
-    """How a report names where the tasks ran."""
+    """How a report names where the jobs ran."""
     if args.ray is not None:
         return f"Ray ({args.ray or 'local instance'})"
     return "a local process pool"
