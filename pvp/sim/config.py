@@ -302,8 +302,8 @@ class TableConfig:
             raise ConfigError("cup_height must be in [0.06, 0.14] m")
 
 
-DepthModel = Literal["ideal", "gaussian", "stereo"]
-DEPTH_MODELS: tuple[str, ...] = ("ideal", "gaussian", "stereo")
+DepthModel = Literal["ideal", "pixel-noise", "stereo"]
+DEPTH_MODELS: tuple[str, ...] = ("ideal", "pixel-noise", "stereo")
 
 
 @dataclass(frozen=True)
@@ -365,10 +365,10 @@ class CameraConfig:
         width: Image width, pixels.
         height: Image height, pixels.
         depth_model: How depth is sensed: ``"stereo"`` (an active stereo camera, see
-            :mod:`pvp.sim.depth_model`), ``"gaussian"`` (independent per-pixel noise of
-            ``depth_noise``) or ``"ideal"`` (the rendered depth). The calibration error
-            applies to all three.
-        depth_noise: Standard deviation of the ``gaussian`` model's per-pixel noise, metres.
+            :mod:`pvp.sim.depth_model`), ``"pixel-noise"`` (independent normal noise of
+            ``depth_noise`` on every pixel) or ``"ideal"`` (the rendered depth). The
+            calibration error applies to all three.
+        depth_noise: Standard deviation of the ``pixel-noise`` model's noise, metres.
         stereo: The ``stereo`` model's camera.
         extrinsic_translation_error: Std of the calibration error in position, metres, per axis.
         extrinsic_rotation_error_deg: Std of the calibration error in rotation, degrees.

@@ -117,7 +117,7 @@ class SceneCamera(_Camera):
 
     The calibration error is drawn once per camera (as a real calibration is done once), from
     the scene's :class:`~pvp.sim.config.CameraConfig`; the depth model's error is drawn per
-    capture (``ideal``: none; ``gaussian``: independent per-pixel noise; ``stereo``:
+    capture (``ideal``: none; ``pixel-noise``: independent per-pixel noise; ``stereo``:
     :func:`~pvp.sim.depth_model.stereo_depth`).
 
     Args:
@@ -170,7 +170,7 @@ class SceneCamera(_Camera):
         if model == "stereo":
             focal = focal_length(self.height, self.fovy_deg)
             return stereo_depth(ideal, focal, self.config.stereo, self._depth_noise)
-        if model == "gaussian" and self.config.depth_noise > 0:
+        if model == "pixel-noise" and self.config.depth_noise > 0:
             noise = self._depth_noise.normal(0.0, self.config.depth_noise, ideal.shape)
             return ideal + noise.astype(np.float32)
         return ideal

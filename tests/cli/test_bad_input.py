@@ -108,6 +108,11 @@ CASES = {
         ["collect", "--out", "{dir}/c.hdf5", "--depth-model", "lidar"],
         "argument --depth-model: invalid choice: 'lidar'",
     ),
+    # --episodes 0 would be refused after parsing: the choice is refused first.
+    "collect depth model named gaussian": (
+        ["collect", "--out", "{dir}/c.hdf5", "--episodes", "0", "--depth-model", "gaussian"],
+        "argument --depth-model: invalid choice: 'gaussian'",
+    ),
     # info
     "info of junk": (["info", "{dir}/junk.hdf5"], "not a pvp-workbench dataset"),
     "info of nothing": (["info", "{dir}/none.hdf5"], "no such file"),

@@ -11,7 +11,7 @@ from pvp.collection.run import RunStats
 from workbench.cli import main
 
 
-@pytest.mark.parametrize("model", ["ideal", "gaussian", "stereo"])
+@pytest.mark.parametrize("model", ["ideal", "pixel-noise", "stereo"])
 def test_ablate_robustness_measures_with_the_named_model(monkeypatch, tmp_path, model) -> None:
     seen = []
 
@@ -48,6 +48,7 @@ def test_collect_stores_the_depth_model_with_its_settings(monkeypatch, tmp_path)
 
     monkeypatch.setattr(run, "collect", collected)
     out = tmp_path / "c.hdf5"
-    assert main(["collect", "--episodes", "1", "--out", str(out), "--depth-model", "gaussian"]) == 0
+    argv = ["collect", "--episodes", "1", "--out", str(out), "--depth-model", "pixel-noise"]
+    assert main(argv) == 0
     camera = stored[0]["scene"]["camera"]
-    assert camera["depth_model"] == "gaussian" and camera["stereo"]["baseline"] == 0.05
+    assert camera["depth_model"] == "pixel-noise" and camera["stereo"]["baseline"] == 0.05

@@ -135,10 +135,10 @@ def test_a_person_steps_in_after_misses_in_a_row_and_the_count_starts_again(
 
 @pytest.fixture(scope="module")
 def round_robin_run(tmp_path_factory) -> Path:
-    """Four episodes round-robin: two, then resumed to four. With the Gaussian depth model:
+    """Four episodes round-robin: two, then resumed to four. With the pixel-noise depth model:
     on the stereo camera's view TR gives up on most grasps of the wheat-straw plate."""
     out = tmp_path_factory.mktemp("schedule") / "rr.hdf5"
-    camera = CameraConfig(depth_model="gaussian")
+    camera = CameraConfig(depth_model="pixel-noise")
     cfg = CollectionConfig(seed=0, schedule="round-robin", scene=SceneConfig(camera=camera))
     collect(cfg, 2, out)
     collect(cfg, 4, out, resume=True)

@@ -91,7 +91,7 @@ def test_table_cycle_collects_and_places_back(query: str) -> None:
         assert np.degrees(np.arccos(np.clip(final[2, 2], -1, 1))) < 5.0
         assert abs(final[2, 3] - start[2, 3]) < 0.003
         # Within 3 cm: the stereo camera's errors shift the grasp, and the cup's with them
-        # (2.05 cm with seed 0; 2 cm was the bound on the Gaussian camera).
+        # (2.05 cm with seed 0; 2 cm was the bound on the pixel-noise camera).
         assert np.linalg.norm(final[:2, 3] - start[:2, 3]) < 0.03
         assert placement_status(scene, name).success
 

@@ -1,9 +1,11 @@
 """The stereo depth model's laws: error ~ z^2, correlated over the window, flying pixels at
-edges, holes in the right imager's shadow, on grazing surfaces and on thin structures."""
+edges, holes in the right imager's shadow, on grazing surfaces and on thin structures; the
+models' names, as configs take them and as stored scenes are read."""
 
 from __future__ import annotations
 
 import dataclasses
+import json
 
 import mujoco
 import numpy as np
@@ -11,7 +13,8 @@ import pytest
 
 from pvp.errors import ConfigError
 from pvp.grasping.pointcloud import CameraIntrinsics, depth_to_points, estimate_normals
-from pvp.sim.config import CameraConfig, SceneConfig, StereoConfig
+from pvp.sim.config import DEPTH_MODELS, CameraConfig, SceneConfig, StereoConfig
+from pvp.sim.config_json import scene_from_json
 from pvp.sim.depth_model import focal_length, stereo_depth
 
 W, H, FOVY = 480, 360, 55.0  # the scene camera's image
@@ -167,11 +170,29 @@ def test_the_same_generator_state_gives_the_same_depth():
 def test_stereo_is_the_default_and_a_bad_model_is_one_line():
     assert CameraConfig().depth_model == "stereo"
     assert SceneConfig().camera.depth_model == "stereo"
-    with pytest.raises(ConfigError, match="choose one of ideal, gaussian, stereo") as info:
+    with pytest.raises(ConfigError, match="choose one of ideal, pixel-noise, stereo") as info:
         CameraConfig(depth_model="lidar")
     assert "\n" not in str(info.value)
     with pytest.raises(ConfigError, match="odd"):
         StereoConfig(window=6)
+
+
+def test_the_per_pixel_noise_model_is_named_pixel_noise_and_gaussian_is_refused_in_one_line():
+    assert DEPTH_MODELS == ("ideal", "pixel-noise", "stereo")
+    assert CameraConfig(depth_model="pixel-noise").depth_model == "pixel-noise"
+    with pytest.raises(ConfigError, match="unknown depth model 'gaussian'") as info:
+        CameraConfig(depth_model="gaussian")
+    assert "\n" not in str(info.value)
+
+
+def test_a_stored_scene_whose_depth_model_is_gaussian_reads_as_pixel_noise():
+    scene = SceneConfig(camera=CameraConfig(depth_model="pixel-noise", depth_noise=0.003))
+    stored = json.loads(json.dumps(dataclasses.asdict(scene)))  # as a dataset stores it
+    stored["camera"]["depth_model"] = "gaussian"
+    assert scene_from_json(stored) == scene
+    for model in DEPTH_MODELS:  # the models' own names read as themselves
+        stored["camera"]["depth_model"] = model
+        assert scene_from_json(stored).camera.depth_model == model
 
 
 # ----- a rendered scene: a box in front of a wall, seen by both imagers -----------------------

@@ -61,10 +61,10 @@ def test_scene_segmentation_ids_map_back_to_object_names():
         assert np.argmax(mean) == np.argmax(rgba)
 
 
-def test_gaussian_depth_noise_and_calibration_error_follow_the_config():
+def test_pixel_noise_depth_and_calibration_error_follow_the_config():
     noisy = SceneConfig(
         camera=CameraConfig(
-            depth_model="gaussian", depth_noise=0.004, extrinsic_translation_error=0.01
+            depth_model="pixel-noise", depth_noise=0.004, extrinsic_translation_error=0.01
         )
     )
     clean = SceneConfig(

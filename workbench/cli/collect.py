@@ -35,8 +35,8 @@ def add_collection_arguments(p: argparse.ArgumentParser) -> None:
         choices=DEPTH_MODELS,
         default=CameraConfig().depth_model,
         help="how the scene camera senses depth: stereo (an active stereo camera: error "
-        "growing with distance squared, flying pixels, holes), gaussian (independent 2 mm "
-        "noise) or ideal (default stereo)",
+        "growing with distance squared, flying pixels, holes), pixel-noise (independent "
+        "2 mm noise on every pixel) or ideal (default stereo)",
     )
     add_worker_arguments(p, "one per CPU core; the same seed gives the same episodes with any")
     add_coverage_arguments(p)
