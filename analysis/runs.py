@@ -10,10 +10,12 @@ study goes on.
 
 from __future__ import annotations
 
+import copy
 import json
 import logging
 import time
-from dataclasses import dataclass
+from collections.abc import Mapping
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -45,12 +47,67 @@ RECORD_FORMAT = "pvp-workbench-run-record/1"
 
 
 @dataclass(frozen=True)
+class ConfigRecord:
+    """A run's config as results.json holds it (:meth:`RunConfig.to_json`): what the report
+    and the tables read of it, typed, and the whole config, written back as it was read.
+
+    Attributes:
+        arm: The arm's label.
+        dataset: The dataset's label.
+        demos: The run's size in the report (:attr:`RunConfig.demos`).
+        seed: Training seed.
+        head: The policy's head (``gmm``, ``gaussian``...).
+        steps: Training steps.
+        chunk: Actions per prediction (1 where the config names none).
+        chunking: How chunks become actions, ``ensemble`` (where the config names none) or
+            ``receding``.
+        recorded: Every field of the config, as written.
+    """
+
+    arm: str
+    dataset: str
+    demos: int
+    seed: int
+    head: str
+    steps: int
+    chunk: int
+    chunking: str
+    recorded: Mapping[str, Any] = field(repr=False)
+
+    def to_json(self) -> dict[str, Any]:
+        """The config as it was recorded (a copy)."""
+        return copy.deepcopy(dict(self.recorded))
+
+    @staticmethod
+    def from_json(data: Mapping[str, Any]) -> ConfigRecord:
+        """The record of a config's JSON (:meth:`RunConfig.to_json`).
+
+        Raises:
+            AttributeError, KeyError, TypeError, ValueError: A field is missing or of the
+                wrong kind (:meth:`RunRecord.from_json` says so in one line).
+        """
+        spec = data["spec"]
+        network = spec["network"]
+        return ConfigRecord(
+            arm=str(data["arm"]),
+            dataset=str(data["dataset"]),
+            demos=int(data["demos"]),
+            seed=int(data["seed"]),
+            head=str(network["head"]),
+            steps=int(spec["train"]["steps"]),
+            chunk=int(network.get("chunk", 1)),
+            chunking=str(data.get("chunking", {}).get("kind", "ensemble")),
+            recorded=copy.deepcopy(dict(data)),
+        )
+
+
+@dataclass(frozen=True)
 class RunRecord:
     """A finished run's entry in results.json (depends only on its config).
 
     Attributes:
         key: The run's key.
-        config: The run's config (:meth:`RunConfig.to_json`).
+        config: The run's config.
         policy: What the policy is (:func:`~pvp.evaluation.report.policy_description`, less
             the paths and what the config says).
         train_demos: Its training demos, by index in the file.
@@ -62,7 +119,7 @@ class RunRecord:
     """
 
     key: str
-    config: dict[str, Any]
+    config: ConfigRecord
     policy: dict[str, Any]
     train_demos: tuple[int, ...]
     val_demos: tuple[int, ...]
@@ -76,7 +133,7 @@ class RunRecord:
         return {
             "format": RECORD_FORMAT,
             "key": self.key,
-            "config": self.config,
+            "config": self.config.to_json(),
             "policy": self.policy,
             "train_demos": list(self.train_demos),
             "val_demos": list(self.val_demos),
@@ -102,7 +159,7 @@ class RunRecord:
         try:
             return RunRecord(
                 str(data["key"]),
-                dict(data["config"]),
+                ConfigRecord.from_json(data["config"]),
                 dict(data["policy"]),
                 tuple(int(i) for i in data["train_demos"]),
                 tuple(int(i) for i in data["val_demos"]),
@@ -111,7 +168,7 @@ class RunRecord:
                 dict(data["versions"]),
                 tuple(rollout_from_json(r) for r in data["rollouts"]),
             )
-        except (KeyError, TypeError, ValueError) as exc:
+        except (AttributeError, KeyError, TypeError, ValueError) as exc:
             raise DatasetError(f"a damaged run record ({type(exc).__name__}: {exc})") from None
 
 
@@ -171,7 +228,7 @@ def _record(cfg: RunConfig, meta: CheckpointMeta, records) -> RunRecord:
         ]
     return RunRecord(
         cfg.key,
-        cfg.to_json(),
+        ConfigRecord.from_json(cfg.to_json()),
         policy,
         part.selection.train,
         part.selection.val,

@@ -9,7 +9,9 @@ import logging
 
 import pytest
 
-from analysis.runs import RESULT_FILE, RunRecord, read_result
+from analysis.plan import RunConfig, plan_runs
+from analysis.runs import RESULT_FILE, ConfigRecord, RunRecord, read_result
+from analysis.settings import compare_settings
 from pvp.errors import ConfigError, DatasetError
 from pvp.evaluation.report import (
     EvalReport,
@@ -27,8 +29,14 @@ ROLLOUTS = (
 )
 
 
+def _planned_config() -> RunConfig:
+    settings = compare_settings(preset="ci")
+    files = {d.label: f"data/{d.label}.hdf5" for d in settings.datasets}
+    return plan_runs(settings, "starts", files, lambda spec: "digest")[-1]
+
+
 def _run_record() -> RunRecord:
-    config = {"arm": "pvp", "demos": 2, "seed": 0, "spec": {"train": {"steps": 4}}}
+    config = ConfigRecord.from_json(_planned_config().to_json())
     return RunRecord(
         "k" * 64, config, {"preset": "ci"}, (0, 1), (2,), ((2, 1.5),), ((2, 1.7),), {}, ROLLOUTS
     )
@@ -40,6 +48,35 @@ def test_a_run_record_reads_back_as_written_with_its_summary():
     assert RunRecord.from_json(data) == record
     assert data["summary"]["successes"] == 1 and data["summary"]["rollouts"] == 2
     assert data["format"] == "pvp-workbench-run-record/1"
+
+
+def test_a_run_records_config_is_typed_and_written_back_whole():
+    planned = _planned_config()
+    config = _run_record().config
+    assert (config.arm, config.dataset) == (planned.arm, planned.dataset)
+    assert (config.demos, config.seed) == (planned.demos, planned.seed)
+    assert (config.head, config.steps) == (planned.network.head, planned.train.steps)
+    assert (config.chunk, config.chunking) == (planned.network.chunk, planned.chunking.kind)
+    assert config.to_json() == planned.to_json()
+    written = json.loads(json.dumps(_run_record().to_json()))
+    assert written["config"] == planned.to_json()
+
+
+@pytest.mark.parametrize(
+    "damage",
+    [
+        lambda c: c.pop("arm"),
+        lambda c: c.update(demos="two"),
+        lambda c: c["spec"].pop("network"),
+        lambda c: c.update(chunking="ensemble"),
+    ],
+)
+def test_a_run_record_with_a_damaged_config_is_refused_in_one_line(damage):
+    data = json.loads(json.dumps(_run_record().to_json()))
+    damage(data["config"])
+    with pytest.raises(DatasetError, match="^a damaged run record") as info:
+        RunRecord.from_json(data)
+    assert "\n" not in str(info.value)
 
 
 def test_a_run_record_of_another_schema_is_refused_in_one_line(tmp_path, caplog):
