@@ -14,7 +14,6 @@ import dataclasses
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
 
 from pvp.dataset import DatasetWriter, open_dataset
 from pvp.evaluation.rollout import RolloutConfig
@@ -27,55 +26,12 @@ from teleop.correct_run import CorrectionSettings, collect_corrections
 
 from .data import DATA_FOLDER
 from .plan import RunConfig, plan_runs
+from .results import CorrectedRollout, CorrectionFile
 from .runs import POLICY_FOLDER, RunResult
 from .settings import CORRECTED_ARM, StudySettings
 
 # Runs a list of configs, reusing finished ones: (results by key, how many were reused).
 RunAll = Callable[[list[RunConfig]], tuple[dict[str, RunResult], int]]
-
-
-@dataclass(frozen=True)
-class CorrectedRollout:
-    """One rollout of a correction file, as the report tells it.
-
-    Attributes:
-        index: The correction start's index.
-        object_name: The held plate.
-        takeover_step: The step the corrector took over at (-1: the policy finished alone).
-        trigger: The rule that fired ("" without a takeover).
-        placed: Whether the plate ended placed.
-    """
-
-    index: int
-    object_name: str
-    takeover_step: int
-    trigger: str
-    placed: bool
-
-
-@dataclass(frozen=True)
-class CorrectionFile:
-    """The corrections of one base policy.
-
-    Attributes:
-        seed: The base policy's training seed.
-        base: The base run's key.
-        file: The file, relative to the study's folder.
-        rollouts: Its rollouts, in start order.
-        usable: Its episodes the corrected run trains on.
-    """
-
-    seed: int
-    base: str
-    file: str
-    rollouts: tuple[CorrectedRollout, ...]
-    usable: int
-
-    def to_json(self) -> dict[str, Any]:
-        """Plain JSON data."""
-        return dataclasses.asdict(self) | {
-            "rollouts": [dataclasses.asdict(r) for r in self.rollouts]
-        }
 
 
 @dataclass(frozen=True)

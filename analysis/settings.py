@@ -195,6 +195,21 @@ class StudySettings:
             del data["corrections"], data["segment"]
         return data
 
+    @staticmethod
+    def from_json(data: Mapping[str, Any]) -> StudySettings:
+        """Inverse of :meth:`to_json`; a setting the data does not hold takes its default (as
+        the settings of a study without corrections hold none of theirs).
+
+        Raises:
+            ConfigError: A value is out of range.
+            KeyError, TypeError: A field is missing, unknown, or of the wrong kind.
+        """
+        fields = dict(data)
+        fields["datasets"] = tuple(DataSpec(**d) for d in data["datasets"])
+        fields["arms"] = tuple(ArmSpec(**a) for a in data["arms"])
+        fields["sizes"] = tuple(data["sizes"])
+        return StudySettings(**fields)
+
 
 def _check_count(name: str, value: Any, most: int) -> None:
     if isinstance(value, bool) or not isinstance(value, int) or not 1 <= value <= most:

@@ -15,9 +15,8 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import logging
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -25,6 +24,7 @@ from typing import Any
 from pvp.atomic import write_bytes_atomic
 from pvp.dataset import open_dataset
 from pvp.errors import ConfigError, OutputError
+from pvp.evaluation.rollout import EvalStart
 from pvp.executor import Executor
 from pvp.policy.checkpoint import package_versions
 from pvp.policy.train import demos_digest
@@ -40,22 +40,26 @@ from .data import (
 )
 from .plan import RunConfig, demos_needed, plan_runs
 from .report import report_markdown
-from .runs import RESULT_FILE, RunResult, cached_result, read_result, run_policy
+from .results import (
+    RESULTS_FILE,
+    CorrectionFile,
+    DatasetRecord,
+    StartsRecord,
+    StudyResults,
+    results_bytes,
+)
+from .runs import RESULT_FILE, RunRecord, RunResult, cached_result, read_result, run_policy
 from .settings import StudySettings
 from .starts import STARTS_FILE, starts_digest, study_starts
 
-log = logging.getLogger(__name__)
-
-FORMAT = "pvp-workbench-study/2"
 SETTINGS_FILE = "study.json"
-RESULTS_FILE = "results.json"
 TIMING_FILE = "timing.json"
 REPORT_FILE = "report.md"
 RUNS_FOLDER = "runs"
 _OUTPUTS = (SETTINGS_FILE, RESULTS_FILE, REPORT_FILE, STARTS_FILE)
 
 ProgressHook = Callable[[str, int, int], None]  # (what is running, units done, units in all)
-RunHook = Callable[[dict[str, Any]], None]  # a finished run's record, as results.json lists it
+RunHook = Callable[[RunRecord], None]  # a finished run's record, as results.json lists it
 
 
 @dataclass(frozen=True)
@@ -68,7 +72,7 @@ class StudyOutcome:
         files: The files written into the output folder.
     """
 
-    results: dict[str, Any]
+    results: StudyResults
     timing: dict[str, Any]
     files: tuple[str, ...]
 
@@ -158,16 +162,32 @@ def _collect(settings: StudySettings, out: Path, executor: Executor, track: _Tra
     return seconds
 
 
-def _datasets(settings: StudySettings, out: Path) -> tuple[list[dict], dict[str, str]]:
+def _datasets(
+    settings: StudySettings, out: Path
+) -> tuple[tuple[DatasetRecord, ...], dict[str, str]]:
     """Each dataset's record for results.json, and its file by label."""
     records, files = [], {}
     for spec in settings.datasets:
         path = dataset_path(out, spec)
         reader = open_dataset(path)
         file = spec.given if spec.given is not None else str(path.relative_to(out))
-        records.append(dataset_record(reader, spec, file, max(settings.sizes)))
+        records.append(
+            DatasetRecord.from_json(dataset_record(reader, spec, file, max(settings.sizes)))
+        )
         files[spec.label] = str(path)
-    return records, files
+    return tuple(records), files
+
+
+def _starts_record(starts: Sequence[EvalStart], seed: int) -> StartsRecord:
+    """What results.json says of the study's starts, drawn with ``seed``."""
+    return StartsRecord(
+        STARTS_FILE,
+        starts_digest(starts),
+        len(starts),
+        seed,
+        tuple(s.object_name for s in starts),
+        tuple(s.home for s in starts),
+    )
 
 
 def _run_all(
@@ -180,14 +200,14 @@ def _run_all(
         if cached is not None:
             done[cached.key] = cached
             if on_run is not None:
-                on_run(cached.record.to_json())
+                on_run(cached.record)
         else:
             todo.append(cfg)
     track.tell(f"runs ({len(done)} reused)", track.done + len(done))
     for index, result in executor.run(run_policy, todo):
         done[result.key] = result
         if on_run is not None:
-            on_run(result.record.to_json())
+            on_run(result.record)
         cfg = todo[index]
         track.tell(f"trained {cfg.arm} on {cfg.demos} (seed {cfg.seed})", track.done + 1)
     return done, len(configs) - len(todo)
@@ -238,7 +258,7 @@ def run_study(
     def run_all(configs: list[RunConfig]) -> tuple[dict[str, RunResult], int]:
         return _run_all(configs, executor, track, on_run)
 
-    extra: dict[str, Any] = {}
+    made: list[CorrectionFile] = []
     if settings.study == "corrections":
         from .corrections import run_corrections_study
 
@@ -248,28 +268,18 @@ def run_study(
         configs, finished, cached, made = run_corrections_study(
             settings, out, placed, starts_digest(starts), files, executor, run_all, on_corrected
         )
-        extra["corrections"] = [m.to_json() for m in made]
     else:
         configs = placed(list(plan_runs(settings, starts_digest(starts), files, demos_digest)))
         finished, cached = run_all(configs)
     t3 = time.perf_counter()
-    results = {
-        "format": FORMAT,
-        "study": settings.study,
-        "settings": settings.to_json(),
-        "starts": {
-            "file": STARTS_FILE,
-            "sha256": starts_digest(starts),
-            "count": len(starts),
-            "seed": settings.seed,
-            "objects": [s.object_name for s in starts],
-            "homes": [s.home for s in starts],
-        },
-        "datasets": records,
-        "runs": [finished[cfg.key].record.to_json() for cfg in configs],
-        **extra,
-        "versions": package_versions(),
-    }
+    results = StudyResults(
+        settings,
+        _starts_record(starts, settings.seed),
+        records,
+        tuple(finished[cfg.key].record for cfg in configs),
+        tuple(made),
+        package_versions(),
+    )
     run_results = [finished[cfg.key] for cfg in configs]
     timing = {
         "executor": executor_name,
@@ -308,12 +318,12 @@ def _charts(results: dict[str, Any]) -> dict[str, bytes]:
     return charts
 
 
-def _write_outputs(out: Path, results: dict[str, Any], timing: dict[str, Any]) -> tuple[str, ...]:
+def _write_outputs(out: Path, results: StudyResults, timing: dict[str, Any]) -> tuple[str, ...]:
     files = {
-        RESULTS_FILE: json.dumps(results, indent=1).encode(),
+        RESULTS_FILE: results_bytes(results),
         TIMING_FILE: json.dumps(timing, indent=1).encode(),
-        REPORT_FILE: report_markdown(results, timing).encode(),
-        **_charts(results),
+        REPORT_FILE: report_markdown(results.to_json(), timing).encode(),
+        **_charts(results.to_json()),
     }
     for name, content in files.items():
         write_bytes_atomic(out / name, content)
@@ -325,23 +335,9 @@ def finished_runs(out: Path) -> int:
     return sum(1 for _ in (Path(out) / RUNS_FOLDER).glob(f"*/{RESULT_FILE}"))
 
 
-def finished_records(out: Path) -> list[dict[str, Any]]:
+def finished_records(out: Path) -> list[RunRecord]:
     """The records of the runs with a readable result in ``out``, by folder name."""
     results = (
         read_result(p.parent) for p in sorted((Path(out) / RUNS_FOLDER).glob(f"*/{RESULT_FILE}"))
     )
-    return [r.record.to_json() for r in results if r is not None]
-
-
-def read_results(out: Path) -> dict[str, Any] | None:
-    """The results.json of the study in ``out``; None if there is none, or it is not one."""
-    path = Path(out) / RESULTS_FILE
-    try:
-        results = json.loads(path.read_text())
-    except (OSError, ValueError):
-        return None
-    found = results.get("format") if isinstance(results, dict) else None
-    if found != FORMAT:
-        log.warning("%s holds results of format %s; this version reads %s", path, found, FORMAT)
-        return None
-    return results
+    return [r.record for r in results if r is not None]

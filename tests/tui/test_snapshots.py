@@ -11,7 +11,6 @@ After a deliberate change of the screens: ``pytest tests/tui/test_snapshots.py
 
 from __future__ import annotations
 
-import json
 import re
 from pathlib import Path
 
@@ -19,8 +18,9 @@ import pytest
 from textual.pilot import Pilot
 from textual.widgets import DataTable, Input
 
+from analysis.results import RESULTS_FILE, results_bytes
 from analysis.settings import sizes_settings
-from analysis.sweep import FORMAT, RESULTS_FILE
+from tests.analysis.study_records import rollouts, run_record, study_results
 from tests.policy.conftest import write_demos
 from tests.tui.conftest import text_of, wait_until
 from workbench.tui.app import TABS, WorkbenchApp
@@ -33,24 +33,14 @@ STAMP = re.compile(r"^\d\d:\d\d:\d\d")
 
 
 def _finished_train_study(out: Path, data: Path) -> None:
-    """A results.json as a finished sizes study leaves it, cut to what the tab reads."""
+    """A results.json as a finished sizes study leaves it."""
+    settings = sizes_settings(str(data), "pvp", "dishrack", False, (4, 8), 2, 4)
     runs = []
     for demos, successes in ((4, ((1, 0, 0, 1), (0, 0, 1, 0))), (8, ((1, 1, 0, 1), (1, 1, 1, 0)))):
-        for seed, rollouts in enumerate(successes):
-            runs.append(
-                {
-                    "key": f"pvp-n{demos}-s{seed}",
-                    "config": {"arm": "pvp", "demos": demos, "seed": seed},
-                    "rollouts": [{"success": bool(s), "own_target": bool(s)} for s in rollouts],
-                }
-            )
+        for seed, outcomes in enumerate(successes):
+            runs.append(run_record("pvp", demos, seed, rollouts(outcomes)))
     out.mkdir(parents=True)
-    results = {
-        "format": FORMAT,
-        "settings": sizes_settings(str(data), "pvp", "dishrack", False, (4, 8), 2, 4).to_json(),
-        "runs": runs,
-    }
-    (out / RESULTS_FILE).write_text(json.dumps(results))
+    (out / RESULTS_FILE).write_bytes(results_bytes(study_results(settings, runs)))
 
 
 @pytest.fixture

@@ -3,15 +3,15 @@ in a table that fits beside the form at 80x24."""
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import pytest
 from textual.widgets import DataTable
 
+from analysis.results import RESULTS_FILE, results_bytes
 from analysis.settings import StudySettings, compare_settings, sizes_settings
 from analysis.stats import Cell, wilson
-from analysis.sweep import FORMAT, RESULTS_FILE
+from tests.analysis.study_records import rollouts, run_record, study_results
 from tests.tui.conftest import drive, wait_until
 from workbench.tui.app import WorkbenchApp
 from workbench.tui.study_pane import RESULT_COLUMNS, result_rows
@@ -35,23 +35,16 @@ def test_no_placement_still_has_an_interval_above_zero():
 
 
 def _write_results(out: Path, settings: StudySettings) -> int:
-    """A finished study's results.json, cut to what the tab reads: every seed's policy places
-    a different share of its rollouts. Returns how many rows the table will have."""
+    """A finished study's results.json: every seed's policy places a different share of its
+    rollouts. Returns how many rows the table will have."""
     runs = []
     for arm in settings.arms:
         for demos in settings.sizes:
             for seed in range(settings.seeds):
                 placed = [(i + seed) % 4 != 0 for i in range(settings.rollouts)]
-                runs.append(
-                    {
-                        "key": f"{arm.label}-n{demos}-s{seed}",
-                        "config": {"arm": arm.label, "demos": demos, "seed": seed},
-                        "rollouts": [{"success": s, "own_target": s} for s in placed],
-                    }
-                )
+                runs.append(run_record(arm.label, demos, seed, rollouts(placed), arm.dataset))
     out.mkdir(parents=True)
-    results = {"format": FORMAT, "settings": settings.to_json(), "runs": runs}
-    (out / RESULTS_FILE).write_text(json.dumps(results))
+    (out / RESULTS_FILE).write_bytes(results_bytes(study_results(settings, runs)))
     return len(settings.arms) * len(settings.sizes)
 
 

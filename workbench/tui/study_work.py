@@ -119,7 +119,7 @@ def run_study_job(job: Job, request: StudyRequest) -> StudyDone:
             executor,
             on_progress=lambda what, done, total: job.report(StudyProgress(what, done, total)),
             executor_name=f"a local process pool ({counted(request.workers, 'worker')})",
-            on_run=lambda record: job.report(RunRecorded(record)),
+            on_run=lambda record: job.report(RunRecorded(record.to_json())),
         )
     except Exception:
         if job.cancelled:  # the pool's workers were ended under it
@@ -132,7 +132,10 @@ def run_study_job(job: Job, request: StudyRequest) -> StudyDone:
             executor.close()
     timing = outcome.timing
     return StudyDone(
-        outcome.results, out / REPORT_FILE, timing["seconds"]["total"], timing["cached_runs"]
+        outcome.results.to_json(),
+        out / REPORT_FILE,
+        timing["seconds"]["total"],
+        timing["cached_runs"],
     )
 
 
@@ -160,17 +163,19 @@ def stored_study(out: Path) -> StoredStudy | None:
     (named by its study.json); None if the folder holds no study."""
     import json
 
-    from analysis.sweep import SETTINGS_FILE, finished_records, read_results
+    from analysis.results import read_results
+    from analysis.sweep import SETTINGS_FILE, finished_records
 
     results = read_results(out)
     if results is not None:
-        settings, records, finished = results["settings"], results["runs"], True
+        settings, finished = results.settings.to_json(), True
+        records = [r.to_json() for r in results.runs]
     else:
         try:
             settings = json.loads((Path(out) / SETTINGS_FILE).read_text())
         except (OSError, ValueError):
             return None
-        records, finished = finished_records(out), False
+        records, finished = [r.to_json() for r in finished_records(out)], False
     try:
         arms = tuple(str(a["label"]) for a in settings["arms"])
         return StoredStudy(str(settings["study"]), arms, tuple(records), finished, settings)
