@@ -1,20 +1,25 @@
 """report.md of a study, written from results.json's records and nothing else.
 
 Every number in a table is computed here from the per-rollout records and the demo lengths
-that results.json holds (:mod:`analysis.stats`); the wall-time line comes from timing.json.
+that results.json holds (:class:`analysis.results.StudyResults`, through
+:mod:`analysis.stats`); the wall-time line comes from timing.json.
 """
 
 from __future__ import annotations
 
 import math
 from collections import Counter
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from pvp.outcomes import FailureMode
 from pvp.words import counted
 
 from . import stats
 from .teacher import TEACHER_START
+
+if TYPE_CHECKING:
+    from .results import StartsRecord, StudyResults
+    from .settings import StudySettings
 
 START_PROCEDURE = (
     "PvP's demos and every evaluation start begin the same way: the grasp planner picks the "
@@ -54,39 +59,37 @@ def _table(header: list[str], rows: list[list[str]]) -> list[str]:
     return lines + ["| " + " | ".join(row) + " |" for row in rows]
 
 
-def _settings_lines(results: dict[str, Any]) -> list[str]:
-    s = results["settings"]
-    run = results["runs"][0]["config"] if results["runs"] else None
-    spec = run["spec"] if run else None
-    steps = f", {spec['train']['steps']} training steps" if spec else ""
-    if spec and spec["network"].get("chunk", 1) > 1:
-        how = run.get("chunking", {}).get("kind", "ensemble")
-        execution = "temporal ensembling" if how == "ensemble" else "a receding horizon"
-        steps += f", chunks of {spec['network']['chunk']} actions executed by {execution}"
-    heads = sorted({a["head"] for a in s["arms"]})
+def _settings_lines(results: StudyResults) -> list[str]:
+    s = results.settings
+    run = results.runs[0].config if results.runs else None
+    steps = f", {run.steps} training steps" if run else ""
+    if run and run.chunk > 1:
+        execution = "temporal ensembling" if run.chunking == "ensemble" else "a receding horizon"
+        steps += f", chunks of {run.chunk} actions executed by {execution}"
+    heads = sorted({a.head for a in s.arms})
     return [
-        f"Task {s['task']}; {', '.join(heads)} policies, preset {s['preset']}{steps}; "
-        f"training seeds 0-{s['seeds'] - 1}; {s['rollouts']} rollouts per policy, every "
-        f"policy on the same starts; low-noise mode '{s['mode']}'; horizon {s['horizon']} "
-        f"steps; data and starts seed {s['seed']}.",
+        f"Task {s.task}; {', '.join(heads)} policies, preset {s.preset}{steps}; "
+        f"training seeds 0-{s.seeds - 1}; {s.rollouts} rollouts per policy, every "
+        f"policy on the same starts; low-noise mode '{s.mode}'; horizon {s.horizon} "
+        f"steps; data and starts seed {s.seed}.",
     ]
 
 
-def _data_section(results: dict[str, Any]) -> list[str]:
+def _data_section(results: StudyResults) -> list[str]:
     rows = []
-    for d in results["datasets"]:
-        length = stats.spread(d["lengths"])
+    for d in results.datasets:
+        length = stats.spread(d.lengths)
         rows.append(
             [
-                d["label"],
-                d["source"],
-                d["teacher"],
-                "yes" if d["noise_augmented"] else "no",
-                d["file"],
+                d.label,
+                d.source,
+                d.teacher,
+                "yes" if d.noise_augmented else "no",
+                d.file,
                 str(length.count),
                 f"{length.mean:.2f}",
                 f"{length.std:.2f}",
-                str(d["interventions"]),
+                str(d.interventions),
             ]
         )
     header = [
@@ -100,7 +103,7 @@ def _data_section(results: dict[str, Any]) -> list[str]:
         "length std (steps)",
         "interventions",
     ]
-    st = results["starts"]
+    st = results.starts
     return [
         "## Data",
         "",
@@ -110,18 +113,18 @@ def _data_section(results: dict[str, Any]) -> list[str]:
         "demos of each file); interventions are failed, discarded attempts while collecting "
         "(the simulated teacher's failed placements, PvP's misplaced objects).",
         "",
-        f"Starts: {START_PROCEDURE} {st['count']} starts (seed {st['seed']}): {start_counts(st)}.",
+        f"Starts: {START_PROCEDURE} {st.count} starts (seed {st.seed}): {start_counts(st)}.",
     ]
 
 
-def start_counts(starts: dict[str, Any]) -> str:
+def start_counts(starts: StartsRecord) -> str:
     """Starts per object and the place it was picked up from, in the order they first come:
     ``"green_plate from slot_0 13, blue_plate from slot_3 13"``."""
-    pairs = zip(starts["objects"], starts["homes"], strict=True)
+    pairs = zip(starts.objects, starts.homes, strict=True)
     return ", ".join(f"{o} from {h} {n}" for (o, h), n in Counter(pairs).items())
 
 
-def _success_section(results: dict[str, Any]) -> list[str]:
+def _success_section(results: StudyResults) -> list[str]:
     rows = [
         [
             c.arm,
@@ -133,7 +136,7 @@ def _success_section(results: dict[str, Any]) -> list[str]:
             _pct(c.rate),
             _span(c.interval),
         ]
-        for c in stats.cells(results["runs"])
+        for c in stats.cells(results.runs)
     ]
     header = [
         "policy",
@@ -156,12 +159,12 @@ def _success_section(results: dict[str, Any]) -> list[str]:
     ]
 
 
-def _object_section(results: dict[str, Any]) -> list[str]:
-    arms = [a["label"] for a in results["settings"]["arms"]]
-    objects = list(dict.fromkeys(results["starts"]["objects"]))
+def _object_section(results: StudyResults) -> list[str]:
+    arms = [a.label for a in results.settings.arms]
+    objects = list(dict.fromkeys(results.starts.objects))
     rows = []
     for arm in arms:
-        tallies = stats.object_tallies(stats.arm_rollouts(results["runs"], arm))
+        tallies = stats.object_tallies(stats.arm_rollouts(results.runs, arm))
         cells = [tallies.get(o, stats.Tally(0, 0)) for o in objects]
         rows.append([arm, *(f"{t.successes}/{t.rollouts}" for t in cells)])
     return [
@@ -173,15 +176,15 @@ def _object_section(results: dict[str, Any]) -> list[str]:
     ]
 
 
-def _rollout_section(results: dict[str, Any]) -> list[str]:
-    arms = [a["label"] for a in results["settings"]["arms"]]
+def _rollout_section(results: StudyResults) -> list[str]:
+    arms = [a.label for a in results.settings.arms]
     length_rows, failure_rows = [], []
     for arm in arms:
-        rollouts = stats.arm_rollouts(results["runs"], arm)
+        rollouts = stats.arm_rollouts(results.runs, arm)
         steps = stats.success_steps(rollouts)
         length_rows.append([arm, str(steps.count), f"{steps.mean:.2f}", f"{steps.std:.2f}"])
         counts = stats.failure_counts(rollouts)
-        successes = sum(r["success"] for r in rollouts)
+        successes = sum(r.success for r in rollouts)
         failure_rows.append(
             [arm, str(len(rollouts)), str(successes), *(str(counts[m]) for m in FailureMode)]
         )
@@ -196,34 +199,34 @@ def _rollout_section(results: dict[str, Any]) -> list[str]:
     ]
 
 
-def comparisons(results: dict[str, Any]) -> list[tuple[str, str]]:
+def comparisons(results: StudyResults) -> list[tuple[str, str]]:
     """The pairs of arms a study compares at each size, (A, B) with differences A minus B:
     PvP against kinesthetic (``compare``), with against without noise for each head
     (``noise``), the corrected arm against the PvP arm (``corrections``, at N + k); none for
     one arm (``sizes``)."""
-    arms = results["settings"]["arms"]
-    if results["study"] == "compare":
-        return [(arms[0]["label"], arms[1]["label"])]
-    if results["study"] == "corrections":
-        return [(arms[1]["label"], arms[0]["label"])]
-    if results["study"] != "noise":
+    arms = results.settings.arms
+    if results.study == "compare":
+        return [(arms[0].label, arms[1].label)]
+    if results.study == "corrections":
+        return [(arms[1].label, arms[0].label)]
+    if results.study != "noise":
         return []
-    noisy = {d["label"]: d["noise_augmented"] for d in results["datasets"]}
+    noisy = {d.label: d.noise_augmented for d in results.datasets}
     out = []
-    for head in dict.fromkeys(a["head"] for a in arms):
-        mine = [a for a in arms if a["head"] == head]
-        with_noise = [a["label"] for a in mine if noisy[a["dataset"]]]
-        without = [a["label"] for a in mine if not noisy[a["dataset"]]]
+    for head in dict.fromkeys(a.head for a in arms):
+        mine = [a for a in arms if a.head == head]
+        with_noise = [a.label for a in mine if noisy[a.dataset]]
+        without = [a.label for a in mine if not noisy[a.dataset]]
         out += list(zip(with_noise, without, strict=False))
     return out
 
 
-def paired_comparisons(results: dict[str, Any]) -> list[stats.Paired]:
+def paired_comparisons(results: StudyResults) -> list[stats.Paired]:
     """Every comparison of :func:`comparisons` at every size that has pairs, by size."""
-    runs = results["runs"]
+    runs = results.runs
     found = (
         stats.paired(runs, a, b, size)
-        for size in results["settings"]["sizes"]
+        for size in results.settings.sizes
         for a, b in comparisons(results)
     )
     return [p for p in found if p is not None]
@@ -258,7 +261,7 @@ def verdict(p: stats.Paired, seeds: int, alpha: float = 0.05) -> str:
     )
 
 
-def _paired_section(results: dict[str, Any]) -> list[str]:
+def _paired_section(results: StudyResults) -> list[str]:
     rows = [
         [
             str(p.demos),
@@ -293,14 +296,14 @@ def _paired_section(results: dict[str, Any]) -> list[str]:
     return ["## Paired comparison", "", METHODS, "", *_table(header, rows)]
 
 
-def _findings(results: dict[str, Any]) -> list[str]:
+def _findings(results: StudyResults) -> list[str]:
     parts = []
-    for arm in [a["label"] for a in results["settings"]["arms"]]:
-        rollouts = stats.arm_rollouts(results["runs"], arm)
-        placed = sum(r["success"] for r in rollouts)
+    for arm in [a.label for a in results.settings.arms]:
+        rollouts = stats.arm_rollouts(results.runs, arm)
+        placed = sum(r.success for r in rollouts)
         parts.append(f"{arm} {placed}/{len(rollouts)}")
-    lengths = [f"{d['label']} {stats.spread(d['lengths']).mean:.2f}" for d in results["datasets"]]
-    seeds = results["settings"]["seeds"]
+    lengths = [f"{d.label} {stats.spread(d.lengths).mean:.2f}" for d in results.datasets]
+    seeds = results.settings.seeds
     verdicts = [f"- {verdict(p, seeds)}" for p in paired_comparisons(results)]
     return [
         "## What it found",
@@ -332,28 +335,28 @@ TITLES = {
 }
 
 
-def _corrections_section(results: dict[str, Any]) -> list[str]:
+def _corrections_section(results: StudyResults) -> list[str]:
     """How often each base policy needed a takeover, by which rule and at which step."""
-    s = results["settings"]
-    small, large = s["sizes"]
-    k = s["corrections"]
+    s = results.settings
+    small, large = s.sizes
+    k = s.corrections
     rows = []
-    for made in results["corrections"]:
-        rollouts = made["rollouts"]
-        taken = [r for r in rollouts if r["takeover_step"] >= 0]
-        alone = [r for r in rollouts if r["takeover_step"] < 0]
-        rules = Counter(r["trigger"] for r in taken)
-        where = ", ".join(f"{r['trigger']} at step {r['takeover_step']}" for r in taken)
+    for made in results.corrections:
+        rollouts = made.rollouts
+        taken = [r for r in rollouts if r.takeover_step >= 0]
+        alone = [r for r in rollouts if r.takeover_step < 0]
+        rules = Counter(r.trigger for r in taken)
+        where = ", ".join(f"{r.trigger} at step {r.takeover_step}" for r in taken)
         rows.append(
             [
-                str(made["seed"]),
+                str(made.seed),
                 f"{len(taken)}/{len(rollouts)}",
-                f"{sum(r['placed'] for r in taken)}/{len(taken)}",
-                f"{sum(r['placed'] for r in alone)}/{len(alone)}",
+                f"{sum(r.placed for r in taken)}/{len(taken)}",
+                f"{sum(r.placed for r in alone)}/{len(alone)}",
                 "; ".join(f"{rule} {n}" for rule, n in rules.items()) or "none",
                 where or "none",
-                str(made["usable"]),
-                made["file"],
+                str(made.usable),
+                made.file,
             ]
         )
     header = [
@@ -372,7 +375,7 @@ def _corrections_section(results: dict[str, Any]) -> list[str]:
         f"Each seed's {small}-demo PvP policy ran {k} rollouts from the seed tree's correction "
         "starts (none of them an evaluation start) under the simulated corrector, which takes "
         "over when a rule a person watching would also follow fires (teleop.correction."
-        f"TakeoverRules). The {results['settings']['arms'][1]['label']} policy of the seed "
+        f"TakeoverRules). The {s.arms[1].label} policy of the seed "
         f"trains on the {small} demos plus that file's placed episodes ({_segment_words(s)}) "
         f"and is set against the {large}-demo PvP policy of the same seed: {k} correction "
         f"rollouts against {k} more demos.",
@@ -381,20 +384,20 @@ def _corrections_section(results: dict[str, Any]) -> list[str]:
     ]
 
 
-def _segment_words(settings: dict[str, Any]) -> str:
-    if settings["segment"] == "expert":
+def _segment_words(settings: StudySettings) -> str:
+    if settings.segment == "expert":
         return "the corrector's steps of the rollouts it took over"
     return "every step, the policy's own part too, of every placed rollout"
 
 
-def _noise_table(results: dict[str, Any]) -> list[str]:
-    arms = {a["label"]: a for a in results["settings"]["arms"]}
-    datasets = {d["label"]: d for d in results["datasets"]}
+def _noise_table(results: StudyResults) -> list[str]:
+    arms = {a.label: a for a in results.settings.arms}
+    datasets = {d.label: d for d in results.datasets}
     rows = []
-    for c in stats.cells(results["runs"]):
+    for c in stats.cells(results.runs):
         arm = arms[c.arm]
-        representation = "Deterministic (Gaussian)" if arm["head"] == "gaussian" else "Mixture"
-        noisy = datasets[arm["dataset"]]["noise_augmented"]
+        representation = "Deterministic (Gaussian)" if arm.head == "gaussian" else "Mixture"
+        noisy = datasets[arm.dataset].noise_augmented
         rows.append(
             [
                 representation,
@@ -414,9 +417,9 @@ def _noise_table(results: dict[str, Any]) -> list[str]:
     return ["## Table I", "", *_table(header, rows)]
 
 
-def report_markdown(results: dict[str, Any], timing: dict[str, Any]) -> str:
+def report_markdown(results: StudyResults, timing: dict[str, Any]) -> str:
     """The report of a study."""
-    study = results["study"]
+    study = results.study
     lines = [f"# {TITLES[study]}", "", *_settings_lines(results), ""]
     if study == "noise":
         lines += [*_noise_table(results), ""]

@@ -1,10 +1,10 @@
 """What a study's recorded rollouts and demos add up to.
 
-Every figure here is computed from results.json's records: per-rollout outcomes and demo
-lengths. A policy's success rate is its successes over its rollouts; a cell (arm, size)
-averages the rates of its seeds, as the paper averages three models, and pools its rollouts
-over the seeds for a Wilson 95 % score interval. Standard deviations are population ones
-(numpy's default, ``ddof=0``).
+Every figure here is computed from results.json's records (:mod:`analysis.results`):
+per-rollout outcomes and demo lengths. A policy's success rate is its successes over its
+rollouts; a cell (arm, size) averages the rates of its seeds, as the paper averages three
+models, and pools its rollouts over the seeds for a Wilson 95 % score interval. Standard
+deviations are population ones (numpy's default, ``ddof=0``).
 
 Two arms at one size are compared on the same starts (:func:`paired`): every policy of a study
 faces the same list, so rollout ``i`` of arm A's seed ``s`` and rollout ``i`` of arm B's seed
@@ -20,12 +20,17 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 from scipy import stats as sps
 
 from pvp.outcomes import FailureMode
+
+if TYPE_CHECKING:
+    from pvp.evaluation.rollout import RolloutRecord
+
+    from .runs import RunRecord
 
 CONFIDENCE = 0.95  # every interval of the report
 
@@ -117,27 +122,23 @@ class Cell:
         return wilson(self.successes, self.rollouts)
 
 
-def _rollouts(run: dict[str, Any]) -> list[dict[str, Any]]:
-    return run["rollouts"]
-
-
-def cells(runs: Sequence[dict[str, Any]]) -> list[Cell]:
+def cells(runs: Sequence[RunRecord]) -> list[Cell]:
     """One cell per (arm, size), in the order the runs are listed."""
-    groups: dict[tuple[str, int], list[dict[str, Any]]] = {}
+    groups: dict[tuple[str, int], list[RunRecord]] = {}
     for run in runs:
-        groups.setdefault((run["config"]["arm"], run["config"]["demos"]), []).append(run)
+        groups.setdefault((run.config.arm, run.config.demos), []).append(run)
     out = []
     for (arm, demos), members in groups.items():
-        members = sorted(members, key=lambda r: r["config"]["seed"])
-        rates = tuple(np.mean([r["success"] for r in _rollouts(m)]) for m in members)
-        every = [r for m in members for r in _rollouts(m)]
+        members = sorted(members, key=lambda r: r.config.seed)
+        rates = tuple(np.mean([r.success for r in m.rollouts]) for m in members)
+        every = [r for m in members for r in m.rollouts]
         out.append(
             Cell(
                 arm=arm,
                 demos=demos,
                 rates=tuple(float(x) for x in rates),
-                successes=sum(r["success"] for r in every),
-                own_target=sum(r["success"] and r["own_target"] for r in every),
+                successes=sum(r.success for r in every),
+                own_target=sum(r.success and r.own_target for r in every),
                 rollouts=len(every),
             )
         )
@@ -167,23 +168,19 @@ def spread(values: Sequence[float]) -> Spread:
     return Spread(int(a.size), float(a.mean()), float(a.std()))
 
 
-def arm_rollouts(runs: Sequence[dict[str, Any]], arm: str) -> list[dict[str, Any]]:
+def arm_rollouts(runs: Sequence[RunRecord], arm: str) -> list[RolloutRecord]:
     """Every rollout of every policy of ``arm``."""
-    return [r for run in runs if run["config"]["arm"] == arm for r in _rollouts(run)]
+    return [r for run in runs if run.config.arm == arm for r in run.rollouts]
 
 
-def failure_counts(rollouts: Sequence[dict[str, Any]]) -> dict[FailureMode, int]:
-    """Rollouts per failure mode (every mode listed, in order, zeros included).
-
-    Records come from files already checked to name modes
-    (:func:`pvp.evaluation.report.rollout_from_json`).
-    """
-    return {mode: sum(r["failure"] == mode for r in rollouts) for mode in FailureMode}
+def failure_counts(rollouts: Sequence[RolloutRecord]) -> dict[FailureMode, int]:
+    """Rollouts per failure mode (every mode listed, in order, zeros included)."""
+    return {mode: sum(r.failure is mode for r in rollouts) for mode in FailureMode}
 
 
-def success_steps(rollouts: Sequence[dict[str, Any]]) -> Spread:
+def success_steps(rollouts: Sequence[RolloutRecord]) -> Spread:
     """Policy steps of the successful rollouts."""
-    return spread([r["steps"] for r in rollouts if r["success"]])
+    return spread([r.steps for r in rollouts if r.success])
 
 
 @dataclass(frozen=True)
@@ -199,12 +196,12 @@ class Tally:
     rollouts: int
 
 
-def object_tallies(rollouts: Sequence[dict[str, Any]]) -> dict[str, Tally]:
+def object_tallies(rollouts: Sequence[RolloutRecord]) -> dict[str, Tally]:
     """Successes per object the rollouts started with, in the order objects first appear."""
     out: dict[str, Tally] = {}
     for r in rollouts:
-        t = out.get(r["object_name"], Tally(0, 0))
-        out[r["object_name"]] = Tally(t.successes + bool(r["success"]), t.rollouts + 1)
+        t = out.get(r.object_name, Tally(0, 0))
+        out[r.object_name] = Tally(t.successes + bool(r.success), t.rollouts + 1)
     return out
 
 
@@ -350,17 +347,17 @@ class Paired:
         return (self.a_only - self.b_only) / self.pairs
 
 
-def _outcomes(runs: Sequence[dict[str, Any]], arm: str, demos: int) -> dict[tuple, bool]:
+def _outcomes(runs: Sequence[RunRecord], arm: str, demos: int) -> dict[tuple[int, int], bool]:
     """(seed, start index) -> success, for every rollout of ``arm`` at ``demos``."""
     return {
-        (run["config"]["seed"], r["index"]): bool(r["success"])
+        (run.config.seed, r.index): bool(r.success)
         for run in runs
-        if run["config"]["arm"] == arm and run["config"]["demos"] == demos
-        for r in _rollouts(run)
+        if run.config.arm == arm and run.config.demos == demos
+        for r in run.rollouts
     }
 
 
-def paired(runs: Sequence[dict[str, Any]], arm_a: str, arm_b: str, demos: int) -> Paired | None:
+def paired(runs: Sequence[RunRecord], arm_a: str, arm_b: str, demos: int) -> Paired | None:
     """The paired comparison of ``arm_a`` and ``arm_b`` at ``demos``; None without pairs.
 
     A pair is the rollout of both arms' policies of one training seed from one start; a

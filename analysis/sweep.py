@@ -300,20 +300,22 @@ def run_study(
     return StudyOutcome(results, timing, files)
 
 
-def _charts(results: dict[str, Any]) -> dict[str, bytes]:
-    cells = stats.cells(results["runs"])
-    arms = [a["label"] for a in results["settings"]["arms"]]
-    lengths = {d["label"]: d["lengths"] for d in results["datasets"]}
-    title = f"{results['settings']['preset']} preset"
+def study_charts(results: StudyResults) -> dict[str, bytes]:
+    """The study's charts as PNG bytes, by file name: the demo lengths, and the success
+    rates against size (compare, sizes) or per arm (noise; corrections, per arm and size)."""
+    cells = stats.cells(results.runs)
+    arms = [a.label for a in results.settings.arms]
+    lengths = {d.label: d.lengths for d in results.datasets}
+    title = f"{results.settings.preset} preset"
     charts = {"lengths.png": plots.length_histograms(lengths, f"Demo lengths, {title}")}
-    if results["study"] == "corrections":
+    if results.study == "corrections":
         named = [dataclasses.replace(c, arm=f"{c.arm}, {c.demos}") for c in cells]
         charts["corrections.png"] = plots.success_bars(named, f"Success, {title}")
-    elif results["study"] in ("compare", "sizes"):
+    elif results.study in ("compare", "sizes"):
         chart = plots.success_vs_size(cells, arms, f"Success by dataset size, {title}")
         charts["success_vs_size.png"] = chart
     else:
-        n = results["settings"]["sizes"][0]
+        n = results.settings.sizes[0]
         charts["noise.png"] = plots.success_bars(cells, f"Success on {n} demos, {title}")
     return charts
 
@@ -322,8 +324,8 @@ def _write_outputs(out: Path, results: StudyResults, timing: dict[str, Any]) -> 
     files = {
         RESULTS_FILE: results_bytes(results),
         TIMING_FILE: json.dumps(timing, indent=1).encode(),
-        REPORT_FILE: report_markdown(results.to_json(), timing).encode(),
-        **_charts(results.to_json()),
+        REPORT_FILE: report_markdown(results, timing).encode(),
+        **study_charts(results),
     }
     for name, content in files.items():
         write_bytes_atomic(out / name, content)

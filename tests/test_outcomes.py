@@ -79,8 +79,8 @@ def test_summaries_count_every_mode_in_order_and_print_the_words():
     assert list(written) == list(STORED_WORDS) and written["wrong angle"] == 1
 
 
-def test_statistics_count_the_dict_records_of_results_json_by_mode():
-    rows = [rollout_json(r) for r in (PLACED, TILTED, TILTED)]
-    counts = failure_counts(json.loads(json.dumps(rows)))
+def test_statistics_count_the_records_read_back_from_results_json_by_mode():
+    rows = json.loads(json.dumps([rollout_json(r) for r in (PLACED, TILTED, TILTED)]))
+    counts = failure_counts([rollout_from_json(row) for row in rows])
     assert list(counts) == list(FailureMode)
     assert counts[FailureMode.WRONG_ANGLE] == 2 and sum(counts.values()) == 2

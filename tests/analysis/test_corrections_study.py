@@ -14,6 +14,7 @@ from pathlib import Path
 
 import pytest
 
+from analysis.results import read_results
 from analysis.settings import BASE_ARM, CORRECTED_ARM
 from analysis.stats import paired
 from pvp.dataset import open_dataset
@@ -79,7 +80,7 @@ def test_the_report_tells_the_takeovers_and_pairs_corrections_with_more_demos(st
     where = [f"{r['trigger']} at step {r['takeover_step']}" for r in taken]
     assert row[5] == (", ".join(where) or "none")
     (pair,) = _table(report, "demos", "A", "B")
-    expected = paired(results["runs"], CORRECTED_ARM, BASE_ARM, 4)
+    expected = paired(read_results(study).runs, CORRECTED_ARM, BASE_ARM, 4)
     assert pair[:4] == ["4", CORRECTED_ARM, BASE_ARM, str(expected.pairs)]
     assert expected.pairs == 2  # the same two starts, one training seed
     assert pair[4:8] == [

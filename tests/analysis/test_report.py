@@ -9,10 +9,11 @@ import pytest
 
 from analysis import stats
 from analysis.report import comparisons, paired_comparisons, report_markdown, verdict
+from analysis.results import StudyResults
+from analysis.settings import compare_settings, noise_settings, sizes_settings
 from analysis.stats import Interval, Paired
+from tests.analysis.study_records import rollouts, run_record, study_results
 
-PLATES = ("green_plate", "blue_plate", "red_plate", "wheat_straw_plate")
-HOMES = ("slot_0", "slot_3", "slot_6", "slot_9")
 TIMING = {
     "executor": "a local process pool",
     "workers": 1,
@@ -73,28 +74,6 @@ def test_an_unseparated_size_says_what_the_study_would_need():
     assert "ahead" in verdict(_paired(a_only=8, b_only=0), seeds=3)  # p = 0.0078
 
 
-def _rollouts(outcomes: list[int]) -> list[dict]:
-    return [
-        {
-            "index": i,
-            "seed": 100 + i,
-            "object_name": PLATES[i % 4],
-            "home": HOMES[i % 4],
-            "success": bool(ok),
-            "own_target": bool(ok),
-            "failure": "" if ok else "timeout",
-            "steps": 20 if ok else 100,
-        }
-        for i, ok in enumerate(outcomes)
-    ]
-
-
-def _run(arm: str, demos: int, seed: int, outcomes: list[int]) -> dict:
-    spec = {"train": {"steps": 10}, "network": {"head": "gmm", "modes": 5}}
-    config = {"arm": arm, "demos": demos, "seed": seed, "spec": spec}
-    return {"config": config, "rollouts": _rollouts(outcomes)}
-
-
 # At 8 demos pvp places 8 of 8 starts of both seeds and kinesthetic 1 of 8 (14 discordant pairs
 # for pvp, none against); at 16 demos they agree but on one start of seed 0.
 OUTCOMES = {
@@ -105,28 +84,13 @@ OUTCOMES = {
 }
 
 
-def _results() -> dict:
+def _results() -> StudyResults:
     runs = [
-        _run(arm, demos, seed, outcomes)
+        run_record(arm, demos, seed, rollouts(outcomes))
         for (arm, demos), per_seed in OUTCOMES.items()
         for seed, outcomes in enumerate(per_seed)
     ]
-    arms = [
-        {"label": "pvp", "dataset": "pvp", "head": "gmm"},
-        {"label": "kinesthetic", "dataset": "kinesthetic", "head": "gmm"},
-    ]
-    settings = {"task": "dishrack", "preset": "ci", "seeds": 2, "rollouts": 8, "mode": "sample"}
-    settings |= {"horizon": 100, "seed": 0, "sizes": [8, 16], "arms": arms}
-    datasets = [
-        {"label": label, "source": label, "teacher": teacher, "noise_augmented": noisy}
-        | {"file": f"data/{label}.hdf5", "lengths": [10, 12], "interventions": 0}
-        for label, teacher, noisy in (("pvp", "none", True), ("kinesthetic", "simulated", False))
-    ]
-    starts = {"count": 8, "seed": 0, "objects": [PLATES[i % 4] for i in range(8)]}
-    starts["homes"] = [HOMES[i % 4] for i in range(8)]
-    return {"study": "compare", "settings": settings, "datasets": datasets, "starts": starts} | {
-        "runs": runs
-    }
+    return study_results(compare_settings(sizes=(8, 16), seeds=2, rollouts=8, preset="ci"), runs)
 
 
 def test_the_report_gives_each_size_its_verdict_and_paired_row():
@@ -164,20 +128,12 @@ def test_cells_carry_their_wilson_interval_and_the_starts_and_plates_are_counted
 
 
 def test_the_noise_study_pairs_with_and_without_noise_for_each_head():
-    results = _results() | {"study": "noise"}
-    arms = [
-        {"label": f"{head} {kind}", "dataset": f"pvp-{kind}", "head": head}
-        for head in ("gaussian", "gmm")
-        for kind in ("plain", "noise")
-    ]
-    results["settings"] = results["settings"] | {"arms": arms}
-    results["datasets"] = [
-        {"label": "pvp-plain", "noise_augmented": False},
-        {"label": "pvp-noise", "noise_augmented": True},
-    ]
+    results = study_results(noise_settings(demos=8, seeds=2, rollouts=8, preset="ci"), [])
+    assert [d.noise_augmented for d in results.datasets] == [False, True]
     pairs = [("gaussian noise", "gaussian plain"), ("gmm noise", "gmm plain")]
     assert comparisons(results) == pairs
-    assert comparisons(results | {"study": "sizes"}) == []
+    one = sizes_settings("data/pvp.hdf5", "pvp", "dishrack", True, (8, 16), 2, 8, preset="ci")
+    assert comparisons(study_results(one, [])) == []
 
 
 @pytest.mark.parametrize("needed, seeds", [(97, 3), (35, 1), (100, 7)])

@@ -9,6 +9,7 @@ from pathlib import Path
 
 import pytest
 
+from analysis.report import report_markdown
 from analysis.results import (
     RESULTS_FILE,
     CorrectedRollout,
@@ -140,3 +141,10 @@ def test_a_results_file_written_before_reads_back_and_writes_the_same_bytes(stud
     results = load_results(path)
     assert results.study == study and results.runs and results.datasets
     assert results_bytes(results) == path.read_bytes()
+
+
+@pytest.mark.parametrize("study", ["compare", "noise", "corrections"])
+def test_the_report_of_a_results_file_written_before_is_the_same_report(study):
+    results = load_results(STUDIES / study / RESULTS_FILE)
+    timing = json.loads((STUDIES / study / "timing.json").read_text())
+    assert report_markdown(results, timing) == (STUDIES / study / "report.md").read_text()

@@ -24,14 +24,15 @@ from analysis.stats import (
     success_steps,
     wilson,
 )
+from tests.analysis.study_records import rollout, rollouts, run_record
 
 
 def _run(arm, demos, seed, outcomes):
-    rollouts = [
-        {"success": ok, "own_target": own, "steps": steps, "failure": "" if ok else why}
-        for ok, own, steps, why in outcomes
+    made = [
+        rollout(i, ok, own_target=own, steps=steps, failure=why or None)
+        for i, (ok, own, steps, why) in enumerate(outcomes)
     ]
-    return {"config": {"arm": arm, "demos": demos, "seed": seed}, "rollouts": rollouts}
+    return run_record(arm, demos, seed, made)
 
 
 RUNS = [
@@ -148,8 +149,7 @@ def test_rollouts_for_a_20_point_gap_by_the_two_proportion_approximation():
 
 
 def _pairs_run(arm, seed, outcomes):
-    rollouts = [{"index": i, "success": ok} for i, ok in enumerate(outcomes)]
-    return {"config": {"arm": arm, "demos": 16, "seed": seed}, "rollouts": rollouts}
+    return run_record(arm, 16, seed, rollouts(outcomes))
 
 
 def test_pairs_are_the_same_seed_and_start_of_both_arms_pooled_over_seeds():
@@ -171,11 +171,11 @@ def test_pairs_are_the_same_seed_and_start_of_both_arms_pooled_over_seeds():
 
 
 def test_successes_are_tallied_per_object_started_with():
-    rollouts = [
-        {"object_name": "green_plate", "success": True},
-        {"object_name": "blue_plate", "success": False},
-        {"object_name": "green_plate", "success": False},
+    made = [
+        rollout(0, True, object_name="green_plate"),
+        rollout(1, False, object_name="blue_plate"),
+        rollout(2, False, object_name="green_plate"),
     ]
-    tallies = object_tallies(rollouts)
+    tallies = object_tallies(made)
     assert list(tallies) == ["green_plate", "blue_plate"]
     assert tallies["green_plate"] == Tally(1, 2) and tallies["blue_plate"] == Tally(0, 1)

@@ -50,6 +50,7 @@ from workbench.tui.study_work import (
 log = logging.getLogger(__name__)
 
 if TYPE_CHECKING:
+    from analysis.runs import RunRecord
     from analysis.stats import Cell
 
 # Short labels, and the seeds' count left to placed's denominator: at 80x24 the table has 42
@@ -76,7 +77,7 @@ def result_rows(found: Sequence[Cell]) -> list[tuple[str, tuple[str, ...]]]:
     ]
 
 
-def _cells(records: list[dict[str, Any]]) -> list[Cell]:
+def _cells(records: list[RunRecord]) -> list[Cell]:
     """The records' cells; no records, no import of the statistics (SciPy) at start-up."""
     if not records:
         return []
@@ -145,7 +146,7 @@ class StudyPane(WorkPane):
         self.study = study
         self.verb = verb
         self.arms: tuple[str, ...] = ()
-        self.records: dict[str, dict[str, Any]] = {}
+        self.records: dict[str, RunRecord] = {}
         self.drawn: dict[str, tuple[list[int], list[float]]] = {}  # the chart: arm -> (N, mean)
         self.out: Path | None = None
         self.stored: dict[str, Any] | None = None  # the settings of the study in self.out
@@ -200,7 +201,7 @@ class StudyPane(WorkPane):
         except (KeyError, TypeError, ValueError, IndexError, InvalidSelectValueError):
             # settings of another version, or edited by hand
             log.info("%s: its settings do not all fit the form; check it before ctrl+r", out)
-        self.show_records(stored.arms, {r["key"]: r for r in stored.records})
+        self.show_records(stored.arms, {r.key: r for r in stored.records})
         bar = self.query_one(f"#{self.widget_id('progress')}", ProgressBar)
         bar.update(total=1, progress=1 if stored.finished else 0)
         where = shown_path(out, self.app.workdir)
@@ -293,7 +294,7 @@ class StudyPane(WorkPane):
             bar.update(total=update.total, progress=update.done)
             self.set_status(f"{update.done}/{update.total}: {update.what}")
         elif isinstance(update, RunRecorded):
-            self.records[update.record["key"]] = update.record
+            self.records[update.record.key] = update.record
             self.show_records(self.arms, self.records)
 
     def job_finished(self, job: Job, outcome: JobOutcome) -> None:
@@ -303,11 +304,11 @@ class StudyPane(WorkPane):
         if outcome.status == "done":
             done: StudyDone = outcome.value
             results = done.results
-            arms = tuple(a["label"] for a in results["settings"]["arms"])
-            self.show_records(arms, {r["key"]: r for r in results["runs"]})
+            arms = tuple(a.label for a in results.settings.arms)
+            self.show_records(arms, {r.key: r for r in results.runs})
             report = shown_path(done.report, self.app.workdir)
             self.set_status(
-                f"report: {report} ({counted(len(results['runs']), 'policy', 'policies')}, "
+                f"report: {report} ({counted(len(results.runs), 'policy', 'policies')}, "
                 f"{done.reused} reused; "
                 f"{done.seconds:.0f} s)"
             )
@@ -325,7 +326,7 @@ class StudyPane(WorkPane):
             self.app.datasets_changed()
 
     # ----- table and chart -----------------------------------------------------------------------
-    def show_records(self, arms: tuple[str, ...], records: dict[str, dict[str, Any]]) -> None:
+    def show_records(self, arms: tuple[str, ...], records: dict[str, RunRecord]) -> None:
         """Show run records in the table and the chart, per arm (in ``arms`` order) and size."""
         self.arms, self.records = arms, dict(records)
         order = {arm: i for i, arm in enumerate(arms)}

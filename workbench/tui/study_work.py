@@ -15,11 +15,15 @@ import sys
 import threading
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from analysis.settings import StudySettings
 from pvp.words import counted
 from workbench.tui.jobs import Job, JobCancelled
+
+if TYPE_CHECKING:
+    from analysis.results import StudyResults
+    from analysis.runs import RunRecord
 
 log = logging.getLogger(__name__)
 
@@ -52,7 +56,7 @@ class StudyProgress:
 class RunRecorded:
     """A run finished (or was reused); ``record`` is its entry in results.json."""
 
-    record: dict[str, Any]
+    record: RunRecord
 
 
 @dataclass(frozen=True)
@@ -66,7 +70,7 @@ class StudyDone:
         reused: Runs reused from an earlier invocation.
     """
 
-    results: dict[str, Any]
+    results: StudyResults
     report: Path
     seconds: float
     reused: int
@@ -119,7 +123,7 @@ def run_study_job(job: Job, request: StudyRequest) -> StudyDone:
             executor,
             on_progress=lambda what, done, total: job.report(StudyProgress(what, done, total)),
             executor_name=f"a local process pool ({counted(request.workers, 'worker')})",
-            on_run=lambda record: job.report(RunRecorded(record.to_json())),
+            on_run=lambda record: job.report(RunRecorded(record)),
         )
     except Exception:
         if job.cancelled:  # the pool's workers were ended under it
@@ -132,10 +136,7 @@ def run_study_job(job: Job, request: StudyRequest) -> StudyDone:
             executor.close()
     timing = outcome.timing
     return StudyDone(
-        outcome.results.to_json(),
-        out / REPORT_FILE,
-        timing["seconds"]["total"],
-        timing["cached_runs"],
+        outcome.results, out / REPORT_FILE, timing["seconds"]["total"], timing["cached_runs"]
     )
 
 
@@ -153,7 +154,7 @@ class StoredStudy:
 
     study: str
     arms: tuple[str, ...]
-    records: tuple[dict[str, Any], ...]
+    records: tuple[RunRecord, ...]
     finished: bool
     settings: dict[str, Any]
 
@@ -168,14 +169,13 @@ def stored_study(out: Path) -> StoredStudy | None:
 
     results = read_results(out)
     if results is not None:
-        settings, finished = results.settings.to_json(), True
-        records = [r.to_json() for r in results.runs]
+        settings, records, finished = results.settings.to_json(), results.runs, True
     else:
         try:
             settings = json.loads((Path(out) / SETTINGS_FILE).read_text())
         except (OSError, ValueError):
             return None
-        records, finished = [r.to_json() for r in finished_records(out)], False
+        records, finished = finished_records(out), False
     try:
         arms = tuple(str(a["label"]) for a in settings["arms"])
         return StoredStudy(str(settings["study"]), arms, tuple(records), finished, settings)
