@@ -1,4 +1,8 @@
-"""``eval.json``: one evaluation's settings, every rollout, and their summary."""
+"""``eval.json``: one evaluation's settings, every rollout, and their summary.
+
+The file is an :class:`EvalReport`, written by :func:`write_eval` and read back by
+:func:`read_eval`, here and nowhere else; a file of another format is refused in one line.
+"""
 
 from __future__ import annotations
 
@@ -168,18 +172,22 @@ class EvalReport:
             raise DatasetError(f"{where} is damaged ({type(exc).__name__}: {exc})") from None
 
 
-def eval_json(
+def eval_report(
     checkpoint: Path,
     meta: CheckpointMeta,
     settings: EvalSettings,
     records: tuple[RolloutRecord, ...],
     seconds: float,
-) -> dict[str, Any]:
-    """The contents of ``eval.json``."""
-    report = EvalReport(
+) -> EvalReport:
+    """The evaluation of the policy in ``checkpoint`` (what ``eval.json`` holds)."""
+    return EvalReport(
         str(Path(checkpoint).resolve()), policy_description(meta), settings, records, seconds
     )
-    return report.to_json()
+
+
+def write_eval(path: Path, report: EvalReport) -> None:
+    """Write ``report`` to ``path`` (:meth:`EvalReport.to_json`), whole or not at all."""
+    write_text_atomic(path, json.dumps(report.to_json(), indent=1))
 
 
 def read_eval(path: Path) -> EvalReport:
@@ -195,17 +203,12 @@ def read_eval(path: Path) -> EvalReport:
     return EvalReport.from_json(data, str(path))
 
 
-def existing_settings(path: Path) -> dict[str, Any] | None:
-    """The settings of an ``eval.json`` already at ``path`` (None if there is none; {} if
-    it holds no evaluation this version reads)."""
-    if not path.exists():
-        return None
+def holds_other_evaluation(path: Path, settings: EvalSettings) -> bool:
+    """Whether ``path`` holds an evaluation made with other settings than ``settings``, or a
+    file that is no evaluation this version reads (neither is overwritten)."""
+    if not Path(path).exists():
+        return False
     try:
-        return dataclasses.asdict(read_eval(path).settings)
+        return read_eval(path).settings != settings
     except DatasetError:
-        return {}
-
-
-def write_eval_json(path: Path, content: dict[str, Any]) -> None:
-    """Write ``content`` to ``path`` whole or not at all."""
-    write_text_atomic(path, json.dumps(content, indent=1))
+        return True

@@ -16,9 +16,11 @@ from pvp.errors import ConfigError, DatasetError
 from pvp.evaluation.report import (
     EvalReport,
     EvalSettings,
+    holds_other_evaluation,
     read_eval,
     rollout_from_json,
     rollout_json,
+    write_eval,
 )
 from pvp.evaluation.rollout import RolloutConfig, RolloutRecord
 from pvp.policy.config import ChunkExecution
@@ -126,3 +128,17 @@ def test_an_evaluation_reads_back_whole_and_another_format_is_one_line(tmp_path)
         read_eval(path)
     assert "format pvp-workbench-eval/1; this version reads pvp-workbench-eval/2" in str(info.value)
     assert "\n" not in str(info.value)
+
+
+def test_an_evaluation_is_overwritten_only_by_one_of_the_same_settings(tmp_path):
+    settings = EvalSettings(2, "rack", 0, "sample", RolloutConfig(horizon=100), ChunkExecution())
+    path = tmp_path / "eval.json"
+    assert not holds_other_evaluation(path, settings)  # nothing there yet
+    write_eval(path, EvalReport("/runs/a", {"preset": "ci"}, settings, ROLLOUTS, 3.5))
+    assert read_eval(path).rollouts == ROLLOUTS
+    assert not holds_other_evaluation(path, settings)
+    assert holds_other_evaluation(path, dataclasses.replace(settings, seed=1))
+    longer = dataclasses.replace(settings, rollout=RolloutConfig(horizon=120))
+    assert holds_other_evaluation(path, longer)
+    path.write_text(json.dumps(json.loads(path.read_text()) | {"format": "pvp-workbench-eval/1"}))
+    assert holds_other_evaluation(path, settings)  # not one this version reads: kept

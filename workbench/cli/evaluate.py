@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import argparse
 import contextlib
-import dataclasses
 import logging
 import time
 from pathlib import Path
@@ -137,10 +136,9 @@ def _scene(meta, choice: str):
 
 def _check_out(out: Path, settings) -> None:
     from pvp.errors import OutputError
-    from pvp.evaluation.report import existing_settings
+    from pvp.evaluation.report import holds_other_evaluation
 
-    old = existing_settings(out)
-    if old is not None and old != dataclasses.asdict(settings):
+    if holds_other_evaluation(out, settings):
         raise OutputError(f"{out} holds an evaluation with other settings; pass another --out")
     if not out.parent.is_dir():
         raise OutputError(f"cannot write {out}: {out.parent} is not a folder")
@@ -175,7 +173,7 @@ def check_video_dir(folder: Path, rollouts: int, force: bool) -> None:
 def run(args: argparse.Namespace) -> int:
     """Evaluate with a progress bar; write the results file; print the summary."""
     from pvp.evaluation.evaluate import summarize_rollouts
-    from pvp.evaluation.report import eval_json, write_eval_json
+    from pvp.evaluation.report import eval_report, write_eval
     from pvp.evaluation.video import VideoFolder
     from pvp.policy.runner import LearnedPolicy
 
@@ -196,7 +194,7 @@ def run(args: argparse.Namespace) -> int:
                 log.info("removed %d videos a killed evaluation left", len(folder.removed))
         records = _roll_out(args, policy, meta.task, settings, scene)
     seconds = time.perf_counter() - t0
-    write_eval_json(out, eval_json(args.ckpt, meta, settings, records, seconds))
+    write_eval(out, eval_report(args.ckpt, meta, settings, records, seconds))
     _print_table(records, summarize_rollouts(records), out, seconds)
     return 0
 
