@@ -16,6 +16,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from pvp.atomic import read_json
 from pvp.errors import DatasetError
 
 from .runs import RunRecord
@@ -266,10 +267,7 @@ def load_results(path: Path) -> StudyResults:
     Raises:
         DatasetError: Unreadable, not JSON, of another format or damaged (one line).
     """
-    try:
-        data = json.loads(Path(path).read_text())
-    except (OSError, ValueError) as exc:
-        raise DatasetError(f"{path} holds no results ({type(exc).__name__})") from None
+    data = read_json(path, "holds no results")
     return StudyResults.from_json(data, str(path))
 
 

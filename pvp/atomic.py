@@ -3,15 +3,18 @@
 A reader never sees a half-written file, and a write cut short (a full disk, a kill) leaves
 the old file as it was and no temporary one behind (a kill leaves the hidden sibling, which
 the next write replaces). Files that are written in parts (datasets, checkpoints, videos)
-have their own staging; everything written in one go goes through here.
+have their own staging; everything written in one go goes through here, and the JSON files
+written so are read back by :func:`read_json`.
 """
 
 from __future__ import annotations
 
+import json
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
-from pvp.errors import OutputError
+from pvp.errors import DatasetError, OutputError
 
 
 def temporary_sibling(path: Path, suffix: str = ".tmp") -> Path:
@@ -49,3 +52,15 @@ def write_bytes_atomic(path: Path, content: bytes) -> None:
 def write_text_atomic(path: Path, text: str) -> None:
     """Write ``text`` to ``path`` whole or not at all (:func:`write_atomic`)."""
     write_atomic(path, lambda tmp: tmp.write_text(text))
+
+
+def read_json(path: Path, unreadable: str) -> Any:
+    """The JSON value in ``path``.
+
+    Raises:
+        DatasetError: Unreadable or not JSON: "``path`` ``unreadable`` (why)", one line.
+    """
+    try:
+        return json.loads(Path(path).read_text())
+    except (OSError, ValueError) as exc:
+        raise DatasetError(f"{path} {unreadable} ({type(exc).__name__})") from None

@@ -11,7 +11,7 @@ import json
 from pathlib import Path
 from typing import Any
 
-from pvp.atomic import write_text_atomic
+from pvp.atomic import read_json, write_text_atomic
 from pvp.errors import ConfigError, DatasetError
 from pvp.evaluation.evaluate import EvalSummary, summarize_rollouts
 from pvp.evaluation.rollout import RolloutConfig, RolloutRecord
@@ -196,10 +196,7 @@ def read_eval(path: Path) -> EvalReport:
     Raises:
         DatasetError: Unreadable, not JSON, of another format or damaged (one line).
     """
-    try:
-        data = json.loads(Path(path).read_text())
-    except (OSError, ValueError) as exc:
-        raise DatasetError(f"{path} is not an evaluation ({type(exc).__name__})") from None
+    data = read_json(path, "is not an evaluation")
     return EvalReport.from_json(data, str(path))
 
 
