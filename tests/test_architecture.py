@@ -35,6 +35,7 @@ PVP_RANK = {
     "pvp.locks": 1,
     "pvp.atomic": 1,
     "pvp.tasks": 1,
+    "pvp.renames": 1,
     "pvp.filter_keys": 2,
     "pvp.reversal": 2,
     "pvp.noise": 2,

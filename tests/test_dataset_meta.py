@@ -3,6 +3,7 @@ what readers take from the per-source config is read and checked in one place.""
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from pathlib import Path
 
@@ -57,3 +58,28 @@ def test_a_file_whose_config_holds_the_wrong_kind_is_refused_where_it_is_read(tm
         f["data"].attrs["config_json"] = json.dumps({"rate_hz": -5})
     with pytest.raises(DatasetError, match="bad metadata .config's rate_hz must be a positive"):
         open_dataset(path)
+
+
+def test_a_file_stored_with_the_older_depth_model_name_resumes_under_todays(tmp_path: Path):
+    # "gaussian" was the pixel-noise model's stored name: no option can ask for it now.
+    cfg = CollectionConfig()
+    cfg = dataclasses.replace(
+        cfg,
+        scene=dataclasses.replace(
+            cfg.scene, camera=dataclasses.replace(cfg.scene.camera, depth_model="pixel-noise")
+        ),
+    )
+    path = tmp_path / "d.hdf5"
+    DatasetWriter(path, dataset_meta(cfg)).close()
+    with h5py.File(path, "a") as f:
+        stored = json.loads(f["data"].attrs["config_json"])
+        stored["scene"]["camera"]["depth_model"] = "gaussian"
+        f["data"].attrs["config_json"] = json.dumps(stored)
+    with DatasetWriter(path, dataset_meta(cfg), resume=True) as writer:
+        assert writer.episodes == 0
+    assert open_dataset(path).meta.scene["camera"]["depth_model"] == "pixel-noise"
+    with h5py.File(path, "r") as f:  # the file keeps what it was written with
+        assert (
+            json.loads(f["data"].attrs["config_json"])["scene"]["camera"]["depth_model"]
+            == "gaussian"
+        )

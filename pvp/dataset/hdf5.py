@@ -11,6 +11,7 @@ import h5py
 
 from pvp.dataset.schema import FORMAT, DatasetMeta
 from pvp.errors import DatasetError
+from pvp.renames import current_config_json
 
 READ_LOCK_WAIT_SECONDS = 2.0  # how long a reader waits for a writer: an episode's write or two
 # What reading a damaged file raises, in h5py and in the values it returns.
@@ -84,7 +85,7 @@ def meta_from_attrs(path: Path, attrs: h5py.AttributeManager) -> DatasetMeta:
             task=str(attrs["task"]),
             noise_augmented=bool(attrs["noise_augmented"]),
             seed=int(attrs["seed"]),
-            config=json.loads(attrs["config_json"]),
+            config=current_config_json(json.loads(attrs["config_json"])),
         )
     except (KeyError, ValueError, DatasetError) as exc:
         raise not_dataset(path, f"bad metadata ({exc})") from None

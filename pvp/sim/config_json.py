@@ -3,7 +3,7 @@
 ``dataclasses.asdict`` turns a :class:`~pvp.sim.config.SceneConfig` into plain JSON data
 (tuples become lists, nested configs dicts); :func:`scene_from_json` rebuilds the typed config
 from its field types, so every check of the configs runs again on what was read. A stored
-depth model named in :data:`STORED_DEPTH_MODELS` reads as the model it names.
+depth model named in :data:`pvp.renames.STORED_DEPTH_MODELS` reads as the model it names.
 """
 
 from __future__ import annotations
@@ -14,11 +14,8 @@ import typing
 from typing import Any, Literal, Union
 
 from pvp.errors import ConfigError
+from pvp.renames import current_scene_json
 from pvp.sim.config import SceneConfig
-
-# Depth-model names a stored scene may hold for a model the configs name otherwise: "gaussian"
-# is the per-pixel noise model.
-STORED_DEPTH_MODELS: dict[str, str] = {"gaussian": "pixel-noise"}
 
 
 def _value(kind: Any, value: Any, where: str) -> Any:
@@ -61,8 +58,4 @@ def scene_from_json(data: dict[str, Any]) -> SceneConfig:
     Raises:
         ConfigError: An unknown setting, or one the configs refuse.
     """
-    camera = data.get("camera") if isinstance(data, dict) else None
-    model = camera.get("depth_model") if isinstance(camera, dict) else None
-    if isinstance(model, str) and model in STORED_DEPTH_MODELS:
-        data = data | {"camera": camera | {"depth_model": STORED_DEPTH_MODELS[model]}}
-    return _rebuild(SceneConfig, data, "scene")
+    return _rebuild(SceneConfig, current_scene_json(data), "scene")
