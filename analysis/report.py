@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import math
 from collections import Counter
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 from pvp.outcomes import FailureMode
 from pvp.words import counted
@@ -20,6 +20,7 @@ from .teacher import TEACHER_START
 if TYPE_CHECKING:
     from .results import StartsRecord, StudyResults
     from .settings import StudySettings
+    from .timing import StudyTiming
 
 START_PROCEDURE = (
     "PvP's demos and every evaluation start begin the same way: the grasp planner picks the "
@@ -315,14 +316,14 @@ def _findings(results: StudyResults) -> list[str]:
     ]
 
 
-def _wall_time(timing: dict[str, Any]) -> list[str]:
-    s = timing["seconds"]
+def _wall_time(timing: StudyTiming) -> list[str]:
+    s = timing.seconds
     return [
-        f"Wall time {s['total']:.0f} s on {timing['executor']} "
-        f"({counted(timing['workers'], 'worker')}): "
-        f"collection {s['collection']:.0f} s, starts {s['starts']:.0f} s, runs "
-        f"{s['runs']:.0f} s; worker time in training {s['training']:.0f} s and evaluation "
-        f"{s['evaluation']:.0f} s; {timing['cached_runs']} of {timing['runs']} runs reused "
+        f"Wall time {s.total:.0f} s on {timing.executor} "
+        f"({counted(timing.workers, 'worker')}): "
+        f"collection {s.collection:.0f} s, starts {s.starts:.0f} s, runs "
+        f"{s.runs:.0f} s; worker time in training {s.training:.0f} s and evaluation "
+        f"{s.evaluation:.0f} s; {timing.cached_runs} of {timing.runs} runs reused "
         "from an earlier invocation.",
     ]
 
@@ -417,7 +418,7 @@ def _noise_table(results: StudyResults) -> list[str]:
     return ["## Table I", "", *_table(header, rows)]
 
 
-def report_markdown(results: StudyResults, timing: dict[str, Any]) -> str:
+def report_markdown(results: StudyResults, timing: StudyTiming) -> str:
     """The report of a study."""
     study = results.study
     lines = [f"# {TITLES[study]}", "", *_settings_lines(results), ""]

@@ -19,7 +19,6 @@ import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
 
 from pvp.atomic import write_bytes_atomic
 from pvp.dataset import open_dataset
@@ -51,9 +50,9 @@ from .results import (
 from .runs import RESULT_FILE, RunRecord, RunResult, cached_result, read_result, run_policy
 from .settings import StudySettings
 from .starts import STARTS_FILE, starts_digest, study_starts
+from .timing import TIMING_FILE, StudySeconds, StudyTiming, timing_bytes
 
 SETTINGS_FILE = "study.json"
-TIMING_FILE = "timing.json"
 REPORT_FILE = "report.md"
 RUNS_FOLDER = "runs"
 _OUTPUTS = (SETTINGS_FILE, RESULTS_FILE, REPORT_FILE, STARTS_FILE)
@@ -73,7 +72,7 @@ class StudyOutcome:
     """
 
     results: StudyResults
-    timing: dict[str, Any]
+    timing: StudyTiming
     files: tuple[str, ...]
 
 
@@ -281,21 +280,16 @@ def run_study(
         package_versions(),
     )
     run_results = [finished[cfg.key] for cfg in configs]
-    timing = {
-        "executor": executor_name,
-        "workers": executor.workers,
-        "runs": len(configs),
-        "cached_runs": cached,
-        "seconds": {
-            "collection": t1 - t0,
-            "collection_worker": collect_seconds,
-            "starts": t2 - t1,
-            "runs": t3 - t2,
-            "training": sum(r.train_seconds for r in run_results),
-            "evaluation": sum(r.eval_seconds for r in run_results),
-            "total": time.perf_counter() - t0,
-        },
-    }
+    seconds = StudySeconds(
+        collection=t1 - t0,
+        collection_worker=collect_seconds,
+        starts=t2 - t1,
+        runs=t3 - t2,
+        training=sum(r.train_seconds for r in run_results),
+        evaluation=sum(r.eval_seconds for r in run_results),
+        total=time.perf_counter() - t0,
+    )
+    timing = StudyTiming(executor_name, executor.workers, len(configs), cached, seconds)
     files = _write_outputs(out, results, timing)
     return StudyOutcome(results, timing, files)
 
@@ -320,10 +314,10 @@ def study_charts(results: StudyResults) -> dict[str, bytes]:
     return charts
 
 
-def _write_outputs(out: Path, results: StudyResults, timing: dict[str, Any]) -> tuple[str, ...]:
+def _write_outputs(out: Path, results: StudyResults, timing: StudyTiming) -> tuple[str, ...]:
     files = {
         RESULTS_FILE: results_bytes(results),
-        TIMING_FILE: json.dumps(timing, indent=1).encode(),
+        TIMING_FILE: timing_bytes(timing),
         REPORT_FILE: report_markdown(results, timing).encode(),
         **study_charts(results),
     }

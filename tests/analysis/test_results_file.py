@@ -20,6 +20,7 @@ from analysis.results import (
     results_bytes,
 )
 from analysis.settings import compare_settings, corrections_settings
+from analysis.timing import TIMING_FILE, load_timing, timing_bytes
 from pvp.errors import DatasetError
 from tests.analysis.study_records import rollouts, run_record, study_results
 
@@ -146,5 +147,32 @@ def test_a_results_file_written_before_reads_back_and_writes_the_same_bytes(stud
 @pytest.mark.parametrize("study", ["compare", "noise", "corrections"])
 def test_the_report_of_a_results_file_written_before_is_the_same_report(study):
     results = load_results(STUDIES / study / RESULTS_FILE)
-    timing = json.loads((STUDIES / study / "timing.json").read_text())
+    timing = load_timing(STUDIES / study / TIMING_FILE)
     assert report_markdown(results, timing) == (STUDIES / study / "report.md").read_text()
+
+
+@pytest.mark.parametrize("study", ["compare", "noise", "corrections"])
+def test_a_stored_timing_file_reads_back_as_the_bytes_it_was(study):
+    path = STUDIES / study / TIMING_FILE
+    timing = load_timing(path)
+    assert timing.workers >= 1 and timing.seconds.total >= timing.seconds.runs
+    assert timing_bytes(timing) == path.read_bytes()
+
+
+@pytest.mark.parametrize(
+    "damage",
+    [
+        lambda d: d.pop("seconds"),
+        lambda d: d["seconds"].pop("total"),
+        lambda d: d["seconds"].update(extra=1.0),
+        lambda d: d.update(workers="two"),
+    ],
+)
+def test_a_damaged_timing_file_is_one_line_naming_it(tmp_path: Path, damage):
+    data = json.loads((STUDIES / "compare" / TIMING_FILE).read_text())
+    damage(data)
+    path = tmp_path / TIMING_FILE
+    path.write_text(json.dumps(data))
+    with pytest.raises(DatasetError, match=f"{path} is damaged") as info:
+        load_timing(path)
+    assert "\n" not in str(info.value)

@@ -121,7 +121,7 @@ def run_study_command(args: argparse.Namespace, settings) -> int:
         return 130
     finally:
         executor.close()
-    seconds = outcome.timing["seconds"]["total"]
+    seconds = outcome.timing.seconds.total
     print(f"report: {args.out / REPORT_FILE} ({', '.join(outcome.files)}; {seconds:.0f} s)")
     return 0
 

@@ -135,9 +135,7 @@ def run_study_job(job: Job, request: StudyRequest) -> StudyDone:
         else:
             executor.close()
     timing = outcome.timing
-    return StudyDone(
-        outcome.results, out / REPORT_FILE, timing["seconds"]["total"], timing["cached_runs"]
-    )
+    return StudyDone(outcome.results, out / REPORT_FILE, timing.seconds.total, timing.cached_runs)
 
 
 @dataclass(frozen=True)
