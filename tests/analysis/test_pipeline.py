@@ -20,6 +20,7 @@ from scipy.stats import binomtest
 from analysis.report import report_markdown
 from analysis.results import load_results, results_bytes
 from analysis.sweep import study_charts
+from analysis.timing import load_timing
 from pvp.dataset import open_dataset
 from pvp.evaluation.starts import load_starts
 from pvp.outcomes import FailureMode
@@ -200,7 +201,7 @@ def _check_paired_and_per_object(results: dict, report: str) -> None:
 def test_the_results_read_back_write_the_same_file_report_and_charts(ci_report):
     results = load_results(ci_report / "results.json")
     assert results_bytes(results) == (ci_report / "results.json").read_bytes()
-    timing = json.loads((ci_report / "timing.json").read_text())
+    timing = load_timing(ci_report / "timing.json")
     assert report_markdown(results, timing) == (ci_report / "report.md").read_text()
     for name, chart in study_charts(results).items():
         assert chart == (ci_report / name).read_bytes(), name

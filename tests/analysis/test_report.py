@@ -12,17 +12,10 @@ from analysis.report import comparisons, paired_comparisons, report_markdown, ve
 from analysis.results import StudyResults
 from analysis.settings import compare_settings, noise_settings, sizes_settings
 from analysis.stats import Interval, Paired
+from analysis.timing import StudySeconds, StudyTiming
 from tests.analysis.study_records import rollouts, run_record, study_results
 
-TIMING = {
-    "executor": "a local process pool",
-    "workers": 1,
-    "runs": 0,
-    "cached_runs": 0,
-    "seconds": dict.fromkeys(
-        ("total", "collection", "starts", "runs", "training", "evaluation"), 1.0
-    ),
-}
+TIMING = StudyTiming("a local process pool", 1, 0, 0, StudySeconds(*[1.0] * 7))
 
 
 def _paired(a_only: int, b_only: int, both: int = 5, neither: int = 5) -> Paired:
