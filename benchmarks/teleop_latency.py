@@ -17,7 +17,7 @@ import numpy as np
 import pvp  # noqa: F401  (MUJOCO_GL before mujoco)
 from pvp.sim.robot import SimRobot
 from pvp.sim.scene import build_scene
-from pvp.world import SimWorld
+from pvp.sim.world import SimWorld
 from teleop.session import TeachingSession
 
 STEP = 0.05

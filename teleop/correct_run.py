@@ -22,9 +22,9 @@ from pvp.evaluation.starts import StartSource
 from pvp.policy.runner import PlacePolicy
 from pvp.seeding import SeedTree
 from pvp.sim.config import SceneConfig
+from pvp.sim.world import SimWorld
 from pvp.tasks import DEFAULT_TASK, task_named
 from pvp.timing import POLICY_RATE_HZ
-from pvp.world import SimWorld
 from teleop.correction import (
     CorrectionOutcome,
     SimulatedCorrector,

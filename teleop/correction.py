@@ -25,16 +25,13 @@ from pvp.actions import gripper_closed
 from pvp.dataset import AttrValue, EpisodeData
 from pvp.errors import ConfigError
 from pvp.evaluation.rollout import EvalStart, Rollout, RolloutConfig, StepHook, drive
-from pvp.placement import (
-    PLATE_MAX_TILT_DEG,
-    PlacementResult,
-    plate_tilt_deg,
-    slot_between_tines,
-)
+from pvp.placement import PLATE_MAX_TILT_DEG, PlacementResult
 from pvp.policy.runner import PlacePolicy
 from pvp.reversal import GRIPPER_CLOSED, GRIPPER_OPEN
 from pvp.se3 import pose_vector
-from pvp.world import SimWorld, World
+from pvp.sim.placement import plate_tilt_deg, slot_between_tines
+from pvp.sim.world import SimWorld
+from pvp.world import World
 from teleop.session import Recording, TeachingSession, recording_to_episode
 from teleop.simulated_teacher import SimulatedTeacher
 

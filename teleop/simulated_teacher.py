@@ -35,11 +35,11 @@ from pvp.collection.run import MAX_FAILED_IN_A_ROW
 from pvp.collection.start import PickUp, Unretrieved, pick_up
 from pvp.dataset import DatasetWriter
 from pvp.errors import ConfigError, PhysicsFailure
-from pvp.placement import check_placement, plate_bottom
 from pvp.se3 import interpolate, pregrasp_of
+from pvp.sim.placement import check_placement, plate_bottom
 from pvp.sim.scene import Scene, physics_guard
+from pvp.sim.world import SimWorld
 from pvp.words import counted
-from pvp.world import SimWorld
 from teleop.errors import TeachingStalled
 from teleop.session import Recording, TeachingSession
 from teleop.start import HeldObject, place_pose_now

@@ -18,9 +18,9 @@ from pvp.collection.bundle import SimBundle
 from pvp.collection.config import CollectionConfig
 from pvp.dataset import DatasetMeta
 from pvp.errors import ConfigError
-from pvp.placement import placement_status
 from pvp.seeding import TeachingStreams
 from pvp.sim.arrangement import RESTAND_SETTLE, shift_plates
+from pvp.sim.placement import placement_status
 from pvp.sim.robot import SimRobot
 from pvp.tasks import DEFAULT_TASK
 from pvp.timing import POLICY_RATE_HZ

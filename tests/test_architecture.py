@@ -39,9 +39,9 @@ PVP_RANK = {
     "pvp.reversal": 2,
     "pvp.noise": 2,
     "pvp.dataset": 3,
+    "pvp.placement": 3,  # the test's thresholds and verdict; pvp.sim.placement measures them
+    "pvp.actions": 3,  # what an action row commands; pvp.sim.actions executes it
     "pvp.sim": 4,
-    "pvp.placement": 5,
-    "pvp.actions": 5,
     "pvp.grasping": 5,
     "pvp.render": 6,
     "pvp.world": 6,
@@ -311,8 +311,8 @@ def _tree(tmp_path: Path, files: dict[str, str]) -> Path:
             "pvp.policy.p (line 1) imports pvp.sim.s: the policy may import only",
         ),
         (
-            {"pvp/placement.py": "X = 1\n", "pvp/grasping/g.py": "from pvp import placement\n"},
-            "pvp.grasping.g (line 1) imports pvp.placement",
+            {"pvp/world.py": "X = 1\n", "pvp/grasping/g.py": "from pvp import world\n"},
+            "pvp.grasping.g (line 1) imports pvp.world",
         ),
         (
             {"pvp/se3.py": "from pvp.sim import robot\n", "pvp/sim/robot.py": ""},

@@ -7,9 +7,10 @@ import numpy as np
 import pytest
 
 from pvp.outcomes import PLACEMENT_FAULTS, FailureMode
-from pvp.placement import MAX_REST_SPEED, placement_now, placement_status
+from pvp.placement import MAX_REST_SPEED
 from pvp.se3 import pregrasp_of
 from pvp.sim.config import PREGRASP_OFFSET, SceneConfig
+from pvp.sim.placement import placement_now, placement_status
 from pvp.sim.reference_grasps import plate_rim_grasp
 from pvp.sim.robot import SimRobot
 from pvp.sim.scene import build_scene

@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import inspect
 
-from pvp.world import SimWorld, World
+from pvp.sim.world import SimWorld
+from pvp.world import World
 
 
 def _members(cls: type) -> set[str]:

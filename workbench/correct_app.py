@@ -5,7 +5,7 @@ paced to wall time (the policy steps at 5 Hz). Between two policy steps it reads
 queue: Take over ends the policy's control there, the proposed action not executed
 (:func:`teleop.correction.watch_policy`). A teaching session then makes the arm follow the
 handle, which snaps to the hand first, so the arm does not jump, and records the person's
-part. Stop and save judges the place as ``teach`` does (:func:`pvp.placement.placement_now`)
+part. Stop and save judges the place as ``teach`` does (:func:`pvp.sim.placement.placement_now`)
 and writes one episode, the policy's steps and the person's marked in ``obs/expert``
 (:func:`teleop.correction.outcome_corrected`). A correction that did not place the plate is
 kept only on a second Stop and save (``placed`` False; until then the person may go on
@@ -28,13 +28,14 @@ from pvp.dataset import DatasetWriter
 from pvp.errors import PvpError
 from pvp.evaluation.rollout import EvalStart, Rollout
 from pvp.evaluation.starts import StartSource
-from pvp.placement import PlacementResult, placement_now
+from pvp.placement import PlacementResult
 from pvp.policy.runner import PlacePolicy
 from pvp.se3 import matrix_to_quat, pose_from_pos_quat
+from pvp.sim.placement import placement_now
 from pvp.sim.robot import SimRobot
 from pvp.sim.scene import Scene
+from pvp.sim.world import SimWorld
 from pvp.words import counted
-from pvp.world import SimWorld
 from teleop.correct_run import CorrectionSettings
 from teleop.correction import (
     CorrectionOutcome,

@@ -19,8 +19,8 @@ from collections.abc import Iterator
 import numpy as np
 
 from pvp.errors import PhysicsFailure
-from pvp.placement import check_placement, placement_status
 from pvp.seeding import CollectionStreams
+from pvp.sim.placement import check_placement, placement_status
 from pvp.sim.scene import physics_guard
 
 from .bundle import SimBundle

@@ -14,9 +14,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from pvp import se3
-from pvp.actions import apply_action, controller_target
 from pvp.noise import augment_poses
 from pvp.reversal import build_place_actions, downsample_nearest
+from pvp.sim.actions import apply_action, controller_target
 from pvp.sim.controller import STIFF
 from pvp.sim.robot import SimRobot
 from pvp.sim.sensors import WristCamera

@@ -19,10 +19,11 @@ import numpy as np
 from pvp.grasping.antipodal import GraspPlan, NoGraspError
 from pvp.grasping.planner import plan_grasp
 from pvp.grasping.query import select_objects
-from pvp.placement import MIN_LIFT, placement_status, touches_fingers
+from pvp.placement import MIN_LIFT
 from pvp.se3 import pregrasp_of
 from pvp.sim.controller import ROTATION_COMPLIANT, STIFF
 from pvp.sim.panda import FINGER_OPEN_TARGET
+from pvp.sim.placement import placement_status, touches_fingers
 from pvp.sim.robot import PoseLogger, SimRobot
 from pvp.sim.scene import Scene
 from pvp.tasks import task_named

@@ -39,8 +39,8 @@ from pvp.evaluation.starts import StartSource
 from pvp.reversal import ACTION_DIM, GRIPPER_CLOSED, GRIPPER_OPEN
 from pvp.se3 import pose_vector
 from pvp.sim.config import SceneConfig
+from pvp.sim.world import SimWorld
 from pvp.tasks import DEFAULT_TASK
-from pvp.world import SimWorld
 
 FRAMES = 4  # the policies' frame stack
 WORKSPACE_M = 3.0  # the TCP stays far inside a cube this far from the world origin

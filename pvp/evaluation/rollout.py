@@ -3,7 +3,7 @@
 A rollout is a loop over a :class:`~pvp.world.World`: :class:`Rollout` holds the episode
 and is stepped from outside, one action at a time, so a policy (:func:`drive`), an
 environment wrapper or a person who takes over can act in it. The policy sees only the wrist
-camera. Each action is executed by :func:`pvp.actions.apply_action`, exactly as a demo's
+camera. Each action is executed by :func:`pvp.sim.actions.apply_action`, exactly as a demo's
 action was. The rollout ends when the policy has held the gripper open for as many steps as
 the demos' release (the paper's N = 5), when the object is no longer in a closed hand
 (dropped, or let go by an opening the policy took back), or when the horizon passes. Only a

@@ -34,7 +34,6 @@ from pathlib import Path
 
 import numpy as np
 
-from pvp.actions import controller_target
 from pvp.atomic import write_atomic
 from pvp.collection.bundle import SimBundle
 from pvp.collection.config import CollectionConfig
@@ -44,9 +43,10 @@ from pvp.errors import ConfigError, DatasetError
 from pvp.evaluation.kinds import TABLE_HOME, check_kind, start_scene
 from pvp.evaluation.rollout import EvalStart
 from pvp.grasping.query import select_objects
-from pvp.placement import placement_status
 from pvp.seeding import SeedTree
+from pvp.sim.actions import controller_target
 from pvp.sim.config import SceneConfig
+from pvp.sim.placement import placement_status
 
 log = logging.getLogger(__name__)
 

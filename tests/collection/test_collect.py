@@ -21,8 +21,8 @@ from pvp.collection.cycle import PvPCycle
 from pvp.collection.place import PLACE_STIFFNESS, execute_actions
 from pvp.collection.run import collect
 from pvp.dataset import open_dataset
-from pvp.placement import check_placement
 from pvp.sim.panda import FINGER_CLOSED_TARGET
+from pvp.sim.placement import check_placement
 from pvp.sim.robot import SimRobot
 from pvp.sim.scene import build_scene
 from tests.processes import spawn

@@ -11,9 +11,9 @@ from pvp.collection.config import CollectionConfig
 from pvp.collection.grasp import GraspOutcome, execute_grasp, let_go
 from pvp.grasping.antipodal import GraspPlan
 from pvp.grasping.tactile import TactileConfig
-from pvp.placement import placement_status, touches_fingers
 from pvp.se3 import pregrasp_of
 from pvp.sim.config import DishRackConfig, SceneConfig
+from pvp.sim.placement import placement_status, touches_fingers
 from pvp.sim.reference_grasps import plate_rim_grasp
 from pvp.sim.robot import SimRobot
 from pvp.sim.scene import build_scene

@@ -16,9 +16,9 @@ from pvp.collection.schedule import arrangement, arrangement_index, scheduled_qu
 from pvp.collection.start import Unretrieved
 from pvp.dataset import open_dataset
 from pvp.errors import ConfigError
-from pvp.placement import placement_status
 from pvp.sim.config import CameraConfig, SceneConfig
 from pvp.sim.labels import SceneObject
+from pvp.sim.placement import placement_status
 from workbench.cli import main
 
 PLATES = ("green_plate", "blue_plate", "red_plate", "wheat_straw_plate")

@@ -10,8 +10,8 @@ from pvp.collection.bundle import SimBundle
 from pvp.collection.config import CollectionConfig
 from pvp.collection.cycle import PvPCycle
 from pvp.grasping.planner import PlannerConfig, plan_grasp
-from pvp.placement import placement_status
 from pvp.sim.config import SceneConfig
+from pvp.sim.placement import placement_status
 from pvp.sim.scene import build_scene
 from pvp.tasks import TABLE
 from tests.awake import awake_data

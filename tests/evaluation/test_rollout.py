@@ -8,18 +8,18 @@ import mujoco
 import numpy as np
 import pytest
 
-from pvp import world as world_module
 from pvp.collection.config import CollectionConfig
 from pvp.collection.run import collect
 from pvp.dataset import Episode, open_dataset
 from pvp.errors import ConfigError
 from pvp.evaluation.rollout import EvalStart, RolloutConfig, run_rollout
-from pvp.placement import placement_status
 from pvp.se3 import pose_from_pos_quat
+from pvp.sim import world as world_module
+from pvp.sim.placement import placement_status
 from pvp.sim.robot import SimRobot
 from pvp.sim.scene import build_scene
 from pvp.sim.sensors import WristCamera
-from pvp.world import SimWorld
+from pvp.sim.world import SimWorld
 
 
 class ReplayPolicy:

@@ -9,11 +9,11 @@ import pytest
 from pvp.evaluation.evaluate import evaluate, summarize_rollouts
 from pvp.evaluation.rollout import RolloutConfig, restore
 from pvp.evaluation.starts import load_starts, make_starts, save_starts
-from pvp.placement import touches_fingers
 from pvp.sim.config import DEFAULT_PLATES, SceneConfig
+from pvp.sim.placement import touches_fingers
 from pvp.sim.robot import SimRobot
 from pvp.sim.scene import build_scene
-from pvp.world import SimWorld
+from pvp.sim.world import SimWorld
 
 
 class HoldStill:

@@ -18,12 +18,12 @@ from pvp.evaluation.evaluate import evaluate
 from pvp.evaluation.kinds import TABLE_HOME
 from pvp.evaluation.rollout import RolloutConfig, restore
 from pvp.evaluation.starts import draw_start, load_starts, make_starts, save_starts
-from pvp.placement import bodies_touch, plate_bottom, touches_fingers
 from pvp.seeding import SeedTree
 from pvp.sim.config import DEFAULT_PLATES, SceneConfig
+from pvp.sim.placement import bodies_touch, plate_bottom, touches_fingers
 from pvp.sim.robot import SimRobot
 from pvp.sim.scene import build_scene
-from pvp.world import SimWorld
+from pvp.sim.world import SimWorld
 
 from .test_starts import HoldStill
 

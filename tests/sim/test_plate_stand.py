@@ -5,8 +5,9 @@ import numpy as np
 import pytest
 
 from pvp.errors import ConfigError
-from pvp.placement import MAX_REST_SPEED, bodies_touch, placement_status
+from pvp.placement import MAX_REST_SPEED
 from pvp.sim.config import DEFAULT_PLATES, DishRackConfig, PlateStandConfig, SceneConfig
+from pvp.sim.placement import bodies_touch, placement_status
 from pvp.sim.robot import SimRobot
 from pvp.sim.scene import build_scene
 

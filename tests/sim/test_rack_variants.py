@@ -11,7 +11,6 @@ import pytest
 
 from pvp.errors import ConfigError
 from pvp.grasping.query import select_objects
-from pvp.placement import placement_status
 from pvp.sim.config import (
     DEFAULT_PLATES,
     PLATE_PALETTE,
@@ -23,6 +22,7 @@ from pvp.sim.config import (
     numbered_plates,
     spread_slots,
 )
+from pvp.sim.placement import placement_status
 from pvp.sim.robot import SimRobot
 from pvp.sim.scene import build_scene
 

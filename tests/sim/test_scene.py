@@ -5,10 +5,10 @@ import numpy as np
 import pytest
 
 from pvp.errors import ConfigError, PhysicsFailure, UnknownObjectError
-from pvp.placement import placement_status
 from pvp.sim import scene as scene_module
 from pvp.sim.arrangement import shift_plates
 from pvp.sim.config import DEFAULT_PLATES, DishRackConfig, PhysicsConfig, PlateSpec, SceneConfig
+from pvp.sim.placement import placement_status
 from pvp.sim.robot import SimRobot
 from pvp.sim.scene import build_scene, physics_failure_reason, physics_guard
 from pvp.sim.tableware import PLATE_BAND_WIDTH

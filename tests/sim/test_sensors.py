@@ -42,7 +42,7 @@ def test_wrist_image_shows_the_held_plate(holding):
 
 
 def test_contact_test_sees_which_plate_the_fingers_hold(holding):
-    from pvp.placement import touches_fingers
+    from pvp.sim.placement import touches_fingers
 
     assert touches_fingers(holding.scene, "blue_plate")
     assert not touches_fingers(holding.scene, "green_plate")

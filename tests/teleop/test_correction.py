@@ -15,7 +15,7 @@ from pvp.reversal import ACTION_DIM
 from pvp.seeding import SeedTree
 from pvp.sim.robot import SimRobot
 from pvp.sim.scene import build_scene
-from pvp.world import SimWorld
+from pvp.sim.world import SimWorld
 from teleop.correct_run import CorrectionSettings, collect_corrections
 from teleop.correction import SimulatedCorrector, TakeoverRules, correct_rollout
 from teleop.simulated_teacher import SimulatedTeacher

@@ -7,10 +7,10 @@ import pytest
 
 from pvp.collection.start import Unretrieved, pick_up
 from pvp.dataset import DatasetMeta, DatasetWriter, open_dataset
-from pvp.placement import check_placement, plate_bottom
 from pvp.reversal import compose_actions
 from pvp.se3 import angle_between, rotvec_to_matrix
-from pvp.world import SimWorld
+from pvp.sim.placement import check_placement, plate_bottom
+from pvp.sim.world import SimWorld
 from teleop.errors import TeachingError
 from teleop.ik import ArmIK
 from teleop.replay import replay_episode

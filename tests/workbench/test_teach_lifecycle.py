@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from pvp.dataset import DatasetMeta, open_dataset
-from pvp.placement import placement_status
+from pvp.sim.placement import placement_status
 from pvp.sim.scene import build_scene
 from teleop.start import slot_of
 from tests.processes import spawn
