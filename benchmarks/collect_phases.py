@@ -36,6 +36,7 @@ import mujoco  # noqa: E402
 
 import pvp.collection.cycle as cycle_mod  # noqa: E402
 import pvp.collection.start as start_mod  # noqa: E402
+import pvp.sim.world as sim_world_mod  # noqa: E402
 from pvp.collection.config import CollectionConfig  # noqa: E402
 from pvp.collection.run import collect  # noqa: E402
 
@@ -46,7 +47,7 @@ PHASES = (
     (start_mod, "execute_grasp"),
     (start_mod, "retrieve"),
     (cycle_mod, "execute_actions"),
-    (cycle_mod, "check_placement"),
+    (sim_world_mod, "check_placement"),  # the cycle's world.judge
 )
 OTHER = "the rest (resets, writing)"
 SAMPLE_HZ = 100.0

@@ -4,7 +4,9 @@
 wrapper need of a world: reset to a start, act and wait, the wrist camera, the TCP pose and
 the controller's target, the arm's joints, base and impedance, calls at a fixed rate of world
 time (a teaching session's IK and recorder), the gripper command and the fingers' opening,
-whether the hand still holds the object, and the placement judgement.
+whether the hand still holds the object, and the placement judgement. PvP collection adds the
+motions of a pick-up: smooth moves to a pose, the fingers opened to a width or closed until they
+stop, the hand held where it is, the pads' tactile reading and a log of the TCP pose.
 :class:`pvp.sim.world.SimWorld` is that world in simulation, its one implementation. Code
 written against :class:`World` does not import MuJoCo; a step MuJoCo cannot take comes out as
 :class:`~pvp.errors.PhysicsFailure`, never as MuJoCo's own error.
@@ -19,9 +21,17 @@ import numpy as np
 
 from pvp.placement import PlacementResult
 
-if TYPE_CHECKING:  # plain data types of the simulation's configuration
+if TYPE_CHECKING:  # plain data types of the simulation's configuration and sensors
     from pvp.sim.config import SceneConfig
     from pvp.sim.controller import Stiffness
+    from pvp.sim.sensors import TactileReading
+
+
+class PoseLog(Protocol):
+    """A log of the TCP pose at a fixed rate of world time, started by :meth:`World.log_tcp`."""
+
+    def stop(self) -> tuple[np.ndarray, np.ndarray]:
+        """Stop logging; return the times (M+1,) and the TCP poses (M+1, 4, 4)."""
 
 
 class World(Protocol):
@@ -97,3 +107,21 @@ class World(Protocol):
 
     def judge(self, name: str) -> PlacementResult:
         """The full placement test: open, back the hand away, wait, judge."""
+
+    def move_to(self, pose: np.ndarray, speed: float, settle: float) -> None:
+        """Move the target smoothly to ``pose`` (4, 4) at ``speed`` m/s, then wait ``settle`` s."""
+
+    def hold_here(self) -> None:
+        """Make the measured TCP pose the target, so the next motion starts where the hand is."""
+
+    def set_gripper_width(self, width: float) -> None:
+        """Command each finger open by ``width`` m (they move as the next steps run)."""
+
+    def grip(self) -> None:
+        """Close the fingers and let time pass until they stop, on the object or shut."""
+
+    def tactile(self) -> TactileReading:
+        """Both finger pads' taxel images now."""
+
+    def log_tcp(self, rate_hz: float) -> PoseLog:
+        """Start logging the TCP pose every ``1 / rate_hz`` s of world time, from a sample now."""

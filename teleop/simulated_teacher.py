@@ -36,7 +36,7 @@ from pvp.collection.start import PickUp, Unretrieved, pick_up
 from pvp.dataset import DatasetWriter
 from pvp.errors import ConfigError, PhysicsFailure
 from pvp.se3 import interpolate, pregrasp_of
-from pvp.sim.placement import check_placement, plate_bottom
+from pvp.sim.placement import plate_bottom
 from pvp.sim.scene import Scene, physics_guard
 from pvp.sim.world import SimWorld
 from pvp.words import counted
@@ -369,7 +369,7 @@ def collect_simulated(
     demo under ``query`` (:meth:`~pvp.collection.bundle.SimBundle.query_for`, counting on from
     ``first_episode``; the rack re-stood as its ``shuffle_every`` says) and carries it to a
     sampled clearance pose (PvP's own pick-up, so the demos start as PvP's do),
-    records one demonstration, and runs :func:`check_placement`; failures are discarded and
+    records one demonstration, and judges it by the placement test; failures are discarded and
     counted with ``writer.add_intervention()``, as a person would redo them.
 
     Args:
@@ -407,7 +407,6 @@ def collect_simulated(
                 on_attempt(run.saved, run.failed, episodes)
     finally:
         run.session.close()
-        run.world.close()
     return CollectionStats(run.saved, run.failed, run.setup_failures, tuple(run.lengths))
 
 
@@ -423,11 +422,10 @@ class _TeachingRun:
         first_episode: int,
     ) -> None:
         self.bundle = bundle
-        self.robot = bundle.robot
         self.writer = writer
         self.teacher = teacher
         self.query = query
-        self.world = SimWorld(bundle.robot)
+        self.world = bundle.world
         self.session = TeachingSession(self.world)
         self.saved = self.failed = self.setup_failures = self.attempts = 0
         self.first_episode = first_episode  # where the schedule stands
@@ -490,7 +488,7 @@ class _TeachingRun:
         try:
             with physics_guard():
                 rec = self.teacher.demonstrate(self.session, start)
-                result = check_placement(self.robot, plate)
+                result = self.world.judge(plate)
         except PhysicsFailure as exc:  # the next attempt's reset recovers the data
             self._discard(str(exc))
             return

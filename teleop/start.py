@@ -20,8 +20,8 @@ from pvp.dataset import DatasetMeta
 from pvp.errors import ConfigError
 from pvp.seeding import TeachingStreams
 from pvp.sim.arrangement import RESTAND_SETTLE, shift_plates
-from pvp.sim.placement import placement_status
-from pvp.sim.robot import SimRobot
+from pvp.sim.scene import Scene
+from pvp.sim.world import SimWorld
 from pvp.tasks import DEFAULT_TASK
 from pvp.timing import POLICY_RATE_HZ
 
@@ -79,14 +79,13 @@ def place_pose_now(start: HeldObject, tcp: np.ndarray, plate_pose: np.ndarray) -
     return start.object_goal @ np.linalg.inv(in_hand)
 
 
-def slot_of(robot: SimRobot, plate: str) -> str:
+def slot_of(scene: Scene, plate: str) -> str:
     """The slot whose span holds the plate's centre (nearest slot if none)."""
-    y = robot.scene.object_pose(plate)[1, 3]
-    slots = robot.scene.slots
-    return min(slots, key=lambda s: abs(s.center[1] - y)).name
+    y = scene.object_pose(plate)[1, 3]
+    return min(scene.slots, key=lambda s: abs(s.center[1] - y)).name
 
 
-def stand_in_slot(robot: SimRobot, plate: str, slot: str) -> None:
+def stand_in_slot(world: SimWorld, plate: str, slot: str) -> None:
     """Stand ``plate`` in ``slot`` instead of its own (on a freshly reset scene).
 
     The slots are identical along the rack, so the plate's settled pose shifted by the slots'
@@ -100,22 +99,22 @@ def stand_in_slot(robot: SimRobot, plate: str, slot: str) -> None:
     """
     from teleop.errors import TeachingError
 
-    scene = robot.scene
+    scene = world.scene
     slots = {s.name: s for s in scene.slots}
     if slot not in slots:
         raise ConfigError(f"unknown slot {slot!r}: this rack has {', '.join(slots)}")
     if scene.object(plate).category != "plate":
         raise ConfigError(f"{plate} is not a plate; choose one of the plates")
-    here = slot_of(robot, plate)
+    here = slot_of(scene, plate)
     if here == slot:
         return
     shift = slots[slot].center[1] - slots[here].center[1]
     moves = {plate: shift}
     for other, obj in scene.objects.items():
-        if other != plate and obj.category == "plate" and slot_of(robot, other) == slot:
+        if other != plate and obj.category == "plate" and slot_of(scene, other) == slot:
             moves[other] = -shift
     shift_plates(scene, moves)
-    robot.wait(RESTAND_SETTLE)
-    placed = placement_status(scene, plate)
+    world.wait(RESTAND_SETTLE)
+    placed = world.where(plate)
     if placed.target != slot:
         raise TeachingError(f"{plate} did not settle in {slot} ({placed.reason or placed.target})")

@@ -32,7 +32,6 @@ from pvp.placement import PlacementResult
 from pvp.policy.runner import PlacePolicy
 from pvp.se3 import matrix_to_quat, pose_from_pos_quat
 from pvp.sim.placement import placement_now
-from pvp.sim.robot import SimRobot
 from pvp.sim.scene import Scene
 from pvp.sim.world import SimWorld
 from pvp.words import counted
@@ -154,12 +153,11 @@ class CorrectApp:
     def _run(self) -> None:
         # The cameras hold EGL contexts: made and used on this thread only.
         s = self.settings
-        robot = SimRobot(self.scene)
-        robot.add_periodic(self.mirror_hz, self._paced)
         with (
             StartSource(s.task, s.seed, branch="correction") as source,
-            SimWorld(robot) as world,
+            SimWorld.on(self.scene) as world,
         ):
+            world.every(self.mirror_hz, self._paced)
             self._world = world
             self.ready.set()
             for index in range(self.writer.episodes, s.rollouts):
@@ -255,7 +253,7 @@ class CorrectApp:
                     done = self._apply(session, cmd, start, at, steps)
                     if done is not None:
                         return done
-                world.robot.wait(self.step_chunk)
+                world.wait(self.step_chunk)
                 if time.perf_counter() >= next_status:
                     self._show_correcting(session)
                     next_status = time.perf_counter() + 1.0 / self.status_hz
@@ -333,7 +331,7 @@ class CorrectApp:
         while not self._stop.is_set():
             if any(isinstance(c, StopSaveCmd) for c in drain(self.view.commands)):
                 return True
-            world.robot.wait(self.step_chunk)
+            world.wait(self.step_chunk)
         return False
 
     # ----- what the view shows -------------------------------------------------------------------

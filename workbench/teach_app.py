@@ -35,7 +35,6 @@ from pvp.placement import PlacementResult
 from pvp.se3 import matrix_to_quat, pose_from_pos_quat
 from pvp.seeding import SeedTree, TeachingStreams
 from pvp.sim.placement import placement_now
-from pvp.sim.robot import SimRobot
 from pvp.sim.scene import Scene
 from pvp.sim.world import SimWorld
 from pvp.words import counted
@@ -130,7 +129,7 @@ class TeachApp:
         now and then, as PvP's own do), at most ``PICK_UP_TRIES`` times."""
         for _ in range(PICK_UP_TRIES):
             bundle.reset_scene()
-            stand_in_slot(self.robot, plate, slot)
+            stand_in_slot(self.world, plate, slot)
             picked = pick_up(bundle, plate, bundle.rng)
             if isinstance(picked, PickUp):
                 self.start = picked
@@ -254,11 +253,11 @@ class TeachApp:
             raise
 
     @property
-    def robot(self) -> SimRobot:
-        """The simulation's robot (there once :meth:`run` has started)."""
+    def world(self) -> SimWorld:
+        """The simulated world the session steers (there once :meth:`run` has started)."""
         if self.bundle is None:
             raise RuntimeError("the simulation thread has not started")
-        return self.bundle.robot
+        return self.bundle.world
 
     def _pause_while_unattended(self, stop: threading.Event) -> float:
         """Hold the simulation, and so a recording, while no browser is connected.
@@ -283,28 +282,27 @@ class TeachApp:
         # The bundle's cameras hold EGL contexts: made and used on this thread only.
         cfg = CollectionConfig(task=self.scene.config.task, scene=self.scene.config)
         self.bundle = SimBundle(cfg, self.streams.pick_up, self.scene)
-        wrist = self.bundle.wrist
-        self.session = TeachingSession(SimWorld(self.robot, wrist))
+        self.session = TeachingSession(self.world)
         try:
             self._reset(str(self.view.plate_dropdown.value), str(self.view.slot_dropdown.value))
             self.ready.set()
             d = self.scene.data
-            wall0, sim0 = time.perf_counter(), self.robot.time
+            wall0, sim0 = time.perf_counter(), self.world.time
             next_mirror = next_wrist = 0.0
             while not stop.is_set():
                 wall0 += self._pause_while_unattended(stop)
                 for cmd in drain(self.view.commands):
                     self.apply(cmd)
                     if isinstance(cmd, ResetCmd):  # the reset's grasp ran in sim time
-                        wall0, sim0 = time.perf_counter(), self.robot.time
+                        wall0, sim0 = time.perf_counter(), self.world.time
                 wall = time.perf_counter() - wall0
-                behind = wall - (self.robot.time - sim0)
+                behind = wall - (self.world.time - sim0)
                 if behind > self.max_lag:  # a stall: drop the lost time rather than race it
                     log.debug("%.2f s behind wall time; dropped", behind)
                     wall0 += behind
                     wall -= behind
-                if self.robot.time - sim0 < wall:
-                    self.robot.wait(self.step_chunk)
+                if self.world.time - sim0 < wall:
+                    self.world.wait(self.step_chunk)
                 else:
                     time.sleep(0.002)
                 now = time.perf_counter()
@@ -316,7 +314,7 @@ class TeachApp:
                     self.view.set_status(self.status_line())
                     self.view.set_recording(self.session.recording, self.session.steps_recorded)
                     next_wrist = now + 1.0 / self.wrist_hz
-                self.sim_seconds = self.robot.time - sim0
+                self.sim_seconds = self.world.time - sim0
                 self.wall_seconds = time.perf_counter() - wall0
         finally:
             if self.session.recording:

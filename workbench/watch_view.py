@@ -50,7 +50,7 @@ class WatchView:
 
 def attach(view: WatchView, bundle) -> None:
     """Feed ``view`` from a :class:`~pvp.collection.bundle.SimBundle`'s simulation thread."""
-    data = bundle.robot.data
+    data = bundle.scene.data
 
     def mirror(_t: float) -> None:
         view.update_scene(data.xpos.copy(), data.xquat.copy())
@@ -58,5 +58,5 @@ def attach(view: WatchView, bundle) -> None:
     def wrist(_t: float) -> None:
         view.set_wrist_image(bundle.wrist.rgb())
 
-    bundle.robot.add_periodic(MIRROR_HZ, mirror)
-    bundle.robot.add_periodic(WRIST_HZ, wrist)
+    bundle.world.every(MIRROR_HZ, mirror)
+    bundle.world.every(WRIST_HZ, wrist)

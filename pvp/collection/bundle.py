@@ -2,9 +2,11 @@
 
 PvP collection, the simulated teacher, the teach view and evaluation's starts all pick objects
 up from a :class:`SimBundle` (:func:`pvp.collection.start.pick_up`); the PvP cycle
-(:class:`pvp.collection.cycle.PvPCycle`) is one user among them. The bundle also keeps what a
-person keeps on the real bench: the rack's arrangement now and the state an intervention
-resets to.
+(:class:`pvp.collection.cycle.PvPCycle`) is one user among them. The bundle builds the
+simulation; a pick-up's motions drive its :attr:`SimBundle.world`, a :class:`~pvp.world.World`,
+and read the scene only for what the simulation alone knows (the objects to plan on, where they
+stand). The bundle also keeps what a person keeps on the real bench: the rack's arrangement now
+and the state an intervention resets to.
 """
 
 from __future__ import annotations
@@ -19,6 +21,7 @@ from pvp.sim.controller import STIFF
 from pvp.sim.robot import SimRobot
 from pvp.sim.scene import Scene, build_scene
 from pvp.sim.sensors import SceneCamera, TactileSensor, WristCamera
+from pvp.sim.world import SimWorld
 
 from .config import CollectionConfig
 from .schedule import arrangement, arrangement_index, scheduled_query
@@ -80,6 +83,7 @@ class SimBundle:
         self.camera = SceneCamera(self.scene, streams.calibration, streams.depth_noise)
         self.wrist = WristCamera(self.scene)
         self.tactile = TactileSensor(self.scene)
+        self.world = SimWorld(self.robot, self.wrist, self.tactile)  # what the pick-up drives
         self.arrangement = 0  # the rack stands as built
         self.start_state = self.scene.initial_state  # what an intervention resets to
 

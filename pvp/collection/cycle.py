@@ -20,7 +20,6 @@ import numpy as np
 
 from pvp.errors import PhysicsFailure
 from pvp.seeding import CollectionStreams
-from pvp.sim.placement import check_placement, placement_status
 from pvp.sim.scene import physics_guard
 
 from .bundle import SimBundle
@@ -58,11 +57,10 @@ class PvPCycle:
         self.misses_in_a_row = 0
 
     def _all_placed(self) -> tuple[bool, str]:
-        scene = self.bundle.scene
-        for name, obj in scene.objects.items():
+        for name, obj in self.bundle.scene.objects.items():
             if not obj.movable:
                 continue
-            status = placement_status(scene, name)
+            status = self.bundle.world.where(name)
             if not status.success:
                 return False, f"{name}: {status.reason}"
         return True, ""
@@ -112,12 +110,12 @@ class PvPCycle:
     def _place(self, result: CycleResult, clearance: np.ndarray, log: PoseLog) -> CycleResult:
         """Reverse the log into place actions, roll them out from the clearance pose, judge."""
         cfg, bundle, name = self.cfg, self.bundle, result.object_name
-        robot = bundle.robot
+        world = bundle.world
         actions = place_actions(log, cfg, bundle.rng)
-        robot.set_stiffness(PLACE_STIFFNESS)
-        robot.set_target(clearance)
-        rollout = execute_actions(robot, actions, cfg.reversal.dt, bundle.wrist)
-        placement = check_placement(robot, name)
+        world.set_stiffness(PLACE_STIFFNESS)
+        world.steer(clearance)
+        rollout = execute_actions(world, actions, cfg.reversal.dt, with_frames=True)
+        placement = world.judge(name)
         ok, why = self._all_placed()
         result = dataclasses.replace(
             result,

@@ -26,8 +26,7 @@ from pvp.se3 import pregrasp_of
 from pvp.sim.controller import CLOSING, ROTATION_COMPLIANT, STIFF
 from pvp.sim.panda import FINGER_TRAVEL
 from pvp.sim.reference_grasps import nearest_symmetric
-from pvp.sim.robot import SimRobot
-from pvp.sim.sensors import TactileSensor
+from pvp.world import World
 
 from .config import CollectionConfig
 
@@ -68,64 +67,62 @@ def pre_open_width(plan: GraspPlan, cfg: CollectionConfig) -> float:
     return float(min(FINGER_TRAVEL, (plan.width + clearance) / 2))
 
 
-def _close(robot: SimRobot, cfg: CollectionConfig) -> None:
+def _close(world: World, cfg: CollectionConfig) -> None:
     if cfg.ccg:
-        robot.set_stiffness(CLOSING)
-    robot.actuate_gripper(True)
+        world.set_stiffness(CLOSING)
+    world.grip()
     if cfg.ccg:
-        robot.hold_current_pose()  # where the contact constraints put the hand
-    robot.set_stiffness(ROTATION_COMPLIANT)
+        world.hold_here()  # where the contact constraints put the hand
+    world.set_stiffness(ROTATION_COMPLIANT)
 
 
-def _assess(robot: SimRobot, sensor: TactileSensor, cfg: CollectionConfig) -> GraspAssessment:
-    reading = sensor.read()
-    return assess_grasp(reading.left, reading.right, cfg.tactile, robot.scene.finger_opening())
+def _assess(world: World, cfg: CollectionConfig) -> GraspAssessment:
+    reading = world.tactile()
+    return assess_grasp(reading.left, reading.right, cfg.tactile, world.finger_opening())
 
 
-def execute_grasp(
-    robot: SimRobot, plan: GraspPlan, cfg: CollectionConfig, sensor: TactileSensor
-) -> GraspOutcome:
+def execute_grasp(world: World, plan: GraspPlan, cfg: CollectionConfig) -> GraspOutcome:
     """Run the grasping phase of one cycle and return how it ended."""
     width = pre_open_width(plan, cfg)
-    robot.set_stiffness(STIFF)
-    robot.gripper_target = width
-    grasp = nearest_symmetric(plan.grasp, robot.scene.tcp_pose())
+    world.set_stiffness(STIFF)
+    world.set_gripper_width(width)
+    grasp = nearest_symmetric(plan.grasp, world.tcp_pose())
     pregrasp = pregrasp_of(grasp, cfg.planner.sampler.pregrasp_offset)
-    robot.move_to(pregrasp, speed=cfg.approach_speed, settle=cfg.settle.pregrasp)
-    robot.move_to(grasp, speed=cfg.grasp_speed, settle=cfg.settle.contact)
-    _close(robot, cfg)
+    world.move_to(pregrasp, speed=cfg.approach_speed, settle=cfg.settle.pregrasp)
+    world.move_to(grasp, speed=cfg.grasp_speed, settle=cfg.settle.contact)
+    _close(world, cfg)
     regrasps = 0
-    assessment = _assess(robot, sensor, cfg)
+    assessment = _assess(world, cfg)
     while (
         cfg.tr and assessment.status in ("partial", "no_contact") and (regrasps < cfg.max_regrasps)
     ):
         regrasps += 1
-        target = robot.scene.tcp_pose() @ assessment.correction
+        target = world.tcp_pose() @ assessment.correction
         logger.info(
             "TR regrasp %d: %s, taxels %s", regrasps, assessment.status, assessment.active_taxels
         )
-        robot.gripper_target = width
-        robot.wait(cfg.settle.regrasp_open)
-        robot.set_stiffness(STIFF)
-        robot.hold_current_pose()
-        robot.move_to(target, speed=cfg.regrasp_speed, settle=cfg.settle.contact)
-        _close(robot, cfg)
-        assessment = _assess(robot, sensor, cfg)
+        world.set_gripper_width(width)
+        world.wait(cfg.settle.regrasp_open)
+        world.set_stiffness(STIFF)
+        world.hold_here()
+        world.move_to(target, speed=cfg.regrasp_speed, settle=cfg.settle.contact)
+        _close(world, cfg)
+        assessment = _assess(world, cfg)
     return GraspOutcome(
-        robot.scene.tcp_pose(),
+        world.tcp_pose(),
         regrasps,
         assessment.status,
         assessment.active_taxels,
-        robot.scene.finger_opening(),
+        world.finger_opening(),
         trusted=not cfg.tr or assessment.full_contact,
     )
 
 
-def let_go(robot: SimRobot, plan: GraspPlan, cfg: CollectionConfig) -> None:
+def let_go(world: World, plan: GraspPlan, cfg: CollectionConfig) -> None:
     """Open to the pre-grasp width and back out stiffly along the approach to the pregrasp."""
-    robot.gripper_target = pre_open_width(plan, cfg)
-    robot.wait(cfg.settle.let_go_open)
-    robot.set_stiffness(STIFF)
-    robot.hold_current_pose()
-    back = pregrasp_of(robot.scene.tcp_pose(), cfg.planner.sampler.pregrasp_offset)
-    robot.move_to(back, speed=cfg.grasp_speed, settle=cfg.settle.contact)
+    world.set_gripper_width(pre_open_width(plan, cfg))
+    world.wait(cfg.settle.let_go_open)
+    world.set_stiffness(STIFF)
+    world.hold_here()
+    back = pregrasp_of(world.tcp_pose(), cfg.planner.sampler.pregrasp_offset)
+    world.move_to(back, speed=cfg.grasp_speed, settle=cfg.settle.contact)

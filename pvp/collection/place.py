@@ -16,10 +16,8 @@ import numpy as np
 from pvp import se3
 from pvp.noise import augment_poses
 from pvp.reversal import build_place_actions, downsample_nearest
-from pvp.sim.actions import apply_action, controller_target
 from pvp.sim.controller import STIFF
-from pvp.sim.robot import SimRobot
-from pvp.sim.sensors import WristCamera
+from pvp.world import World
 
 from .config import CollectionConfig
 from .start import PoseLog
@@ -57,26 +55,25 @@ class Rollout:
 
 
 def execute_actions(
-    robot: SimRobot, actions: np.ndarray, dt: float, wrist: WristCamera | None = None
+    world: World, actions: np.ndarray, dt: float, with_frames: bool = False
 ) -> Rollout:
     """Roll action rows out from the controller's current target, recording each step.
 
     Args:
-        robot: The running robot; its target is the start pose (the clearance pose).
+        world: The running world; its target is the start pose (the clearance pose).
         actions: (T, 7) rows ``[dx, dy, dz, rx, ry, rz, gripper]``.
         dt: Seconds per action.
-        wrist: Camera for the observations (None records no frames: replays).
+        with_frames: Record the wrist camera's frames (replays need none).
     """
-    scene = robot.scene
     frames, states, ee, grip, targets = [], [], [], [], []
     for row in np.asarray(actions, dtype=float):
-        if wrist is not None:
-            frames.append(wrist.rgb())
-        states.append(scene.get_state())
-        ee.append(se3.pose_vector(scene.tcp_pose()))
-        grip.append([scene.finger_opening()])
-        targets.append(se3.pose_vector(controller_target(robot)))
-        apply_action(robot, row, dt)
+        if with_frames:
+            frames.append(world.wrist_frame())
+        states.append(world.state())
+        ee.append(se3.pose_vector(world.tcp_pose()))
+        grip.append([world.finger_opening()])
+        targets.append(se3.pose_vector(world.target_pose()))
+        world.act(row, dt)
     empty = np.zeros((0, 1, 1, 3), dtype=np.uint8)
     return Rollout(
         np.asarray(frames, dtype=np.uint8) if frames else empty,

@@ -22,11 +22,9 @@ from pvp.grasping.query import select_objects
 from pvp.placement import MIN_LIFT
 from pvp.se3 import pregrasp_of
 from pvp.sim.controller import ROTATION_COMPLIANT, STIFF
-from pvp.sim.panda import FINGER_OPEN_TARGET
-from pvp.sim.placement import placement_status, touches_fingers
-from pvp.sim.robot import PoseLogger, SimRobot
 from pvp.sim.scene import Scene
 from pvp.tasks import task_named
+from pvp.world import World
 
 from .config import CollectionConfig
 from .grasp import GraspOutcome, execute_grasp, let_go
@@ -80,20 +78,19 @@ class PoseLog:
         return len(self.times)
 
 
-def retrieve(robot: SimRobot, clearance: np.ndarray, cfg: CollectionConfig) -> PoseLog:
+def retrieve(world: World, clearance: np.ndarray, cfg: CollectionConfig) -> PoseLog:
     """Carry the grasped object to ``clearance``: back to the pregrasp, up, across; returns the
     pose log."""
-    robot.set_stiffness(ROTATION_COMPLIANT)
-    logger = PoseLogger(robot, cfg.pose_log_hz)
-    logger.start()
-    pre = pregrasp_of(robot.scene.tcp_pose(), cfg.planner.sampler.pregrasp_offset)
-    robot.move_to(pre, speed=cfg.retrieve_speed, settle=0.0)
+    world.set_stiffness(ROTATION_COMPLIANT)
+    tcp_log = world.log_tcp(cfg.pose_log_hz)
+    pre = pregrasp_of(world.tcp_pose(), cfg.planner.sampler.pregrasp_offset)
+    world.move_to(pre, speed=cfg.retrieve_speed, settle=0.0)
     up = clearance.copy()
     up[:2, 3] = pre[:2, 3]
     up[2, 3] = max(clearance[2, 3], pre[2, 3])
-    robot.move_to(up, speed=cfg.retrieve_speed, settle=0.0)
-    robot.move_to(clearance, speed=cfg.retrieve_speed, settle=cfg.settle.clearance)
-    return PoseLog(*logger.stop())
+    world.move_to(up, speed=cfg.retrieve_speed, settle=0.0)
+    world.move_to(clearance, speed=cfg.retrieve_speed, settle=cfg.settle.clearance)
+    return PoseLog(*tcp_log.stop())
 
 
 @dataclass(frozen=True)
@@ -137,48 +134,49 @@ class Unretrieved:
     grasp: GraspOutcome | None = None
 
 
-def to_scan_pose(robot: SimRobot, scan_pose: np.ndarray, cfg: CollectionConfig) -> None:
+def to_scan_pose(world: World, scan_pose: np.ndarray, cfg: CollectionConfig) -> None:
     """Back away along the approach and return to ``scan_pose``, the TCP pose (4, 4) the
     scene camera plans from."""
-    robot.set_stiffness(STIFF)
-    tcp = robot.scene.tcp_pose()
+    world.set_stiffness(STIFF)
+    tcp = world.tcp_pose()
     if np.linalg.norm(tcp[:3, 3] - scan_pose[:3, 3]) > cfg.scan_tolerance:
         back = pregrasp_of(tcp, cfg.scan_backoff)
-        robot.move_to(back, speed=cfg.approach_speed, settle=0.0)
-        robot.move_to(scan_pose, speed=cfg.approach_speed, settle=cfg.settle.scan)
+        world.move_to(back, speed=cfg.approach_speed, settle=0.0)
+        world.move_to(scan_pose, speed=cfg.approach_speed, settle=cfg.settle.scan)
 
 
 def pick_up(bundle, query: str, rng: np.random.Generator) -> PickUp | Unretrieved:
     """Plan, grasp and retrieve an object the query names, from the scan pose.
 
     Args:
-        bundle: A :class:`~pvp.collection.bundle.SimBundle` (scene, robot and sensors).
+        bundle: A :class:`~pvp.collection.bundle.SimBundle`: its world moves, its scene camera
+            and scene say what there is to plan on.
         query: Text naming the objects to choose from ("plates", "green_plate").
         rng: Source of the planner's choices and the clearance noise.
     """
-    cfg, robot, scene = bundle.cfg, bundle.robot, bundle.scene
-    to_scan_pose(robot, bundle.scan_pose, cfg)
+    cfg, world, scene = bundle.cfg, bundle.world, bundle.scene
+    to_scan_pose(world, bundle.scan_pose, cfg)
     frame = bundle.camera.capture(rgb=False)  # the planner reads depth and masks only
     try:
         plan = plan_grasp(frame, list(scene.objects.values()), query, rng, cfg.planner)
     except NoGraspError as exc:
         return Unretrieved(_only_object(query, scene), f"no grasp: {exc}")
     name = plan.object_name
-    home = placement_status(scene, name).target or ""
+    home = world.where(name).target or ""
     goal = scene.object_pose(name)
-    grasp = execute_grasp(robot, plan, cfg, bundle.tactile)
+    grasp = execute_grasp(world, plan, cfg)
     if not grasp.trusted:
-        let_go(robot, plan, cfg)
+        let_go(world, plan, cfg)
         why = f"TR gave up after {grasp.regrasps} regrasps ({grasp.status} contact)"
         return Unretrieved(name, why, plan, grasp)
     fixed = fixed_clearance_position(scene, cfg)
     clearance = sample_clearance(grasp.grasp_pose, fixed, rng, cfg.clearance_sigma)
     start_height = scene.object_pose(name)[2, 3]
-    log = retrieve(robot, clearance, cfg)
+    log = retrieve(world, clearance, cfg)
     lifted = scene.object_pose(name)[2, 3] - start_height
-    if lifted < MIN_LIFT or not touches_fingers(scene, name):
-        robot.gripper_target = FINGER_OPEN_TARGET
-        robot.wait(cfg.settle.drop)
+    if lifted < MIN_LIFT or not world.holds(name):
+        world.set_gripper(False)
+        world.wait(cfg.settle.drop)
         return Unretrieved(name, f"{name} not lifted ({lifted * 100:.1f} cm)", plan, grasp)
     return PickUp(name, home, plan, grasp, clearance, goal, log)
 

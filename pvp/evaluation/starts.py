@@ -44,9 +44,7 @@ from pvp.evaluation.kinds import TABLE_HOME, check_kind, start_scene
 from pvp.evaluation.rollout import EvalStart
 from pvp.grasping.query import select_objects
 from pvp.seeding import SeedTree
-from pvp.sim.actions import controller_target
 from pvp.sim.config import SceneConfig
-from pvp.sim.placement import placement_status
 
 log = logging.getLogger(__name__)
 
@@ -55,11 +53,10 @@ MAX_ATTEMPTS = 10  # pick-up attempts per start before the scene is declared unu
 
 def _taken(bundle: SimBundle, held: str) -> tuple[str, ...]:
     """The targets the other placeable objects stand in."""
-    scene = bundle.scene
     out = []
-    for name, obj in scene.objects.items():
+    for name, obj in bundle.scene.objects.items():
         if obj.movable and name != held:
-            target = placement_status(scene, name).target
+            target = bundle.world.where(name).target
             if target:
                 out.append(target)
     return tuple(out)
@@ -73,7 +70,7 @@ def policy_seed(seed: int, index: int, branch: str = "evaluation") -> int:
 def _snapshot(
     bundle: SimBundle, picked: PickUp, index: int, seed: int, attempts: int, branch: str
 ) -> EvalStart:
-    robot = bundle.robot
+    world = bundle.world
     scene = bundle.scene.config
     from_stand = scene.rack.table_plate == picked.object_name
     return EvalStart(
@@ -81,8 +78,8 @@ def _snapshot(
         seed=policy_seed(seed, index, branch),
         object_name=picked.object_name,
         home=TABLE_HOME if from_stand else picked.home,
-        state=robot.scene.get_state(),
-        target=controller_target(robot),
+        state=world.state(),
+        target=world.target_pose(),
         taken=_taken(bundle, picked.object_name),
         scene=scene,
         attempts=attempts,

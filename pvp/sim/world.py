@@ -1,4 +1,4 @@
-"""The :class:`~pvp.world.World` on MuJoCo: a simulated robot and its wrist camera.
+"""The :class:`~pvp.world.World` on MuJoCo: a simulated robot, its wrist camera and tactile pads.
 
 A step MuJoCo cannot take comes out of a :class:`SimWorld` as
 :class:`~pvp.errors.PhysicsFailure`, never as MuJoCo's own error.
@@ -17,26 +17,37 @@ from pvp.sim.config import SceneConfig
 from pvp.sim.controller import STIFF, Stiffness
 from pvp.sim.panda import FINGER_CLOSED_TARGET, FINGER_OPEN_TARGET
 from pvp.sim.placement import check_placement, placement_now, placement_status, touches_fingers
-from pvp.sim.robot import SimRobot
-from pvp.sim.scene import build_scene, physics_guard
-from pvp.sim.sensors import WristCamera
+from pvp.sim.robot import PoseLogger, SimRobot
+from pvp.sim.scene import Scene, build_scene, physics_guard
+from pvp.sim.sensors import TactileReading, TactileSensor, WristCamera
 
 
 class SimWorld:
-    """:class:`~pvp.world.World` on MuJoCo: a simulated robot and its wrist camera.
+    """:class:`~pvp.world.World` on MuJoCo: a simulated robot, its wrist camera and tactile pads.
 
     Use as a context manager, or call :meth:`close`: the camera holds a renderer.
     """
 
-    def __init__(self, robot: SimRobot, wrist: WristCamera | None = None) -> None:
+    def __init__(
+        self,
+        robot: SimRobot,
+        wrist: WristCamera | None = None,
+        tactile: TactileSensor | None = None,
+    ) -> None:
         self.robot = robot
         self._wrist = wrist
         self._own_wrist = False
+        self._tactile = tactile
 
     @classmethod
     def build(cls, config: SceneConfig) -> SimWorld:
         """A world on a scene freshly built from ``config`` (its wrist camera made on first use)."""
-        return cls(SimRobot(build_scene(config)))
+        return cls.on(build_scene(config))
+
+    @classmethod
+    def on(cls, scene: Scene) -> SimWorld:
+        """A world running ``scene`` under a new robot (its wrist camera made on first use)."""
+        return cls(SimRobot(scene))
 
     @property
     def wrist(self) -> WristCamera:
@@ -46,7 +57,7 @@ class SimWorld:
         return self._wrist
 
     @property
-    def scene(self):
+    def scene(self) -> Scene:
         """The simulated scene (for code that draws it: videos, the browser view)."""
         return self.robot.scene
 
@@ -133,9 +144,27 @@ class SimWorld:
     def judge(self, name: str) -> PlacementResult:
         return self._guarded(check_placement, self.robot, name)
 
-    def open_gripper(self) -> None:
-        """Command the fingers open (they open as the next steps run)."""
-        self.robot.gripper_target = FINGER_OPEN_TARGET
+    def move_to(self, pose: np.ndarray, speed: float, settle: float) -> None:
+        self._guarded(lambda: self.robot.move_to(pose, speed=speed, settle=settle))
+
+    def hold_here(self) -> None:
+        self.robot.hold_current_pose()
+
+    def set_gripper_width(self, width: float) -> None:
+        self.robot.gripper_target = width
+
+    def grip(self) -> None:
+        self._guarded(self.robot.actuate_gripper, True)
+
+    def tactile(self) -> TactileReading:
+        if self._tactile is None:
+            self._tactile = TactileSensor(self.robot.scene)
+        return self._tactile.read()
+
+    def log_tcp(self, rate_hz: float) -> PoseLogger:
+        log = PoseLogger(self.robot, rate_hz)
+        log.start()
+        return log
 
     @staticmethod
     def _guarded(fn, *args):

@@ -25,6 +25,7 @@ from pvp.sim.panda import FINGER_CLOSED_TARGET
 from pvp.sim.placement import check_placement
 from pvp.sim.robot import SimRobot
 from pvp.sim.scene import build_scene
+from pvp.sim.world import SimWorld
 from tests.processes import spawn
 from workbench.cli import main
 
@@ -96,7 +97,7 @@ def test_replay_from_stored_start_state_reproduces_the_placement(one_episode: Pa
     start[:3, 3] = q[:3]
     robot.set_target(start)
     robot.gripper_target = FINGER_CLOSED_TARGET
-    execute_actions(robot, np.array(ep.actions), 0.2, None)
+    execute_actions(SimWorld(robot), np.array(ep.actions), 0.2)
     name = ep.attrs["object"]
     result = check_placement(robot, name)
     assert result.success, result.reason

@@ -15,9 +15,8 @@ from pvp.se3 import pregrasp_of
 from pvp.sim.config import DishRackConfig, SceneConfig
 from pvp.sim.placement import placement_status, touches_fingers
 from pvp.sim.reference_grasps import plate_rim_grasp
-from pvp.sim.robot import SimRobot
 from pvp.sim.scene import build_scene
-from pvp.sim.sensors import TactileSensor
+from pvp.sim.world import SimWorld
 
 SHALLOW = 0.004  # m past the rim's top: the pads hold only the rim's crown
 
@@ -27,13 +26,13 @@ def _grasp(
     depth: float,
     tilt_deg: tuple[float, float, float] = (0.0, 0.0, 0.0),
     plate: str = "green_plate",
-) -> tuple[SimRobot, GraspPlan, GraspOutcome]:
+) -> tuple[SimWorld, GraspPlan, GraspOutcome]:
     scene = build_scene(cfg.scene)
-    robot = SimRobot(scene)
+    world = SimWorld.on(scene)
     grasp = plate_rim_grasp(scene, plate, depth=depth)
     grasp = grasp @ se3.make_pose(np.zeros(3), se3.rotvec_to_matrix(np.deg2rad(tilt_deg)))
     plan = GraspPlan(grasp, pregrasp_of(grasp, 0.15), 1, 1, plate, width=0.014)
-    return robot, plan, execute_grasp(robot, plan, cfg, TactileSensor(scene))
+    return world, plan, execute_grasp(world, plan, cfg)
 
 
 def test_the_compliant_close_holds_the_thin_rimmed_plate_in_a_wide_slot() -> None:
@@ -42,7 +41,7 @@ def test_the_compliant_close_holds_the_thin_rimmed_plate_in_a_wide_slot() -> Non
     # edge, and TR gave up after three regrasps; stiff along it, the first close holds.
     rack = DishRackConfig(num_slots=4, slot_pitch=0.06, plate_slots=(0, 1, 2, 3))
     cfg = CollectionConfig(ablation="ccg+tr", scene=SceneConfig(rack=rack))
-    robot, _, outcome = _grasp(cfg, 0.022, plate="red_plate")  # the TCP 12 mm past the rim
+    world, _, outcome = _grasp(cfg, 0.022, plate="red_plate")  # the TCP 12 mm past the rim
     assert outcome.status == "full" and outcome.trusted
     assert outcome.regrasps <= 1
 
@@ -54,9 +53,9 @@ def test_tr_regrasps_a_shallow_pinch_into_full_contact() -> None:
     assert min(outcome.active_taxels) >= 20
 
 
-def _misalignment_deg(robot: SimRobot) -> float:
+def _misalignment_deg(world: SimWorld) -> float:
     """Angle between the closing axis and the plate's normal."""
-    scene = robot.scene
+    scene = world.scene
     cos = abs(float(scene.tcp_pose()[:3, 1] @ scene.object_pose("green_plate")[:3, 2]))
     return float(np.degrees(np.arccos(min(1.0, cos))))
 
@@ -65,17 +64,17 @@ def _misalignment_deg(robot: SimRobot) -> float:
 def test_tr_turns_a_tilted_grasp_into_full_contact(tilt_deg: tuple[float, float, float]) -> None:
     # The closing axis tilted off the plate's normal, as a bad normal estimate makes it: the
     # pads touch the plate at opposite ends, and pushing deeper cannot fix that.
-    robot, _, outcome = _grasp(CollectionConfig(ablation="ccg+tr"), 0.018, tilt_deg)
+    world, _, outcome = _grasp(CollectionConfig(ablation="ccg+tr"), 0.018, tilt_deg)
     assert outcome.status == "full" and 1 <= outcome.regrasps <= 3
-    turned = _misalignment_deg(robot)
+    turned = _misalignment_deg(world)
     assert turned < 6.0
     no_turn = CollectionConfig(
         ablation="ccg+tr", tactile=TactileConfig(min_tilt_offset=1.0, min_tilt_deg=45.0)
     )
-    robot, _, outcome = _grasp(no_turn, 0.018, tilt_deg)
+    world, _, outcome = _grasp(no_turn, 0.018, tilt_deg)
     assert outcome.status == "partial" and outcome.regrasps == 3
     # Without the turn the closing axis stays further off the plate's normal.
-    assert _misalignment_deg(robot) > turned + 1.0
+    assert _misalignment_deg(world) > turned + 1.0
 
 
 @pytest.mark.parametrize("tilt_deg", [(12.0, 0.0, 0.0), (10.0, 0.0, 10.0)])
@@ -85,8 +84,8 @@ def test_the_pads_depth_slope_squares_a_tilted_grasp_in_fewer_regrasps(
     # The face both pads press on, read from their depths, turns the hand by its tilt; the
     # patches' offset alone turns it by a capped guess, once more each time it reads partial.
     face = CollectionConfig(ablation="ccg+tr", tactile=TactileConfig(min_tilt_offset=1.0))
-    robot, _, by_face = _grasp(face, 0.018, tilt_deg)
-    assert by_face.status == "full" and _misalignment_deg(robot) < 6.0
+    world, _, by_face = _grasp(face, 0.018, tilt_deg)
+    assert by_face.status == "full" and _misalignment_deg(world) < 6.0
     offset = CollectionConfig(ablation="ccg+tr", tactile=TactileConfig(min_tilt_deg=45.0))
     _, _, by_offset = _grasp(offset, 0.018, tilt_deg)
     assert 1 <= by_face.regrasps < by_offset.regrasps
@@ -96,10 +95,10 @@ def test_the_pads_depth_slope_squares_a_tilted_grasp_in_fewer_regrasps(
 def test_tr_lets_go_of_a_grasp_it_still_distrusts(depth: float) -> None:
     # No regrasp allowed: the shallow pinch stays partial, the pinch above the rim empty.
     cfg = CollectionConfig(ablation="ccg+tr", max_regrasps=0)
-    robot, plan, outcome = _grasp(cfg, depth)
+    world, plan, outcome = _grasp(cfg, depth)
     assert outcome.status in ("partial", "empty") and not outcome.trusted
-    let_go(robot, plan, cfg)
-    scene = robot.scene
+    let_go(world, plan, cfg)
+    scene = world.scene
     assert not touches_fingers(scene, "green_plate")
     assert placement_status(scene, "green_plate").success  # still standing in its slot
 

@@ -59,7 +59,7 @@ def test_reset_puts_the_chosen_plate_in_the_chosen_slot(server, tmp_path) -> Non
         stop.set()
         thread.join(timeout=10)
         # The plate that stood in slot_3 now stands where red_plate came from (slot_6).
-        assert slot_of(app.robot, "blue_plate") == "slot_6"
+        assert slot_of(app.scene, "blue_plate") == "slot_6"
         assert placement_status(scene, "blue_plate").success
     finally:
         stop.set()

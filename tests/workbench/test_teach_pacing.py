@@ -38,9 +38,9 @@ def test_simulated_time_tracks_wall_time_after_a_stall(server, tmp_path, monkeyp
         assert app.ready.wait(60) and app.error is None
         view.commands.put(GripperCmd(closed=True))  # already closed: only the stall matters
         assert stalled.wait(30)
-        wall0, sim0 = time.perf_counter(), app.robot.time
+        wall0, sim0 = time.perf_counter(), app.world.time
         time.sleep(MEASURE_S)
-        wall1, sim1 = time.perf_counter(), app.robot.time
+        wall1, sim1 = time.perf_counter(), app.world.time
     finally:
         stop.set()
         thread.join(timeout=10)

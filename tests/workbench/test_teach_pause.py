@@ -46,10 +46,10 @@ def test_a_recording_holds_while_no_browser_is_connected(server, tmp_path) -> No
             browser.page.close()
             _wait(lambda: view.unattended, "the page's disconnect")
             time.sleep(0.3)  # a step batch under way when it went ends
-            steps, sim_time = app.session.steps_recorded, app.robot.time
+            steps, sim_time = app.session.steps_recorded, app.world.time
             time.sleep(1.5)  # 7 steps at 5 Hz, were it running
             assert app.session.steps_recorded == steps
-            assert app.robot.time == sim_time
+            assert app.world.time == sim_time
             page = browser.new_page()
             page.goto(url)
             _wait(lambda: app.session.steps_recorded >= steps + 3, "the recording to go on")
