@@ -6,7 +6,9 @@ simulator. Between the top-level packages: ``workbench -> analysis -> teleop -> 
 ``workbench``, ``cli -> tui -> workbench``'s own modules (the CLI opens the app; the app and
 the CLI share what lives beside them). Inside a part, module-level imports form no cycle.
 Imports by name (``importlib.import_module("...")``, ``__import__("...")``) count too. Outside
-``pvp.sim`` no module imports MuJoCo but those :data:`MAY_IMPORT_MUJOCO` names.
+``pvp.sim`` no module imports MuJoCo but those :data:`MAY_IMPORT_MUJOCO` names, and none
+imports ``pvp.sim.robot`` or names ``SimRobot`` but those :data:`MAY_BUILD_SIM_ROBOT` names:
+the rest drive a :class:`pvp.world.World`.
 """
 
 from __future__ import annotations
@@ -54,6 +56,13 @@ PVP_RANK = {
 # Modules outside pvp.sim that may import MuJoCo: the rest ask pvp.sim (its scene, robot,
 # contact and visual helpers) and name the project's errors, so the simulator stays behind it.
 MAY_IMPORT_MUJOCO: frozenset[str] = frozenset()
+# Modules outside pvp.sim that may build a simulated robot, each with the reason.
+MAY_BUILD_SIM_ROBOT: dict[str, str] = {
+    "pvp.collection.bundle": "the factory of the simulation a pick-up runs in: it builds the "
+    "robot, its SimWorld and cameras, and re-stands the rack",
+    "pvp.render.overview": "a picture of a simulated scene's cameras and pads around a reference "
+    "grasp, which pvp.sim.reference_grasps holds with the robot",
+}
 # Parts of workbench: the command line may open the app, the app may not call into the CLI.
 WORKBENCH_RANK = {"workbench": 0, "workbench.tui": 1, "workbench.cli": 2}
 # The learning half may use these and nothing else of pvp.
@@ -230,6 +239,66 @@ def test_a_new_module_importing_mujoco_is_caught(tmp_path: Path) -> None:
     assert mujoco_importers(_tree(tmp_path, files)) == [
         "pvp.placement (line 1) imports mujoco.viewer",
         "teleop.t (line 2) imports mujoco",
+    ]
+
+
+def _names_sim_robot(tree: ast.Module) -> list[int]:
+    """The lines of code (not docstrings) that name ``SimRobot``."""
+    return [node.lineno for node in ast.walk(tree) if _named(node) == "SimRobot"]
+
+
+def _named(node: ast.AST) -> str | None:
+    """The name a name, an attribute or an imported alias stands for; None for other nodes."""
+    if isinstance(node, ast.Name):
+        return node.id
+    if isinstance(node, ast.Attribute):
+        return node.attr
+    if isinstance(node, ast.alias):
+        return node.name.split(".")[-1]
+    return None
+
+
+def sim_robot_users(root: Path) -> list[str]:
+    """Every module outside ``pvp.sim`` and :data:`MAY_BUILD_SIM_ROBOT` that imports
+    ``pvp.sim.robot`` or names ``SimRobot``."""
+    out = []
+    for package in PACKAGES:
+        for path in sorted((root / package).rglob("*.py")) if (root / package).is_dir() else ():
+            name = module_name(root, path)
+            if part_of(name) == "pvp.sim" or name in MAY_BUILD_SIM_ROBOT:
+                continue
+            lines = {i.line for i in imports_of(root, path) if i.target == "pvp.sim.robot"}
+            lines |= set(_names_sim_robot(ast.parse(path.read_text(), filename=str(path))))
+            out += [f"{name} (line {line}) uses the simulated robot" for line in sorted(lines)]
+    return out
+
+
+def test_outside_pvp_sim_only_the_listed_modules_build_a_sim_robot() -> None:
+    assert sim_robot_users(ROOT) == []
+
+
+def test_every_module_allowed_a_sim_robot_exists_and_uses_one() -> None:
+    for name in MAY_BUILD_SIM_ROBOT:
+        path = ROOT.joinpath(*name.split(".")).with_suffix(".py")
+        assert _names_sim_robot(ast.parse(path.read_text())), name
+
+
+def test_a_module_driving_the_sim_robot_is_caught(tmp_path: Path) -> None:
+    files = {
+        "pvp/sim/robot.py": "class SimRobot: ...\n",
+        "pvp/sim/world.py": "from pvp.sim.robot import SimRobot\n",
+        "pvp/grasping/g.py": "from pvp.sim import robot\n",
+        "teleop/t.py": "def f(world):\n    return world.robot\n",
+        "workbench/w.py": '"""Not a SimRobot in sight, only in words."""\n',
+    }
+    assert sim_robot_users(_tree(tmp_path, files)) == [
+        "pvp.grasping.g (line 1) uses the simulated robot",
+    ]
+    (tmp_path / "teleop/t.py").write_text("import pvp.sim.robot as r\n\n\nX = r.SimRobot\n")
+    assert sim_robot_users(tmp_path) == [
+        "pvp.grasping.g (line 1) uses the simulated robot",
+        "teleop.t (line 1) uses the simulated robot",
+        "teleop.t (line 4) uses the simulated robot",
     ]
 
 
