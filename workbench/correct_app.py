@@ -5,7 +5,7 @@ paced to wall time (the policy steps at 5 Hz). Between two policy steps it reads
 queue: Take over ends the policy's control there, the proposed action not executed
 (:func:`teleop.correction.watch_policy`). A teaching session then makes the arm follow the
 handle, which snaps to the hand first, so the arm does not jump, and records the person's
-part. Stop and save judges the place as ``teach`` does (:func:`pvp.placement.placement_now`)
+part. Stop and save judges the place as ``teach`` does (:func:`pvp.sim.placement.placement_now`)
 and writes one episode, the policy's steps and the person's marked in ``obs/expert``
 (:func:`teleop.correction.outcome_corrected`). A correction that did not place the plate is
 kept only on a second Stop and save (``placed`` False; until then the person may go on
@@ -28,13 +28,13 @@ from pvp.dataset import DatasetWriter
 from pvp.errors import PvpError
 from pvp.evaluation.rollout import EvalStart, Rollout
 from pvp.evaluation.starts import StartSource
-from pvp.placement import PlacementResult, placement_now
+from pvp.placement import PlacementResult
 from pvp.policy.runner import PlacePolicy
 from pvp.se3 import matrix_to_quat, pose_from_pos_quat
-from pvp.sim.robot import SimRobot
+from pvp.sim.placement import placement_now
 from pvp.sim.scene import Scene
+from pvp.sim.world import SimWorld
 from pvp.words import counted
-from pvp.world import SimWorld
 from teleop.correct_run import CorrectionSettings
 from teleop.correction import (
     CorrectionOutcome,
@@ -153,12 +153,11 @@ class CorrectApp:
     def _run(self) -> None:
         # The cameras hold EGL contexts: made and used on this thread only.
         s = self.settings
-        robot = SimRobot(self.scene)
-        robot.add_periodic(self.mirror_hz, self._paced)
         with (
             StartSource(s.task, s.seed, branch="correction") as source,
-            SimWorld(robot) as world,
+            SimWorld.on(self.scene) as world,
         ):
+            world.every(self.mirror_hz, self._paced)
             self._world = world
             self.ready.set()
             for index in range(self.writer.episodes, s.rollouts):
@@ -254,7 +253,7 @@ class CorrectApp:
                     done = self._apply(session, cmd, start, at, steps)
                     if done is not None:
                         return done
-                world.robot.wait(self.step_chunk)
+                world.wait(self.step_chunk)
                 if time.perf_counter() >= next_status:
                     self._show_correcting(session)
                     next_status = time.perf_counter() + 1.0 / self.status_hz
@@ -332,7 +331,7 @@ class CorrectApp:
         while not self._stop.is_set():
             if any(isinstance(c, StopSaveCmd) for c in drain(self.view.commands)):
                 return True
-            world.robot.wait(self.step_chunk)
+            world.wait(self.step_chunk)
         return False
 
     # ----- what the view shows -------------------------------------------------------------------

@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from pvp.dataset import DatasetMeta, open_dataset
-from pvp.placement import placement_status
+from pvp.sim.placement import placement_status
 from pvp.sim.scene import build_scene
 from teleop.start import slot_of
 from tests.processes import spawn
@@ -59,7 +59,7 @@ def test_reset_puts_the_chosen_plate_in_the_chosen_slot(server, tmp_path) -> Non
         stop.set()
         thread.join(timeout=10)
         # The plate that stood in slot_3 now stands where red_plate came from (slot_6).
-        assert slot_of(app.robot, "blue_plate") == "slot_6"
+        assert slot_of(app.scene, "blue_plate") == "slot_6"
         assert placement_status(scene, "blue_plate").success
     finally:
         stop.set()
