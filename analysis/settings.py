@@ -20,6 +20,7 @@ from typing import Any, Literal
 
 from pvp.errors import ConfigError
 from pvp.policy.config import (
+    DEFAULT_HEAD,
     HEADS,
     MODE_CHOICES,
     PRESETS,
@@ -92,7 +93,7 @@ class ArmSpec:
     Attributes:
         label: Its name in the report.
         dataset: The label of its dataset.
-        head: ``"gaussian"`` or ``"gmm"``.
+        head: ``"gaussian"``, ``"gmm"`` or ``"flow"``.
     """
 
     label: str
@@ -259,7 +260,7 @@ def compare_settings(
     sizes: tuple[int, ...] | None = None,
     seeds: int | None = None,
     rollouts: int | None = None,
-    head: str = "gmm",
+    head: str = DEFAULT_HEAD,
     preset: str = "cpu",
     pvp: str | None = None,
     kinesthetic: str | None = None,
@@ -326,7 +327,7 @@ def sizes_settings(
     sizes: tuple[int, ...],
     seeds: int,
     rollouts: int,
-    head: str = "gmm",
+    head: str = DEFAULT_HEAD,
     preset: str = "cpu",
     **rest: Any,
 ) -> StudySettings:
@@ -356,7 +357,7 @@ def corrections_settings(
     corrections: int = 16,
     seeds: int = 3,
     rollouts: int = NOISE_ROLLOUTS,
-    head: str = "gmm",
+    head: str = DEFAULT_HEAD,
     preset: str = "cpu",
     **rest: Any,
 ) -> StudySettings:

@@ -23,6 +23,8 @@ EncoderKind = Literal["conv", "resnet18"]
 PresetName = Literal["ci", "quick", "cpu", "paper"]
 HEADS: tuple[str, ...] = ("gaussian", "gmm", "flow")
 MIXTURE_HEADS: tuple[str, ...] = ("gaussian", "gmm")  # heads with a likelihood
+# Flow matching is the head that met the placing targets on held-out data (docs/policy.md).
+DEFAULT_HEAD: HeadKind = "flow"
 ENCODERS: tuple[str, ...] = ("conv", "resnet18")
 PRESETS: tuple[str, ...] = ("ci", "quick", "cpu", "paper")
 ModeChoice = Literal["sample", "likeliest"]  # how a mixture picks its mode at low noise
@@ -291,7 +293,7 @@ def learning_rate(cfg: TrainConfig, step: int) -> float:
     return floor + (cfg.lr - floor) * 0.5 * (1.0 + math.cos(math.pi * progress))
 
 
-def preset(name: str, head: str = "gmm") -> Preset:
+def preset(name: str, head: str = DEFAULT_HEAD) -> Preset:
     """The named preset with the chosen head.
 
     Raises:
@@ -318,7 +320,8 @@ def preset(name: str, head: str = "gmm") -> Preset:
         train = TrainConfig(steps=40, batch_size=16, eval_every=10, checkpoint_every=20, shift=2)
         return Preset(name, net, train)
     # cpu and quick share the network and its training; only their studies' scale differs.
-    return Preset(name, NetworkConfig(head=head, chunk=8, keypoint_norm=True), CPU_TRAINING)
+    train = FLOW_CPU_TRAINING if head == "flow" else CPU_TRAINING
+    return Preset(name, NetworkConfig(head=head, chunk=8, keypoint_norm=True), train)
 
 
 # Measured on noise-augmented PvP demos (benchmarks/train_speed.py): bfloat16 autocast and a
@@ -332,6 +335,10 @@ CPU_TRAINING = TrainConfig(
     warmup=50,
     steps_sized_for=64,
 )
+
+# The flow head keeps gaining on 128 demos until each demo is seen as often as at 32: 6000
+# steps placed 129 of 150 where the mixture's 3000 placed 122 (docs/policy.md).
+FLOW_CPU_TRAINING = dataclasses.replace(CPU_TRAINING, steps_sized_for=32)
 
 
 def to_json_dict(value: Any) -> dict[str, Any]:

@@ -72,7 +72,7 @@ def _add_seeds_and_rollouts(p: argparse.ArgumentParser) -> None:
 
 
 def _register_corrections(studies: argparse._SubParsersAction) -> None:
-    from pvp.policy.config import HEADS, SEGMENTS
+    from pvp.policy.config import DEFAULT_HEAD, HEADS, SEGMENTS
 
     c = studies.add_parser(
         "corrections",
@@ -91,7 +91,12 @@ def _register_corrections(studies: argparse._SubParsersAction) -> None:
     c.add_argument("--demos", type=int, default=32, help="PvP demos of the base policy N")
     c.add_argument("--corrections", type=int, default=16, help="correction rollouts k (default 16)")
     _add_seeds_and_rollouts(c)
-    c.add_argument("--policy", choices=HEADS, default="gmm", help="action head (default gmm)")
+    c.add_argument(
+        "--policy",
+        choices=HEADS,
+        default=DEFAULT_HEAD,
+        help=f"action head (default {DEFAULT_HEAD})",
+    )
     c.add_argument(
         "--segment",
         choices=SEGMENTS,

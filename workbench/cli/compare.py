@@ -5,7 +5,14 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from pvp.policy.config import COMPONENT_CHOICES, HEADS, MODE_CHOICES, PRESETS, ChunkExecution
+from pvp.policy.config import (
+    COMPONENT_CHOICES,
+    DEFAULT_HEAD,
+    HEADS,
+    MODE_CHOICES,
+    PRESETS,
+    ChunkExecution,
+)
 from workbench.cli.workers import add_worker_arguments, executor_name
 
 
@@ -55,7 +62,12 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--sizes", default=None, help="training demos, e.g. 8,16,32 (preset default)")
     p.add_argument("--seeds", type=int, default=None, help="training seeds per size and source")
     p.add_argument("--rollouts", type=int, default=None, help="evaluation starts per policy")
-    p.add_argument("--policy", choices=HEADS, default="gmm", help="action head (default gmm)")
+    p.add_argument(
+        "--policy",
+        choices=HEADS,
+        default=DEFAULT_HEAD,
+        help=f"action head (default {DEFAULT_HEAD})",
+    )
     p.add_argument("--pvp", type=Path, default=None, help="PvP dataset to use (else collected)")
     p.add_argument(
         "--kinesthetic", type=Path, default=None, help="kinesthetic dataset (else simulated)"

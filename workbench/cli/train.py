@@ -6,7 +6,7 @@ import argparse
 import dataclasses
 from pathlib import Path
 
-from pvp.policy.config import GRIPPER_KINDS, HEADS, PRESETS, SEGMENTS
+from pvp.policy.config import DEFAULT_HEAD, GRIPPER_KINDS, HEADS, PRESETS, SEGMENTS
 from pvp.words import counted
 
 
@@ -42,7 +42,12 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="steps of a correction that train: the corrector's (expert, HG-DAgger; default) "
         "or all of them",
     )
-    p.add_argument("--policy", choices=HEADS, default="gmm", help="action head (default gmm)")
+    p.add_argument(
+        "--policy",
+        choices=HEADS,
+        default=DEFAULT_HEAD,
+        help=f"action head (default {DEFAULT_HEAD})",
+    )
     p.add_argument(
         "--preset",
         choices=PRESETS,

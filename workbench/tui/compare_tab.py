@@ -12,7 +12,7 @@ from textual.containers import Horizontal, Vertical
 from textual.widgets import Input, Select, Static
 
 from analysis.settings import MAX_ROLLOUTS, MAX_SEEDS, MAX_SIZE, StudySettings
-from pvp.policy.config import HEADS, PRESETS
+from pvp.policy.config import DEFAULT_HEAD, HEADS, PRESETS
 from workbench.tui.forms import (
     FieldError,
     choice_field,
@@ -54,7 +54,7 @@ class ComparePane(StudyPane):
                 yield field_row("Seeds", text_input("compare-seeds", "", "preset's"))
                 yield field_row("Rollouts", text_input("compare-rollouts", "", "preset's"))
                 yield field_row("Preset", choice_field("compare-preset", PRESETS, "cpu"))
-                yield field_row("Policy", choice_field("compare-policy", HEADS, "gmm"))
+                yield field_row("Policy", choice_field("compare-policy", HEADS, DEFAULT_HEAD))
                 yield field_row("PvP", text_input("compare-pvp", "", "empty: collect"))
                 yield field_row("Kinesth.", text_input("compare-kin", "", "empty: simulated"))
                 yield field_row("Horizon", text_input("compare-horizon", "100", "policy steps"))

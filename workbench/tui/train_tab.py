@@ -13,7 +13,7 @@ from textual.containers import Horizontal, Vertical
 from textual.widgets import Input, Select, Static
 
 from analysis.settings import DEFAULT_SCALES, MAX_ROLLOUTS, MAX_SEEDS, MAX_SIZE
-from pvp.policy.config import HEADS, PRESETS
+from pvp.policy.config import DEFAULT_HEAD, HEADS, PRESETS
 from workbench.tui.forms import (
     choice_field,
     field_row,
@@ -55,7 +55,7 @@ class TrainPane(StudyPane):
                 yield field_row("Sizes", text_input("train-sizes", "8,16", "e.g. 8,16,32"))
                 yield field_row("Seeds", text_input("train-seeds", "1", "seeds per size"))
                 yield field_row("Preset", choice_field("train-preset", PRESETS, "cpu"))
-                yield field_row("Policy", choice_field("train-policy", HEADS, "gmm"))
+                yield field_row("Policy", choice_field("train-policy", HEADS, DEFAULT_HEAD))
                 rollouts = str(DEFAULT_SCALES["cpu"].rollouts)
                 yield field_row("Rollouts", text_input("train-rollouts", rollouts, "per policy"))
                 yield field_row("Horizon", text_input("train-horizon", "100", "policy steps"))
