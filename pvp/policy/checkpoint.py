@@ -183,8 +183,9 @@ class CheckpointMeta:
         task: The files' task.
         scene: The scene the data was recorded in, as the first file stores it (None if it
             does not say): what evaluation builds by default.
-        train_loss: (step, mean training NLL over the steps since the previous entry).
-        val_loss: (step, validation NLL); empty without validation demos.
+        train_loss: (step, mean training loss over the steps since the previous entry): an
+            NLL, or the flow head's squared velocity error (:func:`~pvp.policy.config.loss_name`).
+        val_loss: (step, validation loss); empty without validation demos.
         rng_state: The batch generator's state (numpy PCG64), to resume exactly.
         seconds: Training wall time so far.
         versions: Package versions.

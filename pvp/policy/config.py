@@ -25,6 +25,14 @@ HEADS: tuple[str, ...] = ("gaussian", "gmm", "flow")
 MIXTURE_HEADS: tuple[str, ...] = ("gaussian", "gmm")  # heads with a likelihood
 # Flow matching is the head that met the placing targets on held-out data (docs/policy.md).
 DEFAULT_HEAD: HeadKind = "flow"
+
+
+def loss_name(head: str) -> str:
+    """What a head's training loss is, in words: a likelihood head's is a negative
+    log-likelihood, the flow head's a squared velocity error."""
+    return "NLL" if head in MIXTURE_HEADS else "flow loss"
+
+
 ENCODERS: tuple[str, ...] = ("conv", "resnet18")
 PRESETS: tuple[str, ...] = ("ci", "quick", "cpu", "paper")
 ModeChoice = Literal["sample", "likeliest"]  # how a mixture picks its mode at low noise

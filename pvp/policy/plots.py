@@ -6,10 +6,16 @@ from pathlib import Path
 
 from pvp.atomic import write_atomic
 from pvp.policy.checkpoint import CheckpointMeta
+from pvp.policy.config import loss_name
+
+LOSS_AXIS = {
+    "NLL": "negative log-likelihood per sample",
+    "flow loss": "squared velocity error per sample",
+}
 
 
 def write_loss_curve(meta: CheckpointMeta, path: Path) -> None:
-    """Training and validation NLL against the step, written to ``path``.
+    """Training and validation loss against the step, written to ``path``.
 
     Raises:
         OutputError: ``path`` cannot be written.
@@ -28,7 +34,7 @@ def write_loss_curve(meta: CheckpointMeta, path: Path) -> None:
             steps, values = zip(*meta.val_loss, strict=True)
             ax.plot(steps, values, label="validation (held-out demos)")
         ax.set_xlabel("step")
-        ax.set_ylabel("negative log-likelihood per sample")
+        ax.set_ylabel(LOSS_AXIS[loss_name(meta.spec.network.head)])
         spec = meta.spec
         ax.set_title(f"{spec.preset} preset, {spec.network.head}, {spec.demos} demos")
         ax.grid(alpha=0.3)

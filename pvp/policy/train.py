@@ -53,8 +53,8 @@ class TrainProgress:
     Attributes:
         step: Steps done.
         steps: Steps wanted.
-        loss: Mean training NLL since the previous report.
-        val_loss: Validation NLL now (None without validation demos).
+        loss: Mean training loss since the previous report (:func:`~pvp.policy.config.loss_name`).
+        val_loss: Validation loss now (None without validation demos).
         samples_per_second: Training throughput since the previous report.
         seconds: Wall time of this process so far.
     """

@@ -17,7 +17,7 @@ from analysis.settings import (
 )
 from analysis.stats import rollouts_for_gap
 from pvp.errors import ConfigError
-from pvp.policy.config import preset
+from pvp.policy.config import DEFAULT_HEAD, preset
 
 
 @pytest.mark.parametrize(
@@ -53,7 +53,7 @@ def test_compare_plans_one_run_per_source_size_and_seed_with_the_presets_setting
     assert [(r.arm, r.demos, r.seed) for r in runs] == [
         (arm, n, s) for arm in ("pvp", "kinesthetic") for n in (2, 4) for s in (0, 1)
     ]
-    chosen = preset("ci", "gmm")
+    chosen = preset("ci", DEFAULT_HEAD)
     for run in runs:
         assert run.network == chosen.network
         assert run.train == dataclasses.replace(chosen.train, seed=run.seed)

@@ -6,7 +6,7 @@ import argparse
 import dataclasses
 from pathlib import Path
 
-from pvp.policy.config import DEFAULT_HEAD, GRIPPER_KINDS, HEADS, PRESETS, SEGMENTS
+from pvp.policy.config import DEFAULT_HEAD, GRIPPER_KINDS, HEADS, PRESETS, SEGMENTS, loss_name
 from pvp.words import counted
 
 
@@ -132,12 +132,13 @@ def run(args: argparse.Namespace) -> int:
 
         result = train_policy(spec, args.out, on_progress=on_progress)
     meta = result.meta
-    val = f", validation NLL {meta.val_loss[-1][1]:.3f}" if meta.val_loss else ""
+    loss = loss_name(spec.network.head)
+    val = f", validation {loss} {meta.val_loss[-1][1]:.3f}" if meta.val_loss else ""
     start = f" (resumed at step {result.resumed_from})" if result.resumed_from else ""
     print(
         f"{args.out}: {meta.step} steps{start} on "
         f"{counted(meta.train_demos, 'demo')}, "
-        f"training NLL {meta.train_loss[-1][1]:.3f}{val}, {meta.seconds:.0f} s"
+        f"training {loss} {meta.train_loss[-1][1]:.3f}{val}, {meta.seconds:.0f} s"
     )
     return 0
 
