@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from pvp.dataset import DatasetMeta, DatasetWriter, EpisodeData
+from pvp.policy.config import DEFAULT_HEAD
 
 STATE_DIM = 5
 
@@ -52,12 +53,13 @@ def small_dataset(tmp_path: Path) -> Path:
     return write_demos(tmp_path / "small.hdf5", [6, 5, 7, 6, 5, 6])
 
 
-def train_ci_run(folder: Path) -> Path:
+def train_ci_run(folder: Path, head: str = DEFAULT_HEAD) -> Path:
     """A ci policy trained ten steps on synthetic demos (through the CLI): enough to roll out,
     too small to place."""
     from workbench.cli import main
 
     data = write_demos(folder / "d.hdf5", [6, 5, 7, 6])
     args = ["train", "--data", str(data), "--demos", "3", "--preset", "ci", "--steps", "10"]
+    args += ["--policy", head]
     assert main([*args, "--out", str(folder / "run")]) == 0
     return folder / "run"

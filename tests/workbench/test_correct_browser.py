@@ -47,7 +47,9 @@ def _wait(predicate, what: str, timeout_s: float = SETTLE_S) -> None:
 @pytest.fixture(scope="module")
 def ckpt(tmp_path_factory) -> Path:
     folder = tmp_path_factory.mktemp("correct_browser")
-    return train_ci_run(folder)
+    # A ten-step mixture keeps the gripper closed to the horizon; a ten-step flow head opens
+    # it within about 7 steps, ending each rollout before a person could take it over.
+    return train_ci_run(folder, head="gmm")
 
 
 class _Person:
