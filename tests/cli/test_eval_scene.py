@@ -1,12 +1,15 @@
 """``eval`` draws its starts in the scene the policy's data was recorded in, as policy.json
 records it; ``--scene default`` draws them in the task's default scene. A stored scene whose
-depth model is named ``gaussian`` is read as the ``pixel-noise`` model."""
+depth model is named ``gaussian`` is read as the ``pixel-noise`` model, and a policy trained
+on it records the model by that name."""
 
 from __future__ import annotations
 
 import dataclasses
 import json
 from pathlib import Path
+
+import h5py
 
 from pvp.collection.config import CollectionConfig
 from pvp.dataset import DatasetMeta
@@ -52,7 +55,10 @@ def test_eval_rolls_out_in_the_scene_of_the_policys_data(tmp_path):
 def test_a_policy_whose_data_names_the_pixel_noise_model_gaussian_rolls_out_in_its_scene(tmp_path):
     scene = dataclasses.replace(SIX_SLOTS, camera=CameraConfig(depth_model="pixel-noise"))
     run = _six_slot_run(tmp_path, scene, depth_model="gaussian")
-    assert read_meta(run).scene["camera"]["depth_model"] == "gaussian"  # as stored
+    with h5py.File(tmp_path / "six.hdf5", "r") as f:  # the data keeps the name it was written with
+        stored = json.loads(f["data"].attrs["config_json"])
+    assert stored["scene"]["camera"]["depth_model"] == "gaussian"
+    assert read_meta(run).scene["camera"]["depth_model"] == "pixel-noise"  # as read today
     assert scene_from_json(read_meta(run).scene) == scene
     out = tmp_path / "eval.json"
     argv = ["eval", "--ckpt", str(run), "--rollouts", "2", "--horizon", "1", "--scene", "data"]
