@@ -69,10 +69,8 @@ class StudyTiming:
         """
         try:
             seconds = StudySeconds(**{k: float(v) for k, v in data["seconds"].items()})
-            fields = {k: data[k] for k in ("workers", "runs", "cached_runs")}
-            return StudyTiming(
-                str(data["executor"]), **{k: int(v) for k, v in fields.items()}, seconds=seconds
-            )
+            counts = (int(data[k]) for k in ("workers", "runs", "cached_runs"))
+            return StudyTiming(str(data["executor"]), *counts, seconds)
         except (AttributeError, KeyError, TypeError, ValueError) as exc:
             raise DatasetError(f"{where} is damaged ({type(exc).__name__}: {exc})") from None
 

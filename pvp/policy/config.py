@@ -26,13 +26,6 @@ MIXTURE_HEADS: tuple[str, ...] = ("gaussian", "gmm")  # heads with a likelihood
 # Flow matching is the head that met the placing targets on held-out data (docs/policy.md).
 DEFAULT_HEAD: HeadKind = "flow"
 
-
-def loss_name(head: str) -> str:
-    """What a head's training loss is, in words: a likelihood head's is a negative
-    log-likelihood, the flow head's a squared velocity error."""
-    return "NLL" if head in MIXTURE_HEADS else "flow loss"
-
-
 ENCODERS: tuple[str, ...] = ("conv", "resnet18")
 PRESETS: tuple[str, ...] = ("ci", "quick", "cpu", "paper")
 ModeChoice = Literal["sample", "likeliest"]  # how a mixture picks its mode at low noise
@@ -60,6 +53,12 @@ def _check_float(name: str, value: Any, lo: float, hi: float) -> None:
     ok = isinstance(value, (int, float)) and not isinstance(value, bool)
     if not ok or not (math.isfinite(value) and lo <= value <= hi):
         raise ConfigError(f"{name} must be a number in [{lo}, {hi}], got {value!r}")
+
+
+def loss_name(head: str) -> str:
+    """What a head's training loss is, in words: a likelihood head's is a negative
+    log-likelihood, the flow head's a squared velocity error."""
+    return "NLL" if head in MIXTURE_HEADS else "flow loss"
 
 
 @dataclass(frozen=True)
@@ -345,7 +344,7 @@ CPU_TRAINING = TrainConfig(
 )
 
 # The flow head keeps gaining on 128 demos until each demo is seen as often as at 32: 6000
-# steps placed 129 of 150 where the mixture's 3000 placed 122 (docs/policy.md).
+# steps placed 129 of 150 where 3000 placed 122 (docs/policy.md).
 FLOW_CPU_TRAINING = dataclasses.replace(CPU_TRAINING, steps_sized_for=32)
 
 

@@ -145,7 +145,7 @@ class SimWorld:
         return self._guarded(check_placement, self.robot, name)
 
     def move_to(self, pose: np.ndarray, speed: float, settle: float) -> None:
-        self._guarded(lambda: self.robot.move_to(pose, speed=speed, settle=settle))
+        self._guarded(self.robot.move_to, pose, speed=speed, settle=settle)
 
     def hold_here(self) -> None:
         self.robot.hold_current_pose()
@@ -167,10 +167,10 @@ class SimWorld:
         return log
 
     @staticmethod
-    def _guarded(fn, *args):
+    def _guarded(fn, *args, **kwargs):
         """Run ``fn``; MuJoCo's fatal error becomes the project's (the next reset recovers)."""
         with physics_guard():
-            return fn(*args)
+            return fn(*args, **kwargs)
 
     def close(self) -> None:
         """Free the camera's renderer if this world made it."""
