@@ -169,25 +169,26 @@ class LocalPool:
         """Run ``fn(job)`` for every job, yielding ``(index, result)`` as each finishes.
 
         A job's error ends the jobs still running (cancelling the others would let them
-        finish first, and a study's collection can take hours) before it propagates.
+        finish first, and a study's collection can take hours) before it propagates. A
+        caller that stops reading early closes or aborts the pool, which drops the jobs not
+        yet started.
         """
+        # Jobs not yet started stay queued until close() or abort(), where the pool's own
+        # thread cancels them: cancelling them from this thread races that thread's handling
+        # of a worker abort() ended, which raises on Python 3.11.
         pending = {self._pool.submit(fn, job): i for i, job in enumerate(jobs)}
-        try:
-            while pending:
-                done, _ = wait(pending, return_when=FIRST_COMPLETED)
-                for future in done:
-                    index = pending.pop(future)
-                    try:
-                        result = future.result()
-                    except BrokenProcessPool:
-                        raise WorkerError(WORKER_DIED) from None
-                    except BaseException:
-                        self._end_running(pending)
-                        raise
-                    yield index, result
-        finally:
-            for future in pending:
-                future.cancel()
+        while pending:
+            done, _ = wait(pending, return_when=FIRST_COMPLETED)
+            for future in done:
+                index = pending.pop(future)
+                try:
+                    result = future.result()
+                except BrokenProcessPool:
+                    raise WorkerError(WORKER_DIED) from None
+                except BaseException:
+                    self._end_running(pending)
+                    raise
+                yield index, result
 
     def _end_running(self, pending: dict) -> None:
         if any(future.running() for future in pending):

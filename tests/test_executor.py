@@ -237,3 +237,33 @@ def test_workers_end_when_their_parent_is_killed(tmp_path, signum):
         parent.wait()
         if pid_file.exists() and _alive(int(pid_file.read_text())):
             os.kill(int(pid_file.read_text()), signal.SIGKILL)
+
+
+def quick_then_slow(x: int) -> int:
+    if x > 0:
+        time.sleep(30)
+    return x
+
+
+def test_workers_ended_after_the_parent_stopped_reading_raise_nothing_in_the_pools_thread(
+    monkeypatch,
+) -> None:
+    # Ctrl-C closes the reading loop, its jobs not yet started still pending, and abort()
+    # then ends the workers. When the pool's thread saw the ended worker before the shutdown
+    # (a busy machine), Python 3.11's thread failed on any future cancelled from outside it
+    # and printed a traceback above the command's one-line message.
+    import threading
+
+    raised: list[BaseException] = []
+    monkeypatch.setattr(threading, "excepthook", lambda args: raised.append(args.exc_value))
+    pool = LocalPool(1)
+    results = pool.run(quick_then_slow, list(range(8)))
+    assert next(results) == (0, 0)
+    results.close()
+    manager = pool._pool._executor_manager_thread
+    for process in list(pool._pool._processes.values()):
+        process.kill()  # the ended worker reaches the pool's thread first
+    manager.join(timeout=30)
+    pool.abort()
+    assert not manager.is_alive()
+    assert raised == []
