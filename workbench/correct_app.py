@@ -5,8 +5,8 @@ paced to wall time (the policy steps at 5 Hz). Between two policy steps it reads
 queue: Take over ends the policy's control there, the proposed action not executed
 (:func:`teleop.correction.watch_policy`). A teaching session then makes the arm follow the
 handle, which snaps to the hand first, so the arm does not jump, and records the person's
-part. Stop and save judges the place as ``teach`` does (:func:`pvp.sim.placement.placement_now`)
-and writes one episode, the policy's steps and the person's marked in ``obs/expert``
+part. Stop and save judges the place as ``teach`` does (:meth:`pvp.world.World.resting`) and
+writes one episode, the policy's steps and the person's marked in ``obs/expert``
 (:func:`teleop.correction.outcome_corrected`). A correction that did not place the plate is
 kept only on a second Stop and save (``placed`` False; until then the person may go on
 guiding it). Discard drops the correction in progress unwritten and plays the same start's
@@ -31,7 +31,6 @@ from pvp.evaluation.starts import StartSource
 from pvp.placement import PlacementResult
 from pvp.policy.runner import PlacePolicy
 from pvp.se3 import matrix_to_quat, pose_from_pos_quat
-from pvp.sim.placement import placement_now
 from pvp.sim.scene import Scene
 from pvp.sim.world import SimWorld
 from pvp.words import counted
@@ -293,7 +292,7 @@ class CorrectApp:
         if session.steps_recorded < 1:
             self.message = "too short to save (under 0.2 s): guide the plate, then Stop and save"
             return None
-        result = placement_now(self.scene, start.object_name)
+        result = session.world.resting(start.object_name)
         placed = result.success and result.target not in start.taken
         if not placed and not self.confirming:
             self.confirming = True

@@ -7,7 +7,7 @@ and status line. Saved demos are written one durable episode at a time, so closi
 (or killing the process) mid-recording loses only the demo in progress.
 
 Stop and save judges where the demo ended with the shared placement test
-(:func:`pvp.sim.placement.placement_now`) and records it as the episode's ``placed`` and
+(the world's :meth:`~pvp.world.World.resting`) and records it as the episode's ``placed`` and
 ``placed_in`` attributes. An unplaced demo is not written at once: the status line says why it
 is not placed, and a second Stop and save keeps it (``placed=False``); Discard drops it.
 A demo whose write fails (a full disk) is kept in memory: Stop and save tries again. Only
@@ -34,7 +34,6 @@ from pvp.outcomes import FailureMode
 from pvp.placement import PlacementResult
 from pvp.se3 import matrix_to_quat, pose_from_pos_quat
 from pvp.seeding import SeedTree, TeachingStreams
-from pvp.sim.placement import placement_now
 from pvp.sim.scene import Scene
 from pvp.sim.world import SimWorld
 from pvp.words import counted
@@ -145,7 +144,7 @@ class TeachApp:
             return PlacementResult(
                 False, None, "no plate was handed to the arm at the reset", FailureMode.MISPLACED
             )
-        return placement_now(self.scene, self.start.object_name)
+        return self.world.resting(self.start.object_name)
 
     def _save(self) -> None:
         session = self.session

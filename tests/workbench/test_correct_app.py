@@ -14,13 +14,13 @@ import pytest
 
 import pvp.dataset
 import pvp.dataset.disk
-import workbench.correct_app
 from pvp.dataset import DatasetWriter, open_dataset
 from pvp.evaluation.rollout import RolloutConfig
 from pvp.placement import PlacementResult
 from pvp.se3 import matrix_to_quat
 from pvp.sim.config import SceneConfig
 from pvp.sim.scene import build_scene
+from pvp.sim.world import SimWorld
 from teleop.correct_run import CorrectionSettings
 from tests.teleop.test_correction import HOVER, ConstantPolicy
 from workbench.commands import DiscardCmd, GripperCmd, HandleCmd, StopSaveCmd, TakeOverCmd
@@ -131,14 +131,14 @@ def test_the_rollouts_keep_to_wall_time(app: CorrectApp) -> None:
 
 
 def test_a_placed_correction_is_saved_at_once_with_its_target(app: CorrectApp, monkeypatch):
-    # The judgement itself is pvp.placement's (tested there); here it says "placed".
+    # The judgement is the world's (tests/test_placement.py); here it says "placed".
     judged = []
 
-    def placed_in_slot_5(scene, name: str) -> PlacementResult:
+    def placed_in_slot_5(_world, name: str) -> PlacementResult:
         judged.append(name)
         return PlacementResult(True, "slot_5")
 
-    monkeypatch.setattr(workbench.correct_app, "placement_now", placed_in_slot_5)
+    monkeypatch.setattr(SimWorld, "resting", placed_in_slot_5)
     _wait(lambda: app.phase == "watching" and app.step >= 2, "two policy steps")
     app.view.commands.put(TakeOverCmd())
     _wait(lambda: app.session is not None, "the takeover")

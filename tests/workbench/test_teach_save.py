@@ -18,6 +18,7 @@ from pvp.collection.start import Unretrieved
 from pvp.dataset import DatasetMeta, open_dataset, summarize
 from pvp.placement import PlacementResult
 from pvp.sim.scene import build_scene
+from pvp.sim.world import SimWorld
 from workbench.commands import DiscardCmd, RecordCmd, ResetCmd, StopSaveCmd
 from workbench.teach_app import TeachApp
 from workbench.teach_view import TeachView
@@ -94,14 +95,14 @@ def test_discard_drops_an_unplaced_demo_waiting_to_be_confirmed(app: TeachApp) -
 
 
 def test_a_placed_demo_is_saved_at_once_with_its_target(app: TeachApp, monkeypatch) -> None:
-    # The judgement itself is pvp.placement's (tested there); here it says "placed".
+    # The judgement is the world's (tests/test_placement.py); here it says "placed".
     judged = []
 
-    def placed_in_slot_5(scene, name: str) -> PlacementResult:
+    def placed_in_slot_5(_world, name: str) -> PlacementResult:
         judged.append(name)
         return PlacementResult(True, "slot_5")
 
-    monkeypatch.setattr(workbench.teach_app, "placement_now", placed_in_slot_5)
+    monkeypatch.setattr(SimWorld, "resting", placed_in_slot_5)
     _record(app)
     _press(app, StopSaveCmd(), lambda: app.saved == 1, "the save")
     assert judged == [app.start.object_name]
@@ -113,9 +114,7 @@ def test_a_placed_demo_is_saved_at_once_with_its_target(app: TeachApp, monkeypat
 
 
 def test_a_demo_whose_write_fails_is_kept_for_another_try(app: TeachApp, monkeypatch) -> None:
-    monkeypatch.setattr(
-        workbench.teach_app, "placement_now", lambda s, n: PlacementResult(True, "slot_2")
-    )
+    monkeypatch.setattr(SimWorld, "resting", lambda _w, _n: PlacementResult(True, "slot_2"))
     monkeypatch.setattr(pvp.dataset.disk, "free_bytes", lambda _path: 10_000)  # a full disk
     _record(app)
     _press(app, StopSaveCmd(), lambda: "not saved" in app.message, "the failed save")
@@ -188,9 +187,7 @@ def test_record_and_reset_never_drop_a_demo_in_hand(tmp_path: Path, held: str, c
 
 
 def test_the_app_lets_go_of_its_file_when_it_stops(server, tmp_path, monkeypatch) -> None:
-    monkeypatch.setattr(
-        workbench.teach_app, "placement_now", lambda s, n: PlacementResult(True, "slot_2")
-    )
+    monkeypatch.setattr(SimWorld, "resting", lambda _w, _n: PlacementResult(True, "slot_2"))
     with _running_app(server, tmp_path, ready_s=120) as teach:
         _record(teach)
         _press(teach, StopSaveCmd(), lambda: teach.saved == 1, "the save")
