@@ -246,30 +246,9 @@ def run_study(
     )
     t2 = time.perf_counter()
     records, files = _datasets(settings, out)
-
-    def placed(planned: list[RunConfig]) -> list[RunConfig]:
-        folder = out / RUNS_FOLDER
-        return [
-            dataclasses.replace(cfg, starts=str(starts_path), folder=str(folder / cfg.name))
-            for cfg in planned
-        ]
-
-    def run_all(configs: list[RunConfig]) -> tuple[dict[str, RunResult], int]:
-        return _run_all(configs, executor, track, on_run)
-
-    made: list[CorrectionFile] = []
-    if settings.study == "corrections":
-        from .corrections import run_corrections_study
-
-        def on_corrected(made) -> None:
-            track.tell(f"corrected seed {made.seed}'s policy", track.done + 1)
-
-        configs, finished, cached, made = run_corrections_study(
-            settings, out, placed, starts_digest(starts), files, executor, run_all, on_corrected
-        )
-    else:
-        configs = placed(list(plan_runs(settings, starts_digest(starts), files, demos_digest)))
-        finished, cached = run_all(configs)
+    configs, finished, cached, made = _train_and_evaluate(
+        settings, out, (starts_path, starts), files, executor, track, on_run
+    )
     t3 = time.perf_counter()
     results = StudyResults(
         settings,
@@ -292,6 +271,44 @@ def run_study(
     timing = StudyTiming(executor_name, executor.workers, len(configs), cached, seconds)
     files = _write_outputs(out, results, timing)
     return StudyOutcome(results, timing, files)
+
+
+def _train_and_evaluate(
+    settings: StudySettings,
+    out: Path,
+    drawn: tuple[Path, tuple[EvalStart, ...]],
+    files: dict[str, str],
+    executor: Executor,
+    track: _Tracker,
+    on_run: RunHook | None,
+) -> tuple[list[RunConfig], dict[str, RunResult], int, list[CorrectionFile]]:
+    """The study's runs (reused where finished): their configs, results by key, how many
+    were reused, and the corrections files a corrections study made."""
+    starts_path, starts = drawn
+
+    def placed(planned: list[RunConfig]) -> list[RunConfig]:
+        folder = out / RUNS_FOLDER
+        return [
+            dataclasses.replace(cfg, starts=str(starts_path), folder=str(folder / cfg.name))
+            for cfg in planned
+        ]
+
+    def run_all(configs: list[RunConfig]) -> tuple[dict[str, RunResult], int]:
+        return _run_all(configs, executor, track, on_run)
+
+    if settings.study != "corrections":
+        configs = placed(list(plan_runs(settings, starts_digest(starts), files, demos_digest)))
+        finished, cached = run_all(configs)
+        return configs, finished, cached, []
+    from .corrections import run_corrections_study
+
+    def on_corrected(made) -> None:
+        track.tell(f"corrected seed {made.seed}'s policy", track.done + 1)
+
+    configs, finished, cached, made = run_corrections_study(
+        settings, out, placed, starts_digest(starts), files, executor, run_all, on_corrected
+    )
+    return configs, finished, cached, list(made)
 
 
 def study_charts(results: StudyResults) -> dict[str, bytes]:
