@@ -2,7 +2,8 @@
 
 :func:`check_study` refuses bad input before anything is written; :func:`run_study` then
 
-1. records the settings in ``<out>/study.json`` (a later run with other settings is refused);
+1. records the settings in ``<out>/study.json`` (a later run with other settings than its
+   ``seeds`` is refused);
 2. extends each collected dataset to the demos the study needs (one executor job each);
 3. draws the starts once, in this process, into ``<out>/starts.npz``;
 4. plans one run per arm, size and seed, reuses every run whose ``result.json`` carries its
@@ -19,6 +20,7 @@ import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 from pvp.atomic import write_bytes_atomic
 from pvp.dataset import open_dataset
@@ -88,13 +90,13 @@ def check_study(settings: StudySettings, out: Path) -> None:
     stored = out / SETTINGS_FILE
     if stored.exists():
         try:
-            same = json.loads(stored.read_text()) == settings.to_json()
+            same = _same_but_seeds(json.loads(stored.read_text()), settings.to_json())
         except (OSError, ValueError):
             same = False
         if not same:
             raise OutputError(
                 f"--out {out} holds a report made with other settings; pass another --out "
-                "(or repeat that report's command to continue it)"
+                "(or repeat that report's command to continue it; only --seeds may change)"
             )
     elif any((out / name).exists() for name in _OUTPUTS):
         raise OutputError(f"--out {out} holds a report of unknown settings; pass another --out")
@@ -102,6 +104,14 @@ def check_study(settings: StudySettings, out: Path) -> None:
         if spec.given is not None:
             check_given(spec, settings.task, max(settings.sizes))
     _check_collectable(settings)
+
+
+def _same_but_seeds(stored: Any, wanted: dict[str, Any]) -> bool:
+    """Whether a stored study asked for the same as ``wanted`` but perhaps its seeds: a run's
+    folder is named by its own config, so another seed count reuses every run both share."""
+    if not isinstance(stored, dict):
+        return False
+    return {**stored, "seeds": None} == {**wanted, "seeds": None}
 
 
 def _check_collectable(settings: StudySettings) -> None:

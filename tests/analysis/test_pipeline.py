@@ -223,6 +223,17 @@ def _tiny(ci_report: Path, out: Path, *executor: str) -> dict:
     return _results(out)
 
 
+def test_more_seeds_in_the_same_folder_reuse_the_runs_both_studies_share(ci_report, tmp_path):
+    out = tmp_path / "grown"
+    first = _tiny(ci_report, out)
+    grown = _tiny(ci_report, out, "--seeds", "2")
+    timing = load_timing(out / "timing.json")
+    assert (timing.runs, timing.cached_runs) == (4, 2)
+    assert grown["settings"]["seeds"] == 2
+    seed_0 = [run for run in grown["runs"] if run["config"]["seed"] == 0]
+    assert seed_0 == first["runs"]
+
+
 def test_ray_and_the_pool_write_the_same_results_as_the_sweeps_own_runs(ci_report, tmp_path):
     pytest.importorskip("ray")
     pool = _tiny(ci_report, tmp_path / "pool", "--workers", "1")

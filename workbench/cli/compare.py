@@ -56,7 +56,8 @@ def register(sub: argparse._SubParsersAction) -> None:
             "simulated teacher unless --kinesthetic names a file), train one policy per size, "
             "seed and source on nested subsets, evaluate every policy on the same held-out "
             "starts, and write results.json, report.md, success_vs_size.png and lengths.png "
-            "into --out. Finished runs are kept and skipped when the command is repeated."
+            "into --out. Finished runs are kept and skipped when the command is repeated, "
+            "also with another --seeds in the same --out."
         ),
     )
     p.add_argument("--sizes", default=None, help="training demos, e.g. 8,16,32 (preset default)")
