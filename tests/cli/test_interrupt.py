@@ -24,6 +24,9 @@ from workbench.cli import main
 
 ROOT = Path(__file__).resolve().parents[2]
 INTERRUPTED = 130
+# A shell reports a process that Python ended by re-raising SIGINT as 130 too: `train` was seen
+# ending so once, on a busy machine, after its one-line report.
+ENDED_BY_SIGINT = -signal.SIGINT
 
 
 def _episodes(path: Path) -> int:
@@ -59,7 +62,7 @@ def interrupt(args: list[str], ready: Callable[[], bool], cwd: Path) -> str:
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=120)
     err = err.strip()
-    assert proc.returncode == INTERRUPTED, err
+    assert proc.returncode in (INTERRUPTED, ENDED_BY_SIGINT), err
     assert len(err.splitlines()) == 1 and "Traceback" not in err, err
     assert "interrupted; " in err
     return err
