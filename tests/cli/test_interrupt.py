@@ -24,9 +24,6 @@ from workbench.cli import main
 
 ROOT = Path(__file__).resolve().parents[2]
 INTERRUPTED = 130
-# A shell reports a process that Python ended by re-raising SIGINT as 130 too: `train` was seen
-# ending so once, on a busy machine, after its one-line report.
-ENDED_BY_SIGINT = -signal.SIGINT
 
 
 def _episodes(path: Path) -> int:
@@ -62,7 +59,7 @@ def interrupt(args: list[str], ready: Callable[[], bool], cwd: Path) -> str:
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=120)
     err = err.strip()
-    assert proc.returncode in (INTERRUPTED, ENDED_BY_SIGINT), err
+    assert proc.returncode == INTERRUPTED, err
     assert len(err.splitlines()) == 1 and "Traceback" not in err, err
     assert "interrupted; " in err
     return err
@@ -221,3 +218,33 @@ def test_the_command_line_imports_from_a_thread_too(tmp_path) -> None:
     )
     proc = _python(script, tmp_path)
     assert proc.returncode == 0, proc.stderr
+
+
+INTERRUPTED_INSIDE_A_STRING_EVAL = """
+import sys
+import workbench.cli.info as info
+
+def interrupted_inside_a_string_eval(args):
+    eval("(_ for _ in ()).throw(KeyboardInterrupt())")  # as a namedtuple being made
+
+info.run = interrupted_inside_a_string_eval
+from workbench.cli import main
+sys.exit(main(["info", "any.hdf5"]))
+"""
+
+
+def test_an_interrupt_inside_a_string_eval_still_exits_130_under_python_m(tmp_path) -> None:
+    # Python 3.11 would end such a `python -m` process by SIGINT (returncode -2), after the
+    # one-line report: train was seen so when Ctrl-C landed in a namedtuple's making.
+    (tmp_path / "interrupted_in_eval.py").write_text(INTERRUPTED_INSIDE_A_STRING_EVAL)
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    done = subprocess.run(
+        [sys.executable, "-m", "interrupted_in_eval"],
+        cwd=tmp_path,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert done.returncode == INTERRUPTED, done.stderr
+    assert done.stderr.strip() == "pvp-workbench info: interrupted; nothing was written"

@@ -107,7 +107,7 @@ def main(argv: list[str] | None = None) -> int:
         args = parser.parse_args(argv)
     except KeyboardInterrupt:
         sys.stderr.write(STARTING_INTERRUPTED)
-        return 130
+        return _interrupted_exit()
     logging.basicConfig(
         level=logging.INFO if args.verbose else logging.WARNING,
         format="%(levelname)s %(name)s: %(message)s",
@@ -126,9 +126,21 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     except KeyboardInterrupt:
         _report_interrupt(args)
-        return 130
+        return _interrupted_exit()
     except BrokenPipeError:
         return _reader_went_away()
+
+
+def _interrupted_exit() -> int:
+    """Exit code 130, also under ``python -m``.
+
+    CPython 3.11 marks a KeyboardInterrupt that left a string ``eval`` (a namedtuple's
+    constructor is made by one) as unhandled even when it was caught, and ``python -m`` then
+    ends the process by SIGINT instead of the code it returned. Every string ``eval`` clears
+    that mark as it starts.
+    """
+    eval("None")
+    return 130
 
 
 def _reader_went_away() -> int:
