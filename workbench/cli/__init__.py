@@ -102,12 +102,18 @@ def in_terminal() -> bool:
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the console script; returns the process exit code."""
+    code = _run(argv)
+    _forget_caught_interrupts()
+    return code
+
+
+def _run(argv: list[str] | None) -> int:
     try:  # the sub-commands' parsers import what their choices list: a second or so
         parser = build_parser()
         args = parser.parse_args(argv)
     except KeyboardInterrupt:
         sys.stderr.write(STARTING_INTERRUPTED)
-        return _interrupted_exit()
+        return 130
     logging.basicConfig(
         level=logging.INFO if args.verbose else logging.WARNING,
         format="%(levelname)s %(name)s: %(message)s",
@@ -126,21 +132,20 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     except KeyboardInterrupt:
         _report_interrupt(args)
-        return _interrupted_exit()
+        return 130
     except BrokenPipeError:
         return _reader_went_away()
 
 
-def _interrupted_exit() -> int:
-    """Exit code 130, also under ``python -m``.
+def _forget_caught_interrupts() -> None:
+    """Let ``python -m`` exit with the code returned after a Ctrl-C the CLI caught.
 
     CPython 3.11 marks a KeyboardInterrupt that left a string ``eval`` (a namedtuple's
     constructor is made by one) as unhandled even when it was caught, and ``python -m`` then
-    ends the process by SIGINT instead of the code it returned. Every string ``eval`` clears
-    that mark as it starts.
+    ends the process by SIGINT instead of with the code main returned (130). Every string
+    ``eval`` clears that mark as it starts.
     """
     eval("None")
-    return 130
 
 
 def _reader_went_away() -> int:
