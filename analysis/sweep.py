@@ -315,10 +315,9 @@ def _train_and_evaluate(
     def on_corrected(made) -> None:
         track.tell(f"corrected seed {made.seed}'s policy", track.done + 1)
 
-    configs, finished, cached, made = run_corrections_study(
+    return run_corrections_study(
         settings, out, placed, starts_digest(starts), files, executor, run_all, on_corrected
     )
-    return configs, finished, cached, list(made)
 
 
 def study_charts(results: StudyResults) -> dict[str, bytes]:
